@@ -1,0 +1,95 @@
+"""Shared helpers for benchmarks: timing, results, machine description."""
+
+from __future__ import annotations
+
+import os
+import platform
+import statistics
+import subprocess
+import time
+from dataclasses import dataclass, field
+from typing import Callable
+
+
+@dataclass
+class Result:
+    """One measured figure. ``ratio`` = kinema / peer (for 'higher is better' figures) or peer / kinema."""
+
+    name: str
+    value: float
+    unit: str
+    peer: str | None = None
+    peer_value: float | None = None
+    higher_is_better: bool = True
+    notes: str = ""
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def ratio(self) -> float | None:
+        if self.peer_value in (None, 0) or self.value == 0:
+            return None
+        return self.value / self.peer_value if self.higher_is_better else self.peer_value / self.value
+
+    def line(self) -> str:
+        text = f"{self.name}: {self.value:.4g} {self.unit}"
+        if self.peer is not None:
+            r = self.ratio
+            text += f" (ratio {r:.3g} vs {self.peer})" if r is not None else f" (vs {self.peer}: n/a)"
+        if self.notes:
+            text += f"  [{self.notes}]"
+        return text
+
+
+def timeit(fn: Callable[[], object], reps: int = 7, warmup: int = 1, min_time: float = 0.0) -> tuple[float, float]:
+    """Best and median wall time (seconds) of ``fn`` over ``reps`` runs after ``warmup`` runs."""
+    for _ in range(warmup):
+        fn()
+    times = []
+    for _ in range(reps):
+        t0 = time.perf_counter()
+        n = 0
+        while True:
+            fn()
+            n += 1
+            el = time.perf_counter() - t0
+            if el >= min_time:
+                break
+        times.append(el / n)
+    return min(times), statistics.median(times)
+
+
+def machine() -> str:
+    """One line describing this machine (CPU model, cores, memory, Python, NumPy)."""
+    import numpy as np
+
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    cpu = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    mem = ""
+    try:
+        with open("/proc/meminfo") as f:
+            kb = int(f.readline().split()[1])
+            mem = f", {kb / 2**20:.0f} GiB"
+    except (OSError, ValueError, IndexError):
+        pass
+    gl = ""
+    return f"{cpu}, {os.cpu_count()} cores{mem}, Python {platform.python_version()}, NumPy {np.__version__}{gl}"
+
+
+def single_thread_env() -> None:
+    """Pin BLAS to one thread for single-core figures (set before NumPy is imported)."""
+    for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):
+        os.environ.setdefault(var, "1")
+
+
+def git_revision() -> str:
+    try:
+        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, check=True).stdout.strip()
+    except Exception:
+        return "unknown"

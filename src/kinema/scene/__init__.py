@@ -1,0 +1,32 @@
+"""kinema's data model: frames, meshes, materials, skins, animation sets -- NumPy arrays throughout.
+
+Loaders (``kinema.load``, the MS3D importer, the built-in assets) fill a :class:`Scene`;
+runtimes (``kinema.anim``, ``kinema.physics``) read it; the renderer draws :class:`Snapshot`s.
+"""
+
+from .animation import KEY_TYPES, Animation, AnimationSet, KeyTrack
+from .frames import FrameHierarchy, depth_levels, local_to_model
+from .mesh import Material, Mesh, RenderArrays, Skin, SkinReport, triangulate, vertex_normals
+from .scene import Scene
+from .view import Camera, Drawable, Snapshot
+
+__all__ = [
+    "Animation",
+    "AnimationSet",
+    "Camera",
+    "Drawable",
+    "FrameHierarchy",
+    "KEY_TYPES",
+    "KeyTrack",
+    "Material",
+    "Mesh",
+    "RenderArrays",
+    "Scene",
+    "Skin",
+    "SkinReport",
+    "Snapshot",
+    "depth_levels",
+    "local_to_model",
+    "triangulate",
+    "vertex_normals",
+]

@@ -1,0 +1,95 @@
+"""What a renderer needs for one picture, GL-free: a camera and a list of drawables.
+
+Demos and tools build a :class:`Snapshot` per frame; ``kinema.render`` draws it (window or
+offscreen) and the headless runner can save its numbers. All matrices are kinema row-vector LH.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ..math import mat4
+from .mesh import Mesh
+
+__all__ = ["Camera", "Drawable", "Snapshot"]
+
+F64 = NDArray[np.float64]
+
+
+@dataclass
+class Camera:
+    """A D3DX-style camera: look-at (LH) and perspective FOV (book defaults: π/4, near 1, far 10000)."""
+
+    eye: F64 = field(default_factory=lambda: np.array([0.0, 0.0, -10.0]))
+    target: F64 = field(default_factory=lambda: np.zeros(3))
+    up: F64 = field(default_factory=lambda: np.array([0.0, 1.0, 0.0]))
+    fov_y: float = math.pi / 4
+    near: float = 1.0
+    far: float = 10000.0
+
+    def __post_init__(self) -> None:
+        self.eye = np.asarray(self.eye, dtype=np.float64)
+        self.target = np.asarray(self.target, dtype=np.float64)
+        self.up = np.asarray(self.up, dtype=np.float64)
+
+    def view(self) -> F64:
+        return mat4.look_at_lh(self.eye, self.target, self.up)
+
+    def projection(self, aspect: float) -> F64:
+        """D3D projection (clip z in [0, 1]); see :mod:`kinema.conventions` for GL."""
+        return mat4.perspective_fov_lh(self.fov_y, aspect, self.near, self.far)
+
+    @classmethod
+    def framing(
+        cls,
+        lo: ArrayLike,
+        hi: ArrayLike,
+        direction: ArrayLike = (0.55, 0.35, -1.0),
+        *,
+        fov_y: float = math.pi / 4,
+        aspect: float = 4 / 3,
+        margin: float = 1.1,
+    ) -> "Camera":
+        """A camera looking along ``-direction`` at the box ``lo..hi`` so the whole box is in view."""
+        lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+        center = (lo + hi) / 2
+        radius = max(float(np.linalg.norm(hi - lo)) / 2, 1e-6)
+        half = min(fov_y, 2 * math.atan(math.tan(fov_y / 2) * aspect)) / 2
+        dist = radius * margin / math.sin(half)
+        d = np.asarray(direction, float)
+        d = d / np.linalg.norm(d)
+        return cls(eye=center + d * dist, target=center, fov_y=fov_y, near=max(dist - radius * 2, dist * 1e-3), far=dist + radius * 4)
+
+
+@dataclass(eq=False)
+class Drawable:
+    """One mesh to draw: its ``world`` matrix and, for animated meshes, posed vertex data.
+
+    Either ``positions`` (CPU-skinned, in the mesh's model space, file vertex order) or
+    ``bones`` (the ``(B, 4, 4)`` palette ``offset @ combined`` for GPU skinning) may be set.
+    """
+
+    mesh: Mesh
+    world: F64 = field(default_factory=mat4.identity)
+    positions: F64 | None = None
+    normals: F64 | None = None
+    bones: F64 | None = None
+    wireframe: bool = False
+
+
+@dataclass(eq=False)
+class Snapshot:
+    """Everything for one picture. ``lines`` are ``(L, 2, 3)`` world-space segments (skeletons)."""
+
+    drawables: list[Drawable] = field(default_factory=list)
+    camera: Camera = field(default_factory=Camera)
+    background: tuple[float, float, float] = (0.0, 0.0, 0.25)
+    light_direction: F64 = field(default_factory=lambda: np.array([0.3, -1.0, 0.5]))
+    ambient: tuple[float, float, float] = (0.3, 0.3, 0.3)
+    lines: F64 | None = None
+    line_color: tuple[float, float, float] = (1.0, 1.0, 0.0)
+    text: str = ""

@@ -1,0 +1,127 @@
+"""Time for time-based motion: clocks, a fixed-step accumulator, unit conversions.
+
+Seconds (float) are kinema's time unit. The book counts milliseconds (``timeGetTime``) and .X
+animations count *ticks*; the helpers below convert. Anything that moves over time takes a
+:class:`Clock`, so tests and offline rendering drive time with a :class:`ManualClock` and get
+the same frames on every run.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Protocol, runtime_checkable
+
+__all__ = [
+    "Clock",
+    "RealClock",
+    "ManualClock",
+    "FixedStep",
+    "ms_to_seconds",
+    "seconds_to_ms",
+    "ticks_to_seconds",
+    "seconds_to_ticks",
+    "calc_movement",
+    "DEFAULT_TICKS_PER_SECOND",
+]
+
+#: Ticks per second assumed when an .X file has no ``AnimTicksPerSecond``: the book's unit, ms.
+#: (D3DX's own loader is often said to assume 4800; ``kinema.load(..., ticks_per_second=4800)``
+#: reproduces that. See docs/differences.md.)
+DEFAULT_TICKS_PER_SECOND = 1000.0
+
+
+@runtime_checkable
+class Clock(Protocol):
+    """Anything with ``now()`` in seconds, monotonic."""
+
+    def now(self) -> float: ...
+
+
+class RealClock:
+    """Wall-clock time in seconds since construction (``time.perf_counter``), optionally scaled."""
+
+    def __init__(self, speed: float = 1.0) -> None:
+        self._start = time.perf_counter()
+        self.speed = speed
+
+    def now(self) -> float:
+        return (time.perf_counter() - self._start) * self.speed
+
+
+class ManualClock:
+    """A clock that only moves when told: for tests and frame-exact offline rendering."""
+
+    def __init__(self, start: float = 0.0) -> None:
+        self._t = float(start)
+
+    def now(self) -> float:
+        return self._t
+
+    def advance(self, dt: float) -> float:
+        """Move forward by ``dt`` seconds (must be ≥ 0); returns the new time."""
+        if dt < 0:
+            raise ValueError(f"ManualClock.advance: dt must be >= 0, got {dt}")
+        self._t += float(dt)
+        return self._t
+
+    def set(self, t: float) -> None:
+        self._t = float(t)
+
+
+@dataclass
+class FixedStep:
+    """Fixed-timestep accumulator: simulations step at ``dt`` whatever the frame rate.
+
+    ``n = acc.advance(frame_time)`` returns how many steps to run now (at most ``max_steps``;
+    time beyond that is dropped so a slow frame cannot spiral). ``acc.alpha`` is the fraction of
+    a step left over, for interpolating the rendered state between the last two steps.
+    """
+
+    dt: float
+    max_steps: int = 8
+    accumulator: float = field(default=0.0)
+    steps_taken: int = field(default=0)
+    dropped: float = field(default=0.0)
+
+    def __post_init__(self) -> None:
+        if not self.dt > 0:
+            raise ValueError(f"FixedStep: dt must be > 0, got {self.dt}")
+
+    def advance(self, elapsed: float) -> int:
+        self.accumulator += max(0.0, float(elapsed))
+        # Tolerate float noise so 4 × (1/240) of elapsed time gives 4 steps, not 3.
+        n = int((self.accumulator + 1e-9 * self.dt) // self.dt)
+        if n > self.max_steps:
+            self.dropped += (n - self.max_steps) * self.dt
+            n = self.max_steps
+        self.accumulator = max(0.0, self.accumulator - n * self.dt)
+        self.steps_taken += n
+        return n
+
+    @property
+    def alpha(self) -> float:
+        return min(1.0, self.accumulator / self.dt)
+
+
+def ms_to_seconds(ms: float) -> float:
+    return ms / 1000.0
+
+
+def seconds_to_ms(s: float) -> float:
+    return s * 1000.0
+
+
+def ticks_to_seconds(ticks: float, ticks_per_second: float | None = None) -> float:
+    tps = DEFAULT_TICKS_PER_SECOND if ticks_per_second is None else ticks_per_second
+    return ticks / tps
+
+
+def seconds_to_ticks(seconds: float, ticks_per_second: float | None = None) -> float:
+    tps = DEFAULT_TICKS_PER_SECOND if ticks_per_second is None else ticks_per_second
+    return seconds * tps
+
+
+def calc_movement(elapsed_ms: float, units_per_second: float) -> float:
+    """The book's ``CalcMovement``: distance covered in ``elapsed_ms`` at ``units_per_second``."""
+    return units_per_second / 1000.0 * elapsed_ms
