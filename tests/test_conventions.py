@@ -45,7 +45,8 @@ def test_clockwise_front_face_stays_clockwise_on_screen():
     view = mat4.look_at_lh([0, 0, -5], [0, 0, 0])
     proj = conventions.gl_projection(mat4.perspective_fov_lh(1.0, 1.0, 0.1, 10))
     s = np.array([_to_ndc(p, mat4.identity(), view, proj)[:2] for p in tri])
-    signed_area = np.cross(s[1] - s[0], s[2] - s[0])
+    (ax, ay), (bx, by) = s[1] - s[0], s[2] - s[0]
+    signed_area = ax * by - ay * bx
     assert signed_area < 0  # clockwise in NDC (x right, y up)
     assert conventions.FRONT_FACE == "cw"
 
