@@ -1,4 +1,10 @@
-"""``kinema demo``: run the book's demos (and the default one) in a window or headless."""
+"""``kinema demo``: run the book's demos (and the default one) in a window or headless.
+
+With no name it renders the default demo (the built-in character walking around a crate) to a
+video and a contact sheet in ./kinema-out/ and prints both paths. ``kinema demo NAME`` opens a
+window; ``--headless -o OUT`` writes OUT instead (.mp4, .gif, or .png: a contact sheet of the run,
+or the moment --time). Existing files are never overwritten without --force.
+"""
 
 from __future__ import annotations
 
@@ -22,6 +28,15 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--size", default="640x480", help="image size WxH (default 640x480)")
     p.add_argument("--poses", type=Path, help="also save the per-frame poses (.npz) of a headless run")
     p.add_argument("--data", type=Path, help="book CD folder (holding Chap02 ...); default $KINEMA_BOOK_DATA")
+    p.add_argument("--time", type=float, help="with a .png output: the one moment (seconds) to draw")
+    p.add_argument("--skinning", choices=("cpu", "gpu"), help="where skinned meshes are skinned (default: the demo's)")
+    p.add_argument("--samples", type=int, default=4, help="multisampling per pixel, 0 for none (default 4)")
+    p.add_argument("--skeleton", action="store_true", help="draw the skeleton over the meshes (headless)")
+    p.add_argument("--force", action="store_true", help="overwrite an existing output file")
+    # Driving the window without a user (tests under Xvfb):
+    p.add_argument("--frames", type=int, help=argparse.SUPPRESS)
+    p.add_argument("--keys", help=argparse.SUPPRESS)
+    p.add_argument("--screenshot", type=Path, help=argparse.SUPPRESS)
     p.set_defaults(func=run)
 
 
@@ -48,6 +63,10 @@ def run(args: argparse.Namespace) -> int:
     if args.duration is not None and args.duration <= 0:
         raise InputError(f"bad --duration {args.duration}", expected="a positive number of seconds")
     size = parse_size(args.size)
+    if args.samples < 0 or args.samples > 16:
+        raise InputError(f"bad --samples {args.samples}", expected="0 to 16")
+    if args.time is not None and args.time < 0:
+        raise InputError(f"bad --time {args.time}", expected="a moment >= 0 seconds")
     if args.data is not None and not args.data.is_dir():
         raise InputError("book data folder not found", path=args.data)
     try:

@@ -1,0 +1,217 @@
+"""GPU-side data of one :class:`~kinema.scene.Mesh`: split vertices, material subsets, skin attributes.
+
+Made once per mesh and context (the renderer caches it); per frame only the CPU-skinned vertices
+or the bone palette change. Triangles are sorted by material so each subset is one index range
+(what D3DX's ``OptimizeInplace(ATTRSORT)`` does for the book's ``DrawSubset``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import moderngl
+import numpy as np
+from numpy.typing import NDArray
+
+from ..math import mat4
+from ..scene import Mesh
+
+__all__ = ["MeshGPU", "MAX_INFLUENCES", "palette_texels", "normal_source"]
+
+#: Influences per vertex the skinning shader reads (two ivec4/vec4 pairs); heavier ones are dropped.
+MAX_INFLUENCES = 8
+
+F32 = NDArray[np.float32]
+
+
+def normal_source(mesh: Mesh) -> NDArray[np.int32] | None:
+    """For each render vertex of :meth:`Mesh.render_arrays`, the index into ``mesh.normals`` it uses."""
+    if mesh.normals is None or mesh.face_normal_indices is None:
+        return None
+    _, _, tcorner = mesh._tri  # the same corner order render_arrays uses
+    corner_v = mesh.face_indices[tcorner.reshape(-1)]
+    corner_n = mesh.face_normal_indices[tcorner.reshape(-1)]
+    key = corner_v.astype(np.int64) * (len(mesh.normals) + 1) + corner_n
+    uniq = np.unique(key)
+    return (uniq % (len(mesh.normals) + 1)).astype(np.int32)
+
+
+def palette_texels(bones: NDArray[np.float64], n_bones: int | None = None) -> F32:
+    """Row-vector bone matrices → the ``(B + 1, 7, 4)`` texture rows skin.glsl reads.
+
+    ``bones`` is ``(B, 4, 4)`` (``offset @ combined``) or ``(B + 1, 4, 4)`` whose extra last entry
+    is what vertices without influences follow (``SceneAnimator.drawables`` passes the mesh
+    frame's combined matrix there); with ``B`` entries that slot is the identity (bind pose).
+    Row ``b`` holds the 4 matrix rows and the 3 rows of the normal matrix ``inv(A)ᵀ``.
+    """
+    m = np.asarray(bones, dtype=np.float64).reshape(-1, 4, 4)
+    nb = len(m) if n_bones is None else n_bones
+    if len(m) == nb:
+        m = np.concatenate([m, np.eye(4)[None]], axis=0)
+    elif len(m) != nb + 1:
+        raise ValueError(f"palette of {len(m)} matrices for {nb} bones (expected {nb} or {nb + 1})")
+    out = np.zeros((nb + 1, 7, 4), np.float32)
+    out[:, :4, :] = m
+    a = m[:, :3, :3]
+    try:
+        nm = np.swapaxes(np.linalg.inv(a), -1, -2)
+    except np.linalg.LinAlgError:  # a degenerate (zero-scale) bone: fall back per bone
+        nm = np.stack([np.swapaxes(np.linalg.pinv(x), 0, 1) for x in a])
+    out[:, 4:7, :3] = nm
+    return out
+
+
+@dataclass(eq=False)
+class MeshGPU:
+    """Buffers for one mesh. ``subsets`` are ``(material index, first index, index count)``."""
+
+    mesh: Mesh
+    n_render: int
+    source: NDArray[np.int32]
+    normal_source: NDArray[np.int32] | None
+    bind_positions: F32
+    bind_normals: F32
+    static_vbo: moderngl.Buffer
+    ibo: moderngl.Buffer
+    subsets: list[tuple[int, int, int]]
+    uv_vbo: moderngl.Buffer | None = None
+    color_vbo: moderngl.Buffer | None = None
+    skin_vbo: moderngl.Buffer | None = None
+    n_bones: int = 0
+    dynamic_vbo: moderngl.Buffer | None = None
+    palette_tex: moderngl.Texture | None = None
+    triangles: NDArray[np.int32] | None = None
+    vaos: dict = field(default_factory=dict)
+
+    @classmethod
+    def build(cls, ctx: moderngl.Context, mesh: Mesh) -> "MeshGPU":
+        ra = mesh.render_arrays()
+        n = len(ra.positions)
+        pos = ra.positions.astype(np.float32)
+        nrm = ra.normals.astype(np.float32)
+        tris = ra.triangles.astype(np.int32)
+        mats = ra.material.astype(np.int32) if len(ra.material) else np.zeros(len(tris), np.int32)
+        order = np.argsort(mats, kind="stable")
+        sorted_tris = tris[order]
+        subsets: list[tuple[int, int, int]] = []
+        if len(order):
+            m_sorted = mats[order]
+            cuts = np.flatnonzero(np.diff(m_sorted)) + 1
+            starts = np.concatenate([[0], cuts])
+            ends = np.concatenate([cuts, [len(m_sorted)]])
+            subsets = [(int(m_sorted[s]), int(s) * 3, int(e - s) * 3) for s, e in zip(starts, ends)]
+        static = ctx.buffer(np.ascontiguousarray(np.concatenate([pos, nrm], axis=1)).tobytes() if n else b"\0" * 24)
+        ibo = ctx.buffer(np.ascontiguousarray(sorted_tris).tobytes() if len(sorted_tris) else b"\0" * 12)
+        g = cls(mesh, n, ra.source.astype(np.int32), normal_source(mesh), pos, nrm, static, ibo, subsets, triangles=tris)
+        if ra.uvs is not None:
+            g.uv_vbo = ctx.buffer(ra.uvs.astype(np.float32).tobytes())
+        if ra.colors is not None:
+            g.color_vbo = ctx.buffer(ra.colors.astype(np.float32).tobytes())
+        if mesh.is_skinned and mesh.skin is not None:
+            g.n_bones = mesh.skin.n_bones
+            idx, wts = cls.skin_attributes(mesh)
+            data = np.concatenate([idx[ra.source].view(np.float32), wts[ra.source]], axis=1)
+            g.skin_vbo = ctx.buffer(np.ascontiguousarray(data).tobytes())
+        return g
+
+    @staticmethod
+    def skin_attributes(mesh: Mesh) -> tuple[NDArray[np.int32], F32]:
+        """Per file vertex ``(V, 8)`` bone indices and weights; unweighted vertices use the identity slot."""
+        assert mesh.skin is not None
+        idx, wts, _ = mesh.skin.packed(mesh.n_vertices, MAX_INFLUENCES)
+        k = idx.shape[1]
+        full_i = np.zeros((mesh.n_vertices, MAX_INFLUENCES), np.int32)
+        full_w = np.zeros((mesh.n_vertices, MAX_INFLUENCES), np.float32)
+        full_i[:, :k] = idx
+        full_w[:, :k] = wts
+        none = full_w.sum(axis=1) == 0
+        full_i[none, 0] = mesh.skin.n_bones
+        full_w[none, 0] = 1.0
+        return full_i, full_w
+
+    # -- per-frame data ---------------------------------------------------------------------
+    def posed_arrays(self, positions: np.ndarray, normals: np.ndarray | None) -> tuple[F32, F32]:
+        """CPU-posed vertex data → render vertices.
+
+        Positions are per file vertex (or already per render vertex); normals per file vertex,
+        per render vertex, or per entry of ``mesh.normals``; missing normals are recomputed.
+        """
+        p = np.asarray(positions, dtype=np.float32).reshape(-1, 3)
+        if len(p) == self.n_render and len(p) != self.mesh.n_vertices:
+            rp = p
+        else:
+            rp = p[self.source]
+        if normals is None:
+            rn = _smooth_normals(rp, self.triangles)
+        else:
+            nn = np.asarray(normals, dtype=np.float32).reshape(-1, 3)
+            if len(nn) == self.mesh.n_vertices:  # file vertex order (SceneAnimator's output)
+                rn = nn[self.source]
+            elif len(nn) == self.n_render:
+                rn = nn
+            elif self.normal_source is not None and self.mesh.normals is not None and len(nn) == len(self.mesh.normals):
+                rn = nn[self.normal_source]
+            else:
+                rn = _smooth_normals(rp, self.triangles)
+        return np.ascontiguousarray(rp), np.ascontiguousarray(rn)
+
+    def upload_posed(self, ctx: moderngl.Context, positions: np.ndarray, normals: np.ndarray | None) -> None:
+        rp, rn = self.posed_arrays(positions, normals)
+        data = np.ascontiguousarray(np.concatenate([rp, rn], axis=1)).tobytes()
+        if self.dynamic_vbo is None or self.dynamic_vbo.size != len(data):
+            if self.dynamic_vbo is not None:
+                self.dynamic_vbo.release()
+            self.dynamic_vbo = ctx.buffer(data, dynamic=True)
+            self.vaos = {k: v for k, v in self.vaos.items() if not k[1]}
+        else:
+            self.dynamic_vbo.write(data)
+
+    def upload_palette(self, ctx: moderngl.Context, bones: np.ndarray) -> moderngl.Texture:
+        texels = palette_texels(bones, self.n_bones)
+        rows = texels.shape[0]
+        if self.palette_tex is None or self.palette_tex.height != rows:
+            if self.palette_tex is not None:
+                self.palette_tex.release()
+            self.palette_tex = ctx.texture((7, rows), 4, dtype="f4")
+            self.palette_tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
+        self.palette_tex.write(texels.tobytes())
+        return self.palette_tex
+
+    def vao(self, ctx: moderngl.Context, program: moderngl.Program, key: str, *, dynamic: bool, skinned: bool) -> moderngl.VertexArray:
+        k = (key, dynamic, skinned)
+        if k not in self.vaos:
+            base = self.dynamic_vbo if dynamic else self.static_vbo
+            content = [(base, "3f 3f", "in_position", "in_normal")]
+            if self.uv_vbo is not None:
+                content.append((self.uv_vbo, "2f", "in_uv"))
+            if self.color_vbo is not None:
+                content.append((self.color_vbo, "4f", "in_color"))
+            if skinned and self.skin_vbo is not None:
+                content.append((self.skin_vbo, "4i 4i 4f 4f", "in_bones0", "in_bones1", "in_weights0", "in_weights1"))
+            index = None if key == "feedback" else self.ibo
+            self.vaos[k] = ctx.vertex_array(program, content, index_buffer=index, index_element_size=4, skip_errors=True)
+        return self.vaos[k]
+
+    def release(self) -> None:
+        for v in self.vaos.values():
+            v.release()
+        self.vaos.clear()
+        for b in (self.static_vbo, self.ibo, self.uv_vbo, self.color_vbo, self.skin_vbo, self.dynamic_vbo, self.palette_tex):
+            if b is not None:
+                b.release()
+
+
+def _smooth_normals(p: np.ndarray, tris: np.ndarray | None) -> F32:
+    from ..scene import vertex_normals
+
+    if tris is None:
+        return np.zeros_like(p, dtype=np.float32)
+    return vertex_normals(p, tris).astype(np.float32)
+
+
+def world_normal_matrix(world: np.ndarray) -> NDArray[np.float64]:
+    """Row-vector normal matrix of a world matrix (identity-safe for degenerate ones)."""
+    try:
+        return mat4.normal_matrix(world)
+    except np.linalg.LinAlgError:
+        return np.asarray(world, dtype=np.float64)[:3, :3].copy()

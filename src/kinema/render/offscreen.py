@@ -1,0 +1,90 @@
+"""Rendering moments to files: one still, a video, or a contact sheet, with a progress bar.
+
+Shared by ``kinema render``, ``kinema demo --headless`` and the default demo. Files are never
+overwritten silently: an existing explicit output needs ``force``; default names get a free
+numbered variant (``walk-2.mp4``).
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Callable, Sequence
+
+import numpy as np
+
+from ..errors import InputError
+from ..progress import Progress
+from ..scene import Snapshot
+from .renderer import Overlays, Renderer
+from .video import VideoWriter, contact_sheet, output_kind, write_image
+
+__all__ = ["check_output", "free_name", "render_still", "render_video", "render_sheet", "sheet_times", "frame_times"]
+
+
+def check_output(path: str | os.PathLike[str], force: bool) -> Path:
+    """``path`` if it may be written (missing, or ``force``); its folder must exist."""
+    p = Path(path)
+    if p.exists() and p.is_dir():
+        raise InputError("output is a directory", path=p, expected="a file name such as out.mp4")
+    if p.exists() and not force:
+        raise InputError("output file exists (use --force to overwrite it)", path=p)
+    if not p.parent.exists():
+        raise InputError("output folder does not exist", path=p.parent)
+    output_kind(p)
+    return p
+
+
+def free_name(folder: Path, stem: str, suffixes: Sequence[str]) -> list[Path]:
+    """``folder/stem{suffix}`` for each suffix, numbered (``stem-2``...) until none of them exists."""
+    n = 1
+    while True:
+        s = stem if n == 1 else f"{stem}-{n}"
+        paths = [folder / f"{s}{suf}" for suf in suffixes]
+        if not any(p.exists() for p in paths):
+            return paths
+        n += 1
+
+
+def frame_times(duration: float, fps: float, start: float = 0.0) -> np.ndarray:
+    n = max(1, int(round(duration * fps)))
+    return start + np.arange(n) / fps
+
+
+def sheet_times(duration: float, count: int = 12, start: float = 0.0) -> np.ndarray:
+    """``count`` moments spread over ``[start, start + duration)`` (the last one short of the end)."""
+    return start + np.arange(count) * (duration / count)
+
+
+def render_still(renderer: Renderer, snapshot: Snapshot, path: Path, overlays: Overlays | None = None) -> Path:
+    return write_image(path, renderer.render_image(snapshot, overlays))
+
+
+def render_video(
+    renderer: Renderer, snapshot_at: Callable[[float], Snapshot], times: Sequence[float], fps: float, path: Path,
+    overlays: Overlays | None = None, *, label: str = "rendering", progress: bool = True,
+    on_frame: Callable[[int, float, np.ndarray], None] | None = None,
+) -> Path:
+    """Render each moment of ``times`` and encode them to ``path`` (MP4/GIF)."""
+    bar = Progress(len(times), label, "frames", enabled=progress)
+    with VideoWriter(path, fps, renderer.size) as writer, bar:
+        for i, t in enumerate(times):
+            img = renderer.render_image(snapshot_at(float(t)), overlays)
+            writer.write(img)
+            if on_frame is not None:
+                on_frame(i, float(t), img)
+            bar.update(i + 1)
+    return path
+
+
+def render_sheet(
+    renderer: Renderer, snapshot_at: Callable[[float], Snapshot], times: Sequence[float], path: Path,
+    overlays: Overlays | None = None, *, images: dict[float, np.ndarray] | None = None, cols: int | None = None,
+) -> Path:
+    """A contact sheet of ``times`` (labelled ``t = 1.25 s``); ``images`` holds moments already rendered."""
+    pics = []
+    for t in times:
+        img = None if images is None else images.get(float(t))
+        pics.append(img if img is not None else renderer.render_image(snapshot_at(float(t)), overlays))
+    sheet = contact_sheet(pics, [f"t = {t:.2f} s" for t in times], cols=cols)
+    return write_image(path, sheet)

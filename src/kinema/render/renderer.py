@@ -1,0 +1,452 @@
+"""The renderer: draws a :class:`~kinema.scene.Snapshot` with moderngl (OpenGL 3.3 core).
+
+What the book's ``DrawMesh`` does, on GL: each mesh is drawn material subset by material subset
+(material colours, texture), subsets whose diffuse alpha is not 1 are alpha blended and drawn after
+every opaque one (back to front), with depth testing throughout. Lighting is D3D's fixed-function
+model with one directional light plus ambient (see ``shaders/mesh.frag.glsl``).
+
+Coordinates follow :mod:`kinema.conventions`: row-vector matrices are uploaded as they are,
+``D3D_TO_GL_CLIP`` is appended to the D3D projection, front faces are clockwise (``front_face =
+'cw'``, back faces culled like D3D's default ``D3DCULL_CCW``) and images are read top row first.
+
+Drawables come posed in one of three ways: static (mesh vertices times ``world``), CPU-skinned
+(``positions``/``normals`` given) or GPU-skinned (``bones`` palette given; the vertex shader skins).
+"""
+
+from __future__ import annotations
+
+import weakref
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Iterable
+
+import moderngl
+import numpy as np
+from numpy.typing import NDArray
+
+from ..conventions import FRONT_FACE, gl_matrix_bytes, gl_projection
+from ..math import mat4
+from ..scene import Drawable, Material, Mesh, Snapshot
+from .context import headless_context
+from .meshgpu import MeshGPU, world_normal_matrix
+from .shaders import build_program
+from .textures import TextureCache
+
+__all__ = ["Renderer", "Overlays", "LIGHT_COLOR"]
+
+U8 = NDArray[np.uint8]
+
+#: Colour of the directional light (D3DLIGHT9.Diffuse and .Specular).
+LIGHT_COLOR = (1.0, 1.0, 1.0)
+
+
+@dataclass
+class Overlays:
+    """Debug drawing on top of the meshes."""
+
+    skeleton: bool = False     # Snapshot.lines (bones), drawn through the meshes
+    bounds: bool = False       # axis-aligned box of each drawable, world space
+    wireframe: bool = False    # triangle edges of every mesh (Drawable.wireframe draws one mesh's)
+    normals: bool = False      # vertex normals as short lines
+    text: bool = True          # Snapshot.text (and the window's help line) at the top left
+    skeleton_color: tuple[float, float, float] | None = None
+    wire_color: tuple[float, float, float, float] = (0.05, 0.05, 0.05, 1.0)
+
+    def toggle(self, name: str) -> bool:
+        setattr(self, name, not getattr(self, name))
+        return bool(getattr(self, name))
+
+
+@dataclass
+class FrameStats:
+    draw_calls: int = 0
+    triangles: int = 0
+    gpu_skinned: int = 0
+    cpu_skinned: int = 0
+    warnings: list[str] = field(default_factory=list)
+
+
+class Renderer:
+    """Offscreen renderer of ``size = (width, height)`` pixels on ``ctx`` (default: headless EGL).
+
+    ``samples`` > 0 renders multisampled and resolves before reading. ``texture_dirs`` are searched
+    for texture files materials name without a ``texture_path``. ``lighting=False`` gives the book's
+    default render state (lighting off): colour = diffuse × texture.
+    """
+
+    def __init__(
+        self,
+        size: tuple[int, int] = (640, 480),
+        *,
+        ctx: moderngl.Context | None = None,
+        samples: int = 0,
+        texture_dirs: Iterable[str | Path] = (),
+        lighting: bool = True,
+        background_image: U8 | None = None,
+    ) -> None:
+        self.ctx = ctx if ctx is not None else headless_context()
+        self.samples = int(samples)
+        self.lighting = lighting
+        self.textures = TextureCache(self.ctx, texture_dirs)
+        self.stats = FrameStats()
+        self._meshes: "weakref.WeakKeyDictionary[Mesh, MeshGPU]" = weakref.WeakKeyDictionary()
+        ctx = self.ctx
+        self.prog = build_program(ctx, "mesh.vert.glsl", "mesh.frag.glsl")
+        self.prog_skin = build_program(ctx, "mesh.vert.glsl", "mesh.frag.glsl", defines=("SKINNING",))
+        self.prog_feedback = build_program(ctx, "feedback.vert.glsl", varyings=("out_position", "out_normal"))
+        self.prog_line = build_program(ctx, "line.vert.glsl", "line.frag.glsl")
+        self.prog_quad = build_program(ctx, "quad.vert.glsl", "quad.frag.glsl")
+        for p in (self.prog, self.prog_skin):
+            _set(p, "u_texture", 0)
+            _set(p, "u_light_color", LIGHT_COLOR)
+        for p in (self.prog_skin, self.prog_feedback):
+            _set(p, "u_palette", 1)
+        _set(self.prog_quad, "u_texture", 0)
+        self._quad_vbo = ctx.buffer(np.array([0, 0, 1, 0, 0, 1, 1, 1], np.float32).tobytes())
+        self._quad_vao = ctx.vertex_array(self.prog_quad, [(self._quad_vbo, "2f", "in_corner")])
+        self._line_vbo: moderngl.Buffer | None = None
+        self._line_vao: moderngl.VertexArray | None = None
+        self._text_cache: tuple[str, int, moderngl.Texture, tuple[int, int]] | None = None
+        self._bg_tex: moderngl.Texture | None = None
+        self.set_background_image(background_image)
+        self.size = (0, 0)
+        self._fbo: moderngl.Framebuffer | None = None
+        self._resolve: moderngl.Framebuffer | None = None
+        self._attachments: list = []
+        self.resize(size)
+
+    # -- targets ----------------------------------------------------------------------------
+    def resize(self, size: tuple[int, int]) -> None:
+        """Make (or remake) the offscreen framebuffers for ``size``."""
+        size = (int(size[0]), int(size[1]))
+        if size == self.size:
+            return
+        for a in self._attachments:
+            a.release()
+        ctx = self.ctx
+        self.size = size
+        color = ctx.renderbuffer(size, 4, samples=self.samples)
+        depth = ctx.depth_renderbuffer(size, samples=self.samples)
+        self._fbo = ctx.framebuffer([color], depth)
+        self._attachments = [self._fbo, color, depth]
+        if self.samples:
+            rcolor = ctx.renderbuffer(size, 4)
+            self._resolve = ctx.framebuffer([rcolor])
+            self._attachments += [self._resolve, rcolor]
+        else:
+            self._resolve = self._fbo
+
+    @property
+    def aspect(self) -> float:
+        return self.size[0] / self.size[1]
+
+    def set_background_image(self, image: U8 | None) -> None:
+        """An image stretched over the whole background (instead of the snapshot's colour)."""
+        if self._bg_tex is not None:
+            self._bg_tex.release()
+        self._bg_tex = None if image is None else self.textures.upload(np.asarray(image, np.uint8), mipmaps=False)
+
+    # -- meshes -----------------------------------------------------------------------------
+    def mesh_gpu(self, mesh: Mesh) -> MeshGPU:
+        g = self._meshes.get(mesh)
+        if g is None:
+            g = MeshGPU.build(self.ctx, mesh)
+            self._meshes[mesh] = g
+            weakref.finalize(mesh, g.release)
+        return g
+
+    def gpu_skin(self, mesh: Mesh, bones: np.ndarray) -> tuple[NDArray[np.float32], NDArray[np.float32]]:
+        """Skin ``mesh`` on the GPU with palette ``bones`` (B or B + 1, 4, 4) and read the result back.
+
+        Returns model-space ``(positions, normals)`` per render vertex (``mesh.render_arrays()``
+        order; ``MeshGPU.source`` maps them to file vertices). Uses transform feedback, so it runs
+        the very shader code the drawing path uses.
+        """
+        g = self.mesh_gpu(mesh)
+        if g.skin_vbo is None:
+            raise ValueError(f"mesh {mesh.name!r} has no skin")
+        tex = g.upload_palette(self.ctx, bones)
+        tex.use(1)
+        out = self.ctx.buffer(reserve=g.n_render * 24)
+        assert self._fbo is not None
+        self._fbo.use()
+        vao = g.vao(self.ctx, self.prog_feedback, "feedback", dynamic=False, skinned=True)
+        vao.transform(out, mode=moderngl.POINTS, vertices=g.n_render)
+        data = np.frombuffer(out.read(), dtype=np.float32).reshape(-1, 6)
+        out.release()
+        return data[:, :3].copy(), data[:, 3:].copy()
+
+    def posed_vertices(self, d: Drawable) -> tuple[NDArray[np.float32], NDArray[np.float32]]:
+        """World-space positions and normals of a drawable, per render vertex (for overlays)."""
+        g = self.mesh_gpu(d.mesh)
+        if d.positions is not None:
+            p, n = g.posed_arrays(d.positions, d.normals)
+        elif d.bones is not None and g.skin_vbo is not None:
+            p, n = self.gpu_skin(d.mesh, d.bones)
+        else:
+            p, n = g.bind_positions, g.bind_normals
+        w = np.asarray(d.world, dtype=np.float64)
+        pw = mat4.transform_points(p.astype(np.float64), w)
+        nw = n.astype(np.float64) @ world_normal_matrix(w)
+        ln = np.linalg.norm(nw, axis=1, keepdims=True)
+        nw = np.divide(nw, ln, out=np.zeros_like(nw), where=ln > 0)
+        return pw.astype(np.float32), nw.astype(np.float32)
+
+    # -- drawing ----------------------------------------------------------------------------
+    def render(
+        self,
+        snapshot: Snapshot,
+        overlays: Overlays | None = None,
+        *,
+        extra_text: str = "",
+    ) -> None:
+        """Draw ``snapshot`` into the offscreen framebuffer (read it with :meth:`read`)."""
+        ov = overlays if overlays is not None else Overlays()
+        ctx = self.ctx
+        assert self._fbo is not None
+        stats = self.stats = FrameStats()
+        self._fbo.use()
+        ctx.viewport = (0, 0, *self.size)
+        bg = tuple(float(c) for c in snapshot.background[:3])
+        self._fbo.clear(*bg, 1.0, depth=1.0)
+        if self._bg_tex is not None:
+            ctx.disable(moderngl.DEPTH_TEST | moderngl.CULL_FACE | moderngl.BLEND)
+            self._draw_quad(self._bg_tex, (-1.0, 1.0, 1.0, -1.0))
+
+        cam = snapshot.camera
+        view = cam.view()
+        view_proj = view @ gl_projection(cam.projection(self.aspect))
+        vp_bytes = gl_matrix_bytes(view_proj)
+        eye = tuple(float(v) for v in cam.eye)
+        light = np.asarray(snapshot.light_direction, dtype=np.float64)
+        light = tuple(float(v) for v in light / max(np.linalg.norm(light), 1e-12))
+        for p in (self.prog, self.prog_skin):
+            p["u_view_proj"].write(vp_bytes)
+            _set(p, "u_eye", eye)
+            _set(p, "u_light_dir", light)
+            _set(p, "u_ambient", tuple(float(c) for c in snapshot.ambient[:3]))
+            _set(p, "u_lighting", bool(self.lighting))
+            _set(p, "u_flat", False)
+            _set(p, "u_depth_bias", 0.0)
+
+        ctx.enable(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
+        ctx.disable(moderngl.BLEND)
+        ctx.front_face = FRONT_FACE
+        ctx.cull_face = "back"
+        ctx.depth_func = "<"
+
+        prepared = [self._prepare(d, stats) for d in snapshot.drawables]
+        transparent: list[tuple[float, tuple, int, int, int, Material]] = []
+        for item in prepared:
+            if item is None:
+                continue
+            d, g, prog, vao = item
+            mats = d.mesh.material_list()
+            for mi, first, count in g.subsets:
+                mat = mats[mi] if mi < len(mats) else mats[-1]
+                if mat.is_transparent:
+                    depth = float((mat4.transform_points(g.bind_positions.mean(0, keepdims=True).astype(np.float64), d.world) @ view[:3, 2] + view[3, 2])[0])
+                    transparent.append((depth, item, mi, first, count, mat))
+                    continue
+                self._draw_subset(item, mat, first, count, stats)
+        if transparent:
+            ctx.enable(moderngl.BLEND)
+            ctx.blend_func = moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA
+            for depth, item, mi, first, count, mat in sorted(transparent, key=lambda t: -t[0]):
+                self._draw_subset(item, mat, first, count, stats)
+            ctx.disable(moderngl.BLEND)
+
+        # Overlays
+        wire_items = [it for it in prepared if it is not None and (ov.wireframe or it[0].wireframe)]
+        if wire_items:
+            ctx.wireframe = True
+            for d, g, prog, vao in wire_items:
+                _set(prog, "u_flat", True)
+                _set(prog, "u_flat_color", tuple(float(c) for c in ov.wire_color))
+                _set(prog, "u_depth_bias", 2e-4)
+                self._set_world(prog, d.world)
+                vao.render(moderngl.TRIANGLES)
+                stats.draw_calls += 1
+                _set(prog, "u_flat", False)
+                _set(prog, "u_depth_bias", 0.0)
+            ctx.wireframe = False
+
+        segments: list[np.ndarray] = []
+        colors: list[np.ndarray] = []
+        if ov.bounds or ov.normals:
+            diag = max(_scene_diagonal(self, prepared), 1e-6)
+            for item in prepared:
+                if item is None:
+                    continue
+                pw, nw = self.posed_vertices(item[0])
+                if not len(pw):
+                    continue
+                if ov.bounds:
+                    segments.append(_box_segments(pw.min(0), pw.max(0)))
+                    colors.append(np.tile([0.1, 1.0, 0.3, 1.0], (12, 1)))
+                if ov.normals:
+                    step = max(1, len(pw) // 4000)
+                    a = pw[::step]
+                    b = a + nw[::step] * (0.04 * diag)
+                    segments.append(np.stack([a, b], axis=1))
+                    colors.append(np.tile([1.0, 0.3, 1.0, 1.0], (len(a), 1)))
+        if segments:
+            ctx.enable(moderngl.DEPTH_TEST)
+            self._draw_lines(np.concatenate(segments), np.concatenate(colors), vp_bytes)
+        if ov.skeleton and snapshot.lines is not None and len(snapshot.lines):
+            ctx.disable(moderngl.DEPTH_TEST)
+            lc = ov.skeleton_color or snapshot.line_color
+            lines = np.asarray(snapshot.lines, dtype=np.float32).reshape(-1, 2, 3)
+            self._draw_lines(lines, np.tile([*lc[:3], 1.0], (len(lines), 1)), vp_bytes)
+        text = "\n".join(t for t in (snapshot.text if ov.text else "", extra_text) if t)
+        if text:
+            self._draw_text(text)
+        ctx.disable(moderngl.DEPTH_TEST | moderngl.CULL_FACE | moderngl.BLEND)
+        if self._resolve is not self._fbo:
+            ctx.copy_framebuffer(self._resolve, self._fbo)
+        stats.warnings = list(self.textures.warnings)
+
+    def _prepare(self, d: Drawable, stats: FrameStats):
+        mesh = d.mesh
+        if mesh.n_vertices == 0 or mesh.n_triangles == 0:
+            return None
+        g = self.mesh_gpu(mesh)
+        if d.positions is not None:
+            g.upload_posed(self.ctx, d.positions, d.normals)
+            prog, vao = self.prog, g.vao(self.ctx, self.prog, "mesh", dynamic=True, skinned=False)
+            stats.cpu_skinned += 1
+        elif d.bones is not None and g.skin_vbo is not None:
+            g.upload_palette(self.ctx, d.bones)
+            prog, vao = self.prog_skin, g.vao(self.ctx, self.prog_skin, "mesh", dynamic=False, skinned=True)
+            stats.gpu_skinned += 1
+        else:
+            prog, vao = self.prog, g.vao(self.ctx, self.prog, "mesh", dynamic=False, skinned=False)
+        return d, g, prog, vao
+
+    def _set_world(self, prog: moderngl.Program, world: np.ndarray) -> None:
+        w = np.asarray(world, dtype=np.float64)
+        prog["u_world"].write(gl_matrix_bytes(w))
+        _write(prog, "u_world_normal", gl_matrix_bytes(world_normal_matrix(w)))
+
+    def _draw_subset(self, item: tuple, mat: Material, first: int, count: int, stats: FrameStats) -> None:
+        # World matrix and palette are set per subset: transparent subsets come after other meshes.
+        d, g, prog, vao = item
+        self._set_world(prog, d.world)
+        _set(prog, "u_vertex_color", g.color_vbo is not None)
+        if prog is self.prog_skin and g.palette_tex is not None:
+            g.palette_tex.use(1)
+        tex = self.textures.get(mat) if g.uv_vbo is not None or mat.image is not None else None
+        if tex is not None and g.uv_vbo is not None:
+            tex.use(0)
+            _set(prog, "u_textured", True)
+        else:
+            _set(prog, "u_textured", False)
+        _set(prog, "u_diffuse", tuple(float(c) for c in mat.diffuse))
+        _set(prog, "u_specular", tuple(float(c) for c in mat.specular))
+        _set(prog, "u_power", float(mat.power))
+        _set(prog, "u_emissive", tuple(float(c) for c in mat.emissive))
+        vao.render(moderngl.TRIANGLES, vertices=count, first=first)
+        stats.draw_calls += 1
+        stats.triangles += count // 3
+
+    def _draw_lines(self, segments: np.ndarray, colors: np.ndarray, vp_bytes: bytes) -> None:
+        seg = np.asarray(segments, dtype=np.float32).reshape(-1, 2, 3)
+        col = np.repeat(np.asarray(colors, dtype=np.float32).reshape(-1, 4), 2, axis=0)
+        data = np.ascontiguousarray(np.concatenate([seg.reshape(-1, 3), col], axis=1)).tobytes()
+        if self._line_vbo is None or self._line_vbo.size < len(data):
+            if self._line_vbo is not None:
+                self._line_vbo.release()
+                assert self._line_vao is not None
+                self._line_vao.release()
+            self._line_vbo = self.ctx.buffer(reserve=max(len(data), 1 << 16), dynamic=True)
+            self._line_vao = self.ctx.vertex_array(self.prog_line, [(self._line_vbo, "3f 4f", "in_position", "in_color")])
+        self._line_vbo.write(data)
+        self.prog_line["u_view_proj"].write(vp_bytes)
+        assert self._line_vao is not None
+        self._line_vao.render(moderngl.LINES, vertices=len(seg) * 2)
+        self.stats.draw_calls += 1
+
+    def _draw_quad(self, tex: moderngl.Texture, rect: tuple[float, float, float, float]) -> None:
+        tex.use(0)
+        self.prog_quad["u_rect"].value = rect
+        self._quad_vao.render(moderngl.TRIANGLE_STRIP)
+
+    def _draw_text(self, text: str) -> None:
+        from .text import text_image
+
+        scale = 2 if self.size[1] >= 900 else 1
+        if self._text_cache is None or self._text_cache[:2] != (text, scale):
+            if self._text_cache is not None:
+                self._text_cache[2].release()
+            img = text_image(text, max_width=self.size[0] - 8, scale=scale)
+            tex = self.textures.upload(img, mipmaps=False)
+            tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
+            self._text_cache = (text, scale, tex, (img.shape[1], img.shape[0]))
+        _, _, tex, (w, h) = self._text_cache
+        W, H = self.size
+        x0, y0 = 4, 4
+        rect = (-1 + 2 * x0 / W, 1 - 2 * y0 / H, -1 + 2 * (x0 + w) / W, 1 - 2 * (y0 + h) / H)
+        self.ctx.disable(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
+        self.ctx.enable(moderngl.BLEND)
+        self.ctx.blend_func = moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA
+        self._draw_quad(tex, rect)
+        self.ctx.disable(moderngl.BLEND)
+
+    # -- output -----------------------------------------------------------------------------
+    def read(self, alpha: bool = False) -> U8:
+        """The last rendered picture, ``(H, W, 3|4)`` uint8, top row first."""
+        assert self._resolve is not None
+        comps = 4 if alpha else 3
+        data = self._resolve.read(components=comps, alignment=1)
+        img = np.frombuffer(data, dtype=np.uint8).reshape(self.size[1], self.size[0], comps)
+        return img[::-1].copy()
+
+    def render_image(self, snapshot: Snapshot, overlays: Overlays | None = None, *, alpha: bool = False) -> U8:
+        """:meth:`render` then :meth:`read`."""
+        self.render(snapshot, overlays)
+        return self.read(alpha)
+
+    def blit_to(self, target: moderngl.Framebuffer) -> None:
+        """Copy the last picture to another framebuffer of the same size (a window's screen)."""
+        assert self._resolve is not None
+        self.ctx.copy_framebuffer(target, self._resolve)
+
+    def release(self) -> None:
+        for g in list(self._meshes.values()):
+            g.release()
+        self._meshes = weakref.WeakKeyDictionary()
+        for a in self._attachments:
+            a.release()
+        self._attachments = []
+        self.size = (0, 0)
+
+
+def _set(prog: moderngl.Program, name: str, value) -> None:
+    try:
+        prog[name].value = value
+    except KeyError:  # optimised out of this variant
+        pass
+
+
+def _write(prog: moderngl.Program, name: str, data: bytes) -> None:
+    try:
+        prog[name].write(data)
+    except KeyError:
+        pass
+
+
+def _box_segments(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    c = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])], np.float32)
+    edges = [(0, 1), (2, 3), (4, 5), (6, 7), (0, 2), (1, 3), (4, 6), (5, 7), (0, 4), (1, 5), (2, 6), (3, 7)]
+    return np.stack([np.stack([c[a], c[b]]) for a, b in edges])
+
+
+def _scene_diagonal(r: Renderer, prepared) -> float:
+    lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
+    for item in prepared:
+        if item is None:
+            continue
+        d, g = item[0], item[1]
+        p = mat4.transform_points(g.bind_positions.astype(np.float64), d.world)
+        lo, hi = np.minimum(lo, p.min(0)), np.maximum(hi, p.max(0))
+    return float(np.linalg.norm(hi - lo)) if np.all(np.isfinite(lo)) else 1.0

@@ -1,0 +1,37 @@
+#version 330 core
+// Meshes in kinema's row-vector convention: matrices are uploaded as stored (row-major bytes),
+// GLSL reads them as their transpose, and M^T * v == (v @ M)^T (see kinema.conventions).
+// Defines added by the loader: SKINNING (bone palette, see skin.glsl).
+uniform mat4 u_world;         // row-vector world matrix
+uniform mat3 u_world_normal;  // row-vector normal matrix inv(world3x3)^T
+uniform mat4 u_view_proj;     // view @ projection @ D3D_TO_GL_CLIP
+uniform float u_depth_bias;   // pulls overlays (wireframe) toward the viewer, in NDC units
+
+in vec3 in_position;
+in vec3 in_normal;
+in vec2 in_uv;
+in vec4 in_color;
+
+#ifdef SKINNING
+#include "skin.glsl"
+#endif
+
+out vec3 v_world;
+out vec3 v_normal;
+out vec2 v_uv;
+out vec4 v_color;
+
+void main() {
+    vec3 p = in_position;
+    vec3 n = in_normal;
+#ifdef SKINNING
+    skin(p, n);
+#endif
+    vec4 w = u_world * vec4(p, 1.0);
+    v_world = w.xyz / w.w;
+    v_normal = u_world_normal * n;
+    v_uv = in_uv;
+    v_color = in_color;
+    gl_Position = u_view_proj * w;
+    gl_Position.z -= u_depth_bias * gl_Position.w;
+}
