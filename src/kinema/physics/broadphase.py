@@ -1,0 +1,69 @@
+"""Broad phase: candidate body pairs from bounding spheres, found once per step (sort and sweep).
+
+Each body's bounding sphere is grown by how far it can move in the step, so the narrow phase in
+every substep sees every pair that can touch. Pairs listed in ``excluded`` (sorted keys
+``a * n + b`` with ``a < b``: jointed neighbours, for instance) are skipped, and so are pairs of
+two bodies that cannot move.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+_J = dict(cache=True, nogil=True)
+
+
+@njit(**_J)
+def _excluded(excluded, key):
+    lo = 0
+    hi = excluded.shape[0]
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if excluded[mid] < key:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo < excluded.shape[0] and excluded[lo] == key
+
+
+@njit(**_J)
+def sweep_pairs(x, radius, inv_mass, group, self_collision, excluded, out):
+    """Pairs ``(a, b)``, ``a < b``, whose spheres ``(x, radius)`` overlap. Returns the count.
+
+    Bodies of the same ``group`` (>= 0) only pair when ``self_collision`` is true.
+    ``out`` is ``(capacity, 2)`` int32; when it is too small the count returned is larger than
+    the capacity (the caller grows it and calls again).
+    """
+    n = x.shape[0]
+    lo = np.empty(n)
+    for i in range(n):
+        lo[i] = x[i, 0] - radius[i]
+    order = np.argsort(lo, kind="mergesort")
+    count = 0
+    cap = out.shape[0]
+    for ii in range(n):
+        a = order[ii]
+        hi_a = x[a, 0] + radius[a]
+        for jj in range(ii + 1, n):
+            b = order[jj]
+            if lo[b] > hi_a:
+                break
+            if inv_mass[a] == 0.0 and inv_mass[b] == 0.0:
+                continue
+            if not self_collision and group[a] >= 0 and group[a] == group[b]:
+                continue
+            dx = x[a, 0] - x[b, 0]
+            dy = x[a, 1] - x[b, 1]
+            dz = x[a, 2] - x[b, 2]
+            rr = radius[a] + radius[b]
+            if dx * dx + dy * dy + dz * dz > rr * rr:
+                continue
+            i, j = (a, b) if a < b else (b, a)
+            if excluded.shape[0] and _excluded(excluded, np.int64(i) * n + j):
+                continue
+            if count < cap:
+                out[count, 0] = i
+                out[count, 1] = j
+            count += 1
+    return count

@@ -1,0 +1,229 @@
+"""A physics world: bodies, joints and static colliders stepped at a fixed rate by the XPBD kernel.
+
+``world.step(n)`` runs ``n`` fixed steps of ``dt`` (each ``substeps`` substeps); ``world.advance(elapsed)``
+feeds wall-clock or frame time through a :class:`kinema.timing.FixedStep` accumulator, so the
+motion does not depend on the frame rate: ``advance(1/30)`` equals ``advance(1/60)`` twice, bit for
+bit. The whole step -- broad phase, narrow phase, solver -- runs in one numba call.
+
+Units are metres, kilograms, seconds; gravity defaults to ``(0, -9.81, 0)`` (kinema is left-handed,
++Y up, and the physics needs no handedness conversion: every formula is component-wise).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ..errors import InputError
+from ..timing import FixedStep
+from . import xpbd
+from .bodies import Bodies
+from .colliders import Colliders
+from .joints import Joints
+
+__all__ = ["World", "WorldConfig", "MAX_SUBSTEP", "MAX_DT"]
+
+#: The largest substep the solver accepts (s). Stiff contacts and joints need small substeps.
+MAX_SUBSTEP = 1.0 / 120.0
+#: The largest step (s); a longer frame is split by :meth:`World.advance`.
+MAX_DT = 1.0 / 30.0
+
+
+@dataclass
+class WorldConfig:
+    """Step settings. Damping rates are in 1/s (velocity decays as ``exp(-rate t)``)."""
+
+    dt: float = 1.0 / 240.0
+    substeps: int = 4
+    iterations: int = 1
+    velocity_iterations: int = 8
+    gravity: tuple[float, float, float] = (0.0, -9.81, 0.0)
+    linear_damping: float = 0.0
+    angular_damping: float = 0.0
+    contact_margin: float = 0.002
+    self_collision: bool = True
+    max_steps_per_advance: int = 8
+
+    def validate(self) -> None:
+        if not (0 < self.dt <= MAX_DT + 1e-12):
+            raise InputError(f"physics step dt={self.dt} out of range", expected=f"0 < dt <= {MAX_DT:.6g} s")
+        if self.substeps < 1 or self.iterations < 1 or self.velocity_iterations < 0:
+            raise InputError("substeps and iterations must be >= 1 (velocity_iterations >= 0)")
+        if self.dt / self.substeps > MAX_SUBSTEP + 1e-12:
+            raise InputError(
+                f"substep dt/substeps = {self.dt / self.substeps:.6g} s is too large",
+                expected=f"<= {MAX_SUBSTEP:.6g} s (use more substeps)",
+            )
+        if self.linear_damping < 0 or self.angular_damping < 0:
+            raise InputError("damping rates must be >= 0")
+
+
+@dataclass
+class StepStats:
+    contacts: int = 0
+    pairs: int = 0
+    steps: int = 0
+
+
+class World:
+    """Rigid bodies + joints + static colliders. See the module docstring."""
+
+    def __init__(self, config: WorldConfig | None = None, **overrides) -> None:
+        cfg = config or WorldConfig()
+        for k, v in overrides.items():
+            if not hasattr(cfg, k):
+                raise TypeError(f"WorldConfig has no setting {k!r}")
+            setattr(cfg, k, v)
+        cfg.validate()
+        self.config = cfg
+        self.bodies = Bodies()
+        self.joints = Joints()
+        self.colliders = Colliders()
+        self.time = 0.0
+        self.stats = StepStats()
+        self.clock = FixedStep(cfg.dt, max_steps=cfg.max_steps_per_advance)
+        self.excluded_pairs: set[tuple[int, int]] = set()
+        self._buffers: dict[str, np.ndarray] = {}
+        self._stats = np.zeros(8, np.int64)
+
+    # -- building ------------------------------------------------------------------------------
+    def add_body(self, shape, position, orientation=None, **kw) -> int:
+        return self.bodies.add(shape, position, orientation, **kw)
+
+    def add_ball_joint(self, a: int, b: int, anchor: ArrayLike, **kw) -> int:
+        return self.joints.add_ball(self.bodies, a, b, anchor, **kw)
+
+    def exclude_pair(self, a: int, b: int) -> None:
+        """Never collide bodies ``a`` and ``b`` (jointed pairs are excluded automatically)."""
+        self.excluded_pairs.add((min(a, b), max(a, b)))
+
+    def add_plane(self, normal=(0.0, 1.0, 0.0), offset: float = 0.0, **kw) -> int:
+        return self.colliders.add_plane(normal, offset, **kw)
+
+    def add_sphere(self, center, radius: float, **kw) -> int:
+        return self.colliders.add_sphere(center, radius, **kw)
+
+    def add_box(self, center, size, orientation=None, **kw) -> int:
+        return self.colliders.add_box(center, size, orientation, **kw)
+
+    # -- forces ----------------------------------------------------------------------------------
+    def apply_force(self, body: int, force: ArrayLike, point: ArrayLike | None = None) -> None:
+        """Add a force (N) for the next :meth:`step` call, at a world ``point`` (default: the centre)."""
+        f = np.asarray(force, np.float64).reshape(3)
+        self.bodies.force[body] += f
+        if point is not None:
+            self.bodies.torque[body] += np.cross(np.asarray(point, np.float64) - self.bodies.x[body], f)
+
+    def apply_torque(self, body: int, torque: ArrayLike) -> None:
+        self.bodies.torque[body] += np.asarray(torque, np.float64).reshape(3)
+
+    def apply_impulse(self, body: int, impulse: ArrayLike, point: ArrayLike | None = None) -> None:
+        """Change the body's momentum now by ``impulse`` (N·s) at world ``point`` (default: the centre)."""
+        b = self.bodies
+        if b.inv_mass[body] == 0:
+            return
+        j = np.asarray(impulse, np.float64).reshape(3)
+        b.v[body] += j * b.inv_mass[body]
+        if point is not None:
+            ang = np.cross(np.asarray(point, np.float64) - b.x[body], j)
+            b.w[body] += b.world_inverse_inertia()[body] @ ang
+
+    # -- stepping --------------------------------------------------------------------------------
+    def _buf(self, name: str, shape: tuple[int, ...], dtype=np.float64) -> np.ndarray:
+        a = self._buffers.get(name)
+        if a is None or a.shape[0] < shape[0] or a.shape[1:] != shape[1:]:
+            a = np.zeros(shape, dtype)
+            self._buffers[name] = a
+        return a
+
+    def _excluded_keys(self) -> NDArray[np.int64]:
+        n = len(self.bodies)
+        keys = [self.joints.pair_keys(n)] if len(self.joints) else []
+        if self.excluded_pairs:
+            keys.append(np.array([a * n + b for a, b in self.excluded_pairs], np.int64))
+        return np.unique(np.concatenate(keys)) if keys else np.zeros(0, np.int64)
+
+    def step(self, n: int = 1) -> None:
+        """Run ``n`` fixed steps of ``config.dt``; user forces apply during them and are then cleared."""
+        cfg = self.config
+        b = self.bodies
+        nb = len(b)
+        if nb == 0:
+            self.time += n * cfg.dt
+            return
+        cfg.validate()
+        excluded = self._excluded_keys()
+        pairs = self._buf("pairs", (max(4 * nb, 16), 2), np.int32)
+        need_c = nb * (8 * len(self.colliders.planes) + 4 * len(self.colliders.spheres) + 8 * len(self.colliders.boxes)) + 8 * pairs.shape[0]
+        ci = self._buf("ci", (max(need_c, 64), 2), np.int32)
+        cf = self._buf("cf", (ci.shape[0], xpbd.C_COLS))
+        scratch = self._buf("scratch", (nb, xpbd.S_COLS))[:nb]
+        jl = self._buf("jl", (max(len(self.joints), 1), 4))[: len(self.joints)]
+        radius = self._buf("radius", (nb,))[:nb]
+        buf = self._buf("nbuf", (8, 9))
+        poly = self._buf("poly", (16, 3))
+        tmp = self._buf("tmp", (16, 3))
+        pts = self._buf("pts", (16, 7))
+        g = np.asarray(cfg.gravity, np.float64)
+        c = self.colliders
+        done = 0
+        stats = self._stats
+        stats[:] = 0
+        while done < n:
+            k = xpbd.run(
+                n - done, b.x, b.q, b.v, b.w, b.inv_mass, b.inv_inertia, b.shape, b.dims, b.bound, b.material,
+                b.force, b.torque, b.group, cfg.self_collision, excluded,
+                c.planes, c.plane_material, c.spheres, c.sphere_material, c.boxes, c.box_material, pairs, radius,
+                self.joints.bodies, self.joints.params, g, cfg.dt, cfg.substeps, cfg.iterations, cfg.velocity_iterations,
+                cfg.linear_damping, cfg.angular_damping, cfg.contact_margin,
+                ci, cf, scratch, jl, buf, poly, tmp, pts, stats,
+            )
+            done += k
+            if done < n:  # grow the buffers and go on
+                pairs = self._buf("pairs", (int(stats[2] * 1.5) + 16, 2), np.int32)
+                ci = self._buf("ci", (int(stats[3] * 1.5) + 64, 2), np.int32)
+                cf = self._buf("cf", (ci.shape[0], xpbd.C_COLS))
+        self.stats = StepStats(contacts=int(stats[0]), pairs=int(stats[4]), steps=n)
+        b.force[:] = 0.0
+        b.torque[:] = 0.0
+        self.time += n * cfg.dt
+
+    def advance(self, elapsed: float) -> int:
+        """Advance by frame time ``elapsed`` (s) in whole fixed steps; returns the steps taken."""
+        k = self.clock.advance(elapsed)
+        if k:
+            self.step(k)
+        return k
+
+    # -- queries ---------------------------------------------------------------------------------
+    def energy(self) -> float:
+        """Total mechanical energy: kinetic plus gravitational potential ``-m g · x`` (dynamic bodies)."""
+        b = self.bodies
+        dyn = b.inv_mass > 0
+        pot = -np.sum(np.where(dyn, b.mass, 0.0)[:, None] * b.x * np.asarray(self.config.gravity))
+        return float(np.sum(b.kinetic_energy()) + pot)
+
+    def lowest_point(self) -> NDArray[np.float64]:
+        """Per body, the lowest point along gravity's direction (for ground checks): ``(N,)`` heights."""
+        from .shapes import BOX, SPHERE
+        from ..math import quat
+
+        b = self.bodies
+        up = -np.asarray(self.config.gravity, np.float64)
+        up = up / np.linalg.norm(up)
+        out = np.empty(len(b))
+        for kind in np.unique(b.shape):
+            sel = b.shape == kind
+            x, q, d = b.x[sel], b.q[sel], b.dims[sel]
+            if kind == BOX:
+                axes = quat.rotate(q[:, None, :], np.eye(3)[None])  # (n, 3, 3): body axes in world
+                ext = np.sum(np.abs(axes @ up) * d, axis=1)
+                out[sel] = x @ up - ext
+            elif kind == SPHERE:
+                out[sel] = x @ up - d[:, 0]
+            else:
+                ax = quat.rotate(q, np.array([0.0, 1.0, 0.0]))
+                out[sel] = x @ up - np.abs(ax @ up) * d[:, 1] - d[:, 0]
+        return out
