@@ -1,0 +1,150 @@
+"""Arrays of structs, read in bulk.
+
+An array member whose element template is made of scalars, fixed-size primitive arrays,
+primitive arrays sized by earlier scalars of the same element (``MeshFace``: a count, then that
+many indices) and nested templates of the same kind is *flattened* into a short program of
+ops. A compiled walker runs the program over the token stream once per element, checks every
+token's type and separator, and records where each op's values start; the columns are then
+gathered with NumPy. Anything else (an array of structs inside an element) falls back to the
+per-element recursive parser.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from .templates import INT_RANGES, PRIMITIVES, Template, TemplateRegistry
+from .tokens import FLOAT, INT, STRING
+
+__all__ = ["Layout", "compile_layout", "walk"]
+
+OP_SCALAR, OP_FIXED, OP_COUNTED = 0, 1, 2
+
+
+@dataclass
+class Node:
+    """How to assemble one element template's columns from op results."""
+
+    template: Template
+    fields: list  # (member name, kind, payload...) kind in 'scalar' | 'fixed' | 'ragged' | 'struct'
+
+
+@dataclass
+class Layout:
+    op_type: np.ndarray
+    op_cat: np.ndarray
+    op_count: np.ndarray
+    op_ref1: np.ndarray
+    op_ref2: np.ndarray
+    root: Node
+    min_tokens: int  # tokens per element at least (fixed part)
+
+
+def compile_layout(template: Template, registry: TemplateRegistry, _depth: int = 0) -> Layout | None:
+    ops: list[tuple[int, int, int, int, int]] = []
+
+    def flatten(tmpl: Template, depth: int) -> Node | None:
+        if depth > 16:
+            return None
+        slot_of: dict[str, int] = {}
+        fields: list = []
+        for m in tmpl.members:
+            if not m.dims:
+                if m.primitive:
+                    j = len(ops)
+                    ops.append((OP_SCALAR, PRIMITIVES[m.type][1], 1, -1, -1))
+                    slot_of[m.name] = j
+                    fields.append((m.name, "scalar", j, m.type))
+                else:
+                    sub = registry.member_type(m.type)
+                    if sub is None:
+                        return None
+                    node = flatten(sub, depth + 1)
+                    if node is None:
+                        return None
+                    fields.append((m.name, "struct", node))
+            else:
+                if not m.primitive:
+                    return None
+                fixed = 1
+                refs: list[int] = []
+                for d in m.dims:
+                    if isinstance(d, int):
+                        fixed *= d
+                    else:
+                        if d not in slot_of:
+                            return None
+                        refs.append(slot_of[d])
+                if len(refs) > 2:
+                    return None
+                j = len(ops)
+                cat = PRIMITIVES[m.type][1]
+                if not refs:
+                    ops.append((OP_FIXED, cat, fixed, -1, -1))
+                    fields.append((m.name, "fixed", j, m.type, tuple(m.dims)))
+                else:
+                    ops.append((OP_COUNTED, cat, fixed, refs[0], refs[1] if len(refs) > 1 else -1))
+                    fields.append((m.name, "ragged", j, m.type, tuple(m.dims), tuple(slot_of.get(d, -1) if isinstance(d, str) else -1 for d in m.dims)))
+        return Node(tmpl, fields)
+
+    root = flatten(template, 0)
+    if root is None or not ops:
+        return None
+    arr = np.array(ops, dtype=np.int64)
+    min_tokens = int(sum(c for t, _, c, _, _ in ops if t != OP_COUNTED))
+    return Layout(arr[:, 0].copy(), arr[:, 1].copy(), arr[:, 2].copy(), arr[:, 3].copy(), arr[:, 4].copy(), root, max(min_tokens, 0))
+
+
+@njit(cache=True, nogil=True)
+def walk(kind, sep, num, t0, n, op_type, op_cat, op_count, op_ref1, op_ref2):  # pragma: no cover - compiled
+    """Run the element program ``n`` times from token ``t0``.
+
+    Returns ``(pos, cnt, t_end, err, err_tok, err_elem, err_op)``; ``err`` is 0 (ok), 1 (wrong
+    token type), 2 (bad or missing separator), 3 (a count runs past the data), 4 (negative count).
+    """
+    nops = op_type.shape[0]
+    ntok = kind.shape[0]
+    pos = np.empty((n, nops), np.int64)
+    cnt = np.empty((n, nops), np.int64)
+    t = t0
+    for e in range(n):
+        for j in range(nops):
+            ty = op_type[j]
+            c = op_count[j]
+            if ty == 2:
+                v1 = num[pos[e, op_ref1[j]]]
+                if v1 < 0:
+                    return pos, cnt, t, 4, pos[e, op_ref1[j]], e, j
+                c = c * np.int64(v1)
+                if op_ref2[j] >= 0:
+                    v2 = num[pos[e, op_ref2[j]]]
+                    if v2 < 0:
+                        return pos, cnt, t, 4, pos[e, op_ref2[j]], e, j
+                    c = c * np.int64(v2)
+            if c > ntok - t:
+                return pos, cnt, t, 3, t, e, j
+            pos[e, j] = t
+            cnt[e, j] = c
+            cat = op_cat[j]
+            for q in range(t, t + c):
+                k = kind[q]
+                if cat == 0:
+                    ok = k == INT
+                elif cat == 1:
+                    ok = k == INT or k == FLOAT
+                else:
+                    ok = k == STRING
+                if not ok:
+                    return pos, cnt, t, 1, q, e, j
+                s = sep[q]
+                if s != 1 and s != 2:
+                    return pos, cnt, t, 2, q, e, j
+            t += c
+    return pos, cnt, t, 0, 0, 0, 0
+
+
+def int_range(prim: str) -> tuple[int, int]:
+    return INT_RANGES[prim]

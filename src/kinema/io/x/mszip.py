@@ -1,0 +1,88 @@
+"""MSZIP, the compression of ``tzip``/``bzip`` .X files.
+
+Layout after the 16-byte header: a DWORD with the decompressed size of the whole file (header
+included), then chunks of ``WORD uncompressed size, WORD compressed size, b"CK", raw deflate``.
+The compressed size counts the ``CK``. Each chunk inflates to at most 32 KiB and may refer back
+into the previous chunk's output (the 32 KiB deflate dictionary is carried over), so each chunk
+is inflated with the previous output as ``zdict``.
+
+Decompression is bounded: every chunk must inflate to exactly its declared size, the total to
+exactly the header's declared size, and that size may not exceed ``max_size`` -- a zip bomb or a
+corrupt chunk is an :class:`~kinema.errors.XFileError`, never a large allocation.
+"""
+
+from __future__ import annotations
+
+import struct
+import zlib
+from os import PathLike
+
+from ...errors import XFileError
+
+__all__ = ["decompress", "compress", "CHUNK", "MAX_DECOMPRESSED", "MAX_RATIO"]
+
+CHUNK = 32768
+#: Largest decompressed .X file accepted (the header's declared size is checked against it).
+MAX_DECOMPRESSED = 1 << 30
+#: deflate cannot expand more than ~1032x; a declared size beyond this ratio is a lie.
+MAX_RATIO = 1100
+
+
+def decompress(data: bytes, path: str | PathLike[str] | None = None, max_size: int = MAX_DECOMPRESSED) -> bytes:
+    """The decompressed file (its 16-byte header followed by the inflated payload)."""
+
+    def fail(msg: str, off: int, expected: str | None = None, found: str | None = None) -> XFileError:
+        return XFileError(f"MSZIP: {msg}", path=path, offset=off, expected=expected, found=found)
+
+    if len(data) < 20:
+        raise fail("file ends before the decompressed-size field", len(data), "4 bytes after the header")
+    (total,) = struct.unpack_from("<I", data, 16)
+    if total < 16:
+        raise fail("declared decompressed size is smaller than the header", 16, "at least 16", str(total))
+    limit = min(max_size, 16 + MAX_RATIO * max(len(data) - 20, 1))
+    if total > limit:
+        raise fail("declared decompressed size is too large for the file", 16, f"at most {limit} bytes", f"{total} bytes")
+    want = total - 16
+    out = bytearray(data[:16])
+    pos = 20
+    history = b""
+    block = 0
+    while len(out) - 16 < want:
+        if pos + 6 > len(data):
+            raise fail(f"file ends inside chunk {block}'s header", pos, f"{want - (len(out) - 16)} more decompressed bytes")
+        usize, csize = struct.unpack_from("<HH", data, pos)
+        if data[pos + 4 : pos + 6] != b"CK":
+            raise fail(f"chunk {block} has no 'CK' signature", pos + 4, "'CK'", repr(data[pos + 4 : pos + 6]))
+        if usize == 0 or usize > CHUNK:
+            raise fail(f"chunk {block} declares {usize} decompressed bytes", pos, f"1..{CHUNK}")
+        if usize > want - (len(out) - 16):
+            raise fail(f"chunk {block} overruns the declared file size", pos, f"at most {want - (len(out) - 16)} bytes", f"{usize}")
+        if csize < 2 or pos + 4 + csize > len(data):
+            raise fail(f"chunk {block} is truncated", pos + 2, f"{csize} compressed bytes", f"{len(data) - pos - 4}")
+        payload = data[pos + 6 : pos + 4 + csize]
+        try:
+            d = zlib.decompressobj(-15, zdict=history) if history else zlib.decompressobj(-15)
+            chunk = d.decompress(payload, usize + 1)
+        except zlib.error as e:
+            raise fail(f"chunk {block} is corrupt ({e})", pos + 6) from None
+        if len(chunk) != usize:
+            raise fail(f"chunk {block} inflates to the wrong size", pos + 6, f"{usize} bytes", f"{len(chunk)}{'+' if len(chunk) > usize else ''} bytes")
+        out += chunk
+        history = (history + chunk)[-CHUNK:]
+        pos += 4 + csize
+        block += 1
+    return bytes(out)
+
+
+def compress(data: bytes, level: int = 6) -> bytes:
+    """MSZIP-compress a whole file (``data`` starts with its 16-byte header, kept as is)."""
+    header, payload = data[:16], data[16:]
+    parts = [header, struct.pack("<I", len(data))]
+    history = b""
+    for i in range(0, len(payload), CHUNK):
+        chunk = payload[i : i + CHUNK]
+        c = zlib.compressobj(level, zlib.DEFLATED, -15, zdict=history) if history else zlib.compressobj(level, zlib.DEFLATED, -15)
+        body = c.compress(chunk) + c.flush(zlib.Z_FINISH)
+        parts.append(struct.pack("<HH", len(chunk), len(body) + 2) + b"CK" + body)
+        history = (history + chunk)[-CHUNK:]
+    return b"".join(parts)

@@ -1,0 +1,576 @@
+"""Reading .X files: bytes -> tokens -> templates and the data-object tree.
+
+The parser is driven by templates: each member is read as its type says, arrays in bulk
+(NumPy slices of the token arrays for primitive arrays, the compiled walker of
+:mod:`.layout` for arrays of structs). Separators follow the Wine/D3DX rule (see
+:mod:`.tokens`). Bounds: every count is checked against the tokens left before anything is
+allocated from it, nesting is limited to :data:`MAX_DEPTH`, MSZIP output is bounded by the
+header's declared size. Every problem is an :class:`~kinema.errors.XFileError` with a location.
+"""
+
+from __future__ import annotations
+
+import uuid
+from os import PathLike
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ...errors import XFileError
+from . import mszip
+from .binary import tokenize_binary
+from .header import Header, parse_header
+from .layout import OP_COUNTED, Layout, Node, compile_layout, walk
+from .lexer import tokenize_text
+from .objects import XFile, XObject, XReference
+from .templates import INT_RANGES, PRIMITIVES, Member, Template, TemplateRegistry, guid_from_token, np_dtype, parse_template
+from .tokens import (
+    CBRACE,
+    FLOAT,
+    GUID,
+    INT,
+    KEYWORD,
+    NAME,
+    OBRACE,
+    SEP_NONE,
+    STRING,
+    Tokens,
+    describe_kind,
+)
+from .values import Ragged, StructArray
+
+__all__ = ["read", "MAX_DEPTH", "parse_bytes"]
+
+#: deepest nesting of data objects (and of nested templates) accepted
+MAX_DEPTH = 256
+
+_CAT_WORD = {0: "an integer", 1: "a number", 2: "a string"}
+# token-kind acceptance per category (0 integer, 1 float, 2 string)
+_OK_KIND = np.zeros((3, 256), dtype=bool)
+_OK_KIND[0, INT] = True
+_OK_KIND[1, INT] = True
+_OK_KIND[1, FLOAT] = True
+_OK_KIND[2, STRING] = True
+_ENDS_MEMBERS = frozenset((NAME, OBRACE, CBRACE))
+_OK_SEP = np.array([False, True, True, False] + [False] * 252, dtype=bool)
+
+#: when a reference's name matches several objects: the template a reference inside a given
+#: parent template most likely means (a Frame reference inside an Animation means a Frame).
+REFERENCE_PREFERENCE = {
+    "animation": ("Frame",),
+    "animationset": ("Animation",),
+    "meshmateriallist": ("Material",),
+    "frame": ("Frame", "Mesh"),
+    "material": ("TextureFilename",),
+}
+
+
+def read(
+    source: "str | PathLike[str] | bytes | bytearray | memoryview",
+    *,
+    templates: TemplateRegistry | None = None,
+    skip_unknown: bool = False,
+    strict: bool = False,
+) -> XFile:
+    """Parse an .X file (a path, or the file's bytes) into an :class:`XFile`.
+
+    ``templates``: the registry to start from (default: the standard templates); the file's own
+    template definitions go into an overlay, so the registry passed in is never changed.
+    ``skip_unknown``: skip data objects whose template is unknown (with a warning) instead of
+    failing. ``strict``: template restrictions are errors (default: warnings, because the
+    book's own sample violates its Frame restriction).
+    """
+    path: Path | None = None
+    if isinstance(source, (bytes, bytearray, memoryview)):
+        data = bytes(source)
+    else:
+        path = Path(source)
+        try:
+            data = path.read_bytes()
+        except IsADirectoryError:
+            raise XFileError("is a directory, not an .X file", path=path) from None
+    return parse_bytes(data, path=path, templates=templates, skip_unknown=skip_unknown, strict=strict)
+
+
+def parse_bytes(data: bytes, *, path: Path | None = None, templates: TemplateRegistry | None = None, skip_unknown: bool = False, strict: bool = False) -> XFile:
+    header = parse_header(data, path)
+    if header.compressed:
+        data = mszip.decompress(data, path)
+    if header.binary:
+        tokens = tokenize_binary(data, header.float_size, path, compressed=header.compressed)
+    else:
+        tokens = tokenize_text(data, path, compressed=header.compressed)
+    base = templates if templates is not None else TemplateRegistry.standard()
+    parser = _Parser(tokens, header, base.child(), skip_unknown=skip_unknown, strict=strict)
+    xf = parser.parse()
+    xf.path = path
+    return xf
+
+
+class _Parser:
+    def __init__(self, tk: Tokens, header: Header, registry: TemplateRegistry, *, skip_unknown: bool, strict: bool) -> None:
+        self.tk = tk
+        self.header = header
+        self.reg = registry
+        self.skip_unknown = skip_unknown
+        self.strict = strict
+        self.K = tk.kind.tobytes()
+        self.S = tk.sep.tobytes()
+        self.kind = tk.kind
+        self.sep = tk.sep
+        self.num = tk.num
+        self.n = len(tk.kind)
+        self.float_dtype = np.dtype("<f4" if header.float_size == 32 else "<f8")
+        self.warnings: list[str] = []
+        self.declared: list[str] = []
+        self.refs: list[tuple[XReference, Template, tuple[int, ...], int]] = []
+        self.named: dict[str, list[tuple[int, XObject]]] = {}
+        self.by_instance_guid: dict[uuid.UUID, XObject] = {}
+        self.order = 0
+        self._layouts: dict[tuple[int, int], Layout | None] = {}
+        self._types: dict[tuple[int, str], Template] = {}
+
+    # ----- helpers -------------------------------------------------------------------------
+    def err(self, msg: str, t: int | None, expected: str | None = None, found: str | None = None) -> XFileError:
+        return self.tk.error(msg, t, expected=expected, found=found)
+
+    def warn(self, msg: str, t: int | None = None) -> None:
+        if t is not None:
+            e = self.tk.error(msg, t)
+            msg = str(e)
+        self.warnings.append(msg)
+
+    def member_template(self, type_name: str, t: int) -> Template:
+        key = (self.reg.version, type_name)
+        tmpl = self._types.get(key)
+        if tmpl is None:
+            tmpl = self.reg.member_type(type_name)
+            if tmpl is None:
+                raise self.err(f"unknown member type '{type_name}'", t)
+            self._types[key] = tmpl
+        return tmpl
+
+    def layout(self, tmpl: Template) -> Layout | None:
+        key = (id(tmpl), self.reg.version)
+        if key not in self._layouts:
+            self._layouts[key] = compile_layout(tmpl, self.reg)
+        return self._layouts[key]
+
+    # ----- top level -------------------------------------------------------------------------
+    def parse(self) -> XFile:
+        K = self.K
+        t = 0
+        objects: list[XObject] = []
+        while t < self.n:
+            k = K[t]
+            if k == NAME or k == KEYWORD:
+                w = self.tk.word(t)
+                if w is not None and w.lower() == "template":
+                    tmpl, t = parse_template(self.tk, t, self.reg)
+                    self.reg.add(tmpl)
+                    if tmpl.name in self.declared:
+                        self.declared.remove(tmpl.name)
+                    self.declared.append(tmpl.name)
+                    continue
+                if k == NAME:
+                    obj, t = self.parse_object(t, None, 0, ())
+                    if obj is not None:
+                        objects.append(obj)
+                    continue
+            raise self.err("unexpected token at the top level", t, expected="a template definition or a data object")
+        self.resolve_references()
+        h = self.header
+        return XFile(h.format, h.float_size, h.version, self.reg, self.declared, objects, None, self.warnings, self.tk.data)
+
+    # ----- data objects ------------------------------------------------------------------------
+    def lookup_data_template(self, name: str) -> Template | None:
+        t = self.reg.exact(name)
+        if t is None:
+            t = self.reg.by_name_nocase(name)
+        return t
+
+    def skip_object(self, t: int) -> int:
+        """Skip an object (name, optional name, balanced braces) starting at its template name."""
+        K = self.K
+        t0 = t
+        t += 1
+        if t < self.n and K[t] == NAME:
+            t += 1
+        if t >= self.n or K[t] != OBRACE:
+            raise self.err("bad data object", t, expected="'{'")
+        depth = 0
+        while t < self.n:
+            k = K[t]
+            if k == OBRACE:
+                depth += 1
+            elif k == CBRACE:
+                depth -= 1
+                if depth == 0:
+                    return t + 1
+            t += 1
+        raise self.err("unexpected end of file inside an object", t0, expected="'}'")
+
+    def parse_object(self, t: int, parent: Template | None, depth: int, ancestors: tuple[int, ...]) -> tuple[XObject | None, int]:
+        K, S = self.K, self.S
+        tk = self.tk
+        if depth > MAX_DEPTH:
+            raise self.err(f"data objects nested deeper than {MAX_DEPTH} levels", t, expected=f"at most {MAX_DEPTH} levels of nesting")
+        tname = tk.text(t)
+        tmpl = self.lookup_data_template(tname)
+        if tmpl is None:
+            if self.skip_unknown:
+                self.warn(f"skipped data object of unknown template '{tname}'", t)
+                return None, self.skip_object(t)
+            raise self.err(f"data object of unknown template '{tname}'", t, expected="a standard template or one declared before its use")
+        if S[t] != SEP_NONE:
+            raise self.err(f"separator after the template name '{tname}'", t, expected="an object name or '{'")
+        start = int(tk.start[t])
+        t += 1
+        name = None
+        if t < self.n and K[t] == NAME:
+            name = tk.text(t) or None
+            if S[t] != SEP_NONE:
+                raise self.err(f"separator after the object name '{name}'", t, expected="'{'")
+            t += 1
+        if t >= self.n or K[t] != OBRACE:
+            raise self.err(f"{tname} object: missing '{{'", t, expected="'{'")
+        if S[t] != SEP_NONE:
+            raise self.err(f"separator after '{{' of {tname}", t, expected="the first member value")
+        t += 1
+        instance_guid = None
+        if t < self.n and K[t] == GUID:
+            instance_guid = guid_from_token(tk, t)
+            t += 1
+        obj = XObject(tmpl, name, None, [], instance_guid, start)
+        what = f"{tname}{' ' + repr(name) if name else ''}"
+        obj.values, t = self.parse_members(tmpl, t, what, 0)
+        self.order += 1
+        order = self.order
+        if name:
+            self.named.setdefault(name, []).append((order, obj))
+        if instance_guid is not None:
+            self.by_instance_guid[instance_guid] = obj
+        anc = ancestors + (id(obj),)
+        children = obj.children
+        while True:
+            if t >= self.n:
+                raise self.err(f"{what}: unexpected end of file", t, expected="'}'")
+            k = K[t]
+            if k == CBRACE:
+                if S[t] != SEP_NONE:
+                    raise self.err(f"separator after the '}}' closing {what}", t, expected="a data object or '}'")
+                t += 1
+                break
+            if k == OBRACE:
+                ref, t = self.parse_reference(t, tmpl, anc)
+                children.append(ref)
+                continue
+            if k == NAME:
+                child, t2 = self.parse_object(t, tmpl, depth + 1, anc)
+                if child is not None:
+                    if not tmpl.allows(child.template):
+                        msg = f"{what}: its template does not allow a {child.template.name} child ({tmpl.restriction}" + (
+                            f": {', '.join(n for n, _ in tmpl.allowed)})" if tmpl.restriction == "restricted" else ")"
+                        )
+                        if self.strict:
+                            raise self.err(msg, t)
+                        self.warn(msg, t)
+                    children.append(child)
+                t = t2
+                continue
+            if k == INT or k == FLOAT or k == STRING:
+                raise self.err(f"{what}: more values than its template {tmpl.name} has members", t, expected="a child object, a reference or '}'")
+            raise self.err(f"{what}: unexpected token", t, expected="a child object, a reference or '}'")
+        return obj, t
+
+    def parse_reference(self, t: int, parent: Template, ancestors: tuple[int, ...]) -> tuple[XReference, int]:
+        K, S, tk = self.K, self.S, self.tk
+        t0 = t
+        t += 1
+        name = None
+        guid = None
+        if t < self.n and K[t] == NAME:
+            name = tk.text(t)
+            t += 1
+        if t < self.n and K[t] == GUID:
+            guid = guid_from_token(tk, t)
+            t += 1
+        if (name is None and guid is None) or t >= self.n or K[t] != CBRACE:
+            raise self.err("bad data reference", t, expected="{ Name }, { Name <GUID> } or { <GUID> }")
+        if S[t] != SEP_NONE or (S[t - 1] != SEP_NONE):
+            raise self.err("separator in a data reference", t, expected="'}' closing the reference")
+        ref = XReference(name, guid, None, int(tk.start[t0]))
+        self.refs.append((ref, parent, ancestors, self.order))
+        return ref, t + 1
+
+    def resolve_references(self) -> None:
+        for ref, parent, ancestors, order in self.refs:
+            cands: list[tuple[int, XObject]] = []
+            if ref.name is not None:
+                cands = self.named.get(ref.name, [])
+            elif ref.instance_guid is not None and ref.instance_guid in self.by_instance_guid:
+                o = self.by_instance_guid[ref.instance_guid]
+                cands = [(0, o)]
+            if ref.instance_guid is not None and ref.name is not None:
+                g = [c for c in cands if c[1].instance_guid == ref.instance_guid]
+                cands = g or cands
+            cands = [c for c in cands if id(c[1]) not in ancestors]
+            if not cands:
+                what = ref.name if ref.name is not None else str(ref.instance_guid)
+                raise self.tk.error(
+                    f"reference to an undefined object '{what}'", None, offset=ref.offset,
+                    expected="the name of an object defined in the file", found=f"{{{what}}}",
+                )
+            if len(cands) > 1:
+                narrowed = cands
+                if parent.restriction == "restricted":
+                    narrowed = [c for c in cands if parent.allows(c[1].template)] or cands
+                pref = REFERENCE_PREFERENCE.get(parent.name.lower())
+                if pref:
+                    p2 = [c for c in narrowed if c[1].template.name in pref]
+                    narrowed = p2 or narrowed
+                before = [c for c in narrowed if c[0] <= order]
+                cands = [before[-1]] if before else narrowed[:1]
+            ref.target = cands[0][1]
+
+    # ----- members ---------------------------------------------------------------------------------
+    def parse_members(self, tmpl: Template, t: int, what: str, depth: int) -> tuple[dict[str, Any], int]:
+        if depth > 32:
+            raise self.err(f"{what}: templates nested too deeply", t)
+        values: dict[str, Any] = {}
+        K = self.K
+        for mi, m in enumerate(tmpl.members):
+            if depth == 0 and (t >= self.n or K[t] in _ENDS_MEMBERS) and not self.strict:
+                # the object's member list ends early (a child, reference or '}' follows):
+                # D3DX-written files do this (e.g. a Material without its last colours)
+                missing = [mm.name for mm in tmpl.members[mi:]]
+                for mm in tmpl.members[mi:]:
+                    values[mm.name] = self.default_value(mm, values)
+                self.warn(f"{what}: members {', '.join(missing)} are missing; zeros used", t if t < self.n else None)
+                break
+            if not m.dims:
+                if m.primitive:
+                    values[m.name] = self.scalar(t, m.type, what, m.name)
+                    t += 1
+                else:
+                    sub = self.member_template(m.type, t)
+                    values[m.name], t = self.parse_members(sub, t, f"{what}.{m.name}", depth + 1)
+            else:
+                count = 1
+                shape = []
+                for d in m.dims:
+                    if isinstance(d, int):
+                        v = d
+                    else:
+                        v = values.get(d)
+                        if not isinstance(v, int):
+                            raise self.err(f"{what}: array size {d} of {m.name} is not an integer", t)
+                    shape.append(v)
+                    count *= v
+                values[m.name], t = self.parse_array(m, count, tuple(shape), t, what, depth)
+        return values, t
+
+    def default_value(self, m: Member, values: dict[str, Any]) -> Any:
+        """Zero value of a member (for members a file leaves out)."""
+        if m.dims:
+            shape = tuple(d if isinstance(d, int) else int(values.get(d, 0)) for d in m.dims)
+            count = int(np.prod(shape)) if shape else 0
+            if m.primitive:
+                cat = PRIMITIVES[m.type][1]
+                if cat == 2:
+                    return [""] * count
+                dt = PRIMITIVES[m.type][0]
+                arr = np.zeros(count, dtype=self.float_dtype if m.type == "FLOAT" else (np.float64 if dt == "float" else dt))
+                return arr.reshape(shape) if len(shape) > 1 else arr
+            sub = self.reg.member_type(m.type)
+            return [] if count == 0 or sub is None else [self.default_struct(sub) for _ in range(min(count, 1 << 16))]
+        if m.primitive:
+            cat = PRIMITIVES[m.type][1]
+            return "" if cat == 2 else (0.0 if cat == 1 else 0)
+        sub = self.reg.member_type(m.type)
+        return self.default_struct(sub) if sub is not None else {}
+
+    def default_struct(self, tmpl: Template, depth: int = 0) -> dict[str, Any]:
+        out: dict[str, Any] = {}
+        if depth > 32:
+            return out
+        for m in tmpl.members:
+            out[m.name] = self.default_value(m, out)
+        return out
+
+    def scalar(self, t: int, prim: str, what: str, member: str) -> Any:
+        if t >= self.n:
+            raise self.err(f"{what}: unexpected end of file reading {member}", t, expected=_CAT_WORD[PRIMITIVES[prim][1]])
+        k = self.K[t]
+        cat = PRIMITIVES[prim][1]
+        if cat == 0:
+            if k != INT:
+                raise self.err(f"{what}: bad value for {prim} {member}", t, expected=f"an integer ({prim})")
+            v = self.num[t]
+            lo, hi = INT_RANGES[prim]
+            if not lo <= v <= hi:
+                raise self.err(f"{what}: {prim} {member} out of range", t, expected=f"{lo}..{hi}")
+            val: Any = int(v)
+        elif cat == 1:
+            if k != INT and k != FLOAT:
+                raise self.err(f"{what}: bad value for {prim} {member}", t, expected="a number")
+            val = float(self.num[t])
+            if prim == "FLOAT" and self.header.float_size == 32:
+                val = float(np.float32(val))
+        else:
+            if k != STRING:
+                raise self.err(f"{what}: bad value for {prim} {member}", t, expected="a string in double quotes")
+            val = self.tk.text(t)
+        s = self.S[t]
+        if s != 1 and s != 2:
+            raise self.err(
+                f"{what}: bad separator after {member}", t, expected="';' or ','",
+                found="no separator" if s == 0 else "',,' or ',;'",
+            )
+        return val
+
+    def check_run(self, t: int, count: int, cat: int, what: str, member: str) -> None:
+        """Raise unless tokens t..t+count are all of category ``cat``, each with a valid separator."""
+        seg_k = self.kind[t : t + count]
+        seg_s = self.sep[t : t + count]
+        ok = _OK_KIND[cat][seg_k] & _OK_SEP[seg_s]
+        if not ok.all():
+            i = int(np.argmin(ok))
+            q = t + i
+            if not _OK_KIND[cat][seg_k[i]]:
+                raise self.err(f"{what}: bad value for {member}[{i}] (array of {count})", q, expected=_CAT_WORD[cat])
+            s = int(seg_s[i])
+            raise self.err(
+                f"{what}: bad separator after {member}[{i}]", q, expected="';' or ','",
+                found="no separator" if s == 0 else "',,' or ',;'",
+            )
+
+    def cast_ints(self, vals: np.ndarray, prim: str, t: int, what: str, member: str) -> np.ndarray:
+        lo, hi = INT_RANGES[prim]
+        if len(vals):
+            mn, mx = vals.min(), vals.max()
+            if mn < lo or mx > hi:
+                i = int(np.flatnonzero((vals < lo) | (vals > hi))[0])
+                raise self.err(f"{what}: {prim} {member}[{i}] out of range", t + i, expected=f"{lo}..{hi}")
+        return vals.astype(PRIMITIVES[prim][0])
+
+    def parse_array(self, m: Member, count: int, shape: tuple[int, ...], t: int, what: str, depth: int) -> tuple[Any, int]:
+        left = self.n - t
+        if m.primitive:
+            cat = PRIMITIVES[m.type][1]
+            if count > left:
+                raise self.err(
+                    f"{what}: {m.name} claims {count} values but the file holds at most {left} more", t,
+                    expected=f"{count} values", found="the end of the data",
+                )
+            if cat == 2:
+                vals = [self.scalar(t + i, m.type, what, f"{m.name}[{i}]") for i in range(count)]
+                if len(shape) > 1:
+                    vals = np.array(vals, dtype=object).reshape(shape).tolist()
+                return vals, t + count
+            self.check_run(t, count, cat, what, m.name)
+            raw = self.num[t : t + count]
+            if cat == 0:
+                arr = self.cast_ints(raw, m.type, t, what, m.name)
+            else:
+                arr = raw.astype(self.float_dtype if m.type == "FLOAT" else np.float64)
+            if len(shape) > 1:
+                arr = arr.reshape(shape)
+            return arr, t + count
+        # array of structs
+        sub = self.member_template(m.type, t)
+        lay = self.layout(sub)
+        if lay is not None:
+            if count * max(lay.min_tokens, 1) > left:
+                raise self.err(
+                    f"{what}: {m.name} claims {count} {sub.name} elements but the file holds at most {left} more values", t,
+                    expected=f"{count} elements", found="the end of the data",
+                )
+            pos, cnt, t_end, err, etok, ee, ej = walk(self.kind, self.sep, self.num, t, count, lay.op_type, lay.op_cat, lay.op_count, lay.op_ref1, lay.op_ref2)
+            if err:
+                elem = f"{m.name}[{int(ee)}]"
+                cat = int(lay.op_cat[ej])
+                if err == 1:
+                    raise self.err(f"{what}: bad value in {elem} ({sub.name})", int(etok), expected=_CAT_WORD[cat])
+                if err == 2:
+                    s = int(self.sep[etok])
+                    raise self.err(f"{what}: bad separator in {elem} ({sub.name})", int(etok), expected="';' or ','", found="no separator" if s == 0 else "',,' or ',;'")
+                if err == 3:
+                    raise self.err(f"{what}: {elem} ({sub.name}) claims more values than the file holds", int(etok), expected="a smaller count", found="the end of the data")
+                raise self.err(f"{what}: negative count in {elem} ({sub.name})", int(etok), expected="a count >= 0")
+            sa = self.assemble(lay.root, pos, cnt, count, t, what, m.name)
+            if len(shape) > 1:
+                return list(_reshape_list(list(sa), shape)), int(t_end)
+            return sa, int(t_end)
+        # general fallback: one element at a time
+        items = []
+        for i in range(count):
+            if t >= self.n:
+                raise self.err(f"{what}: unexpected end of file in {m.name}[{i}]", t, expected=f"{count} elements")
+            v, t = self.parse_members(sub, t, f"{what}.{m.name}[{i}]", depth + 1)
+            items.append(v)
+        if len(shape) > 1:
+            return list(_reshape_list(items, shape)), t
+        return StructArray.from_dicts(sub, items) if items and _flat_ok(sub) else items, t
+
+    def assemble(self, node: Node, pos: np.ndarray, cnt: np.ndarray, n: int, t0: int, what: str, member: str) -> StructArray:
+        cols: dict[str, Any] = {}
+        num = self.num
+        for f in node.fields:
+            name, kind = f[0], f[1]
+            if kind == "scalar":
+                j, prim = f[2], f[3]
+                idx = pos[:, j]
+                cat = PRIMITIVES[prim][1]
+                if cat == 2:
+                    cols[name] = [self.tk.text(int(q)) for q in idx]
+                elif cat == 0:
+                    cols[name] = self.cast_ints(num[idx], prim, int(idx[0]) if n else t0, what, f"{member}[].{name}")
+                else:
+                    cols[name] = num[idx].astype(self.float_dtype if prim == "FLOAT" else np.float64)
+            elif kind == "fixed":
+                j, prim, dims = f[2], f[3], f[4]
+                c = int(np.prod(dims))
+                idx = pos[:, j][:, None] + np.arange(c)
+                cat = PRIMITIVES[prim][1]
+                if cat == 2:
+                    cols[name] = [[self.tk.text(int(q)) for q in row] for row in idx]
+                else:
+                    vals = num[idx]
+                    arr = self.cast_ints(vals.reshape(-1), prim, t0, what, f"{member}[].{name}").reshape(vals.shape) if cat == 0 else vals.astype(self.float_dtype if prim == "FLOAT" else np.float64)
+                    cols[name] = arr.reshape((n,) + tuple(dims))
+            elif kind == "ragged":
+                j, prim, dims, slots = f[2], f[3], f[4], f[5]
+                counts = cnt[:, j]
+                offsets = np.zeros(n + 1, np.int64)
+                np.cumsum(counts, out=offsets[1:])
+                total = int(offsets[-1])
+                idx = np.repeat(pos[:, j] - offsets[:-1], counts) + np.arange(total, dtype=np.int64)
+                cat = PRIMITIVES[prim][1]
+                shapes = None
+                if len(dims) > 1:
+                    shapes = np.empty((n, len(dims)), np.int64)
+                    for di, d in enumerate(dims):
+                        shapes[:, di] = d if isinstance(d, int) else num[pos[:, slots[di]]].astype(np.int64)
+                if cat == 2:
+                    flat_s = [self.tk.text(int(q)) for q in idx]
+                    cols[name] = [flat_s[offsets[i] : offsets[i + 1]] for i in range(n)]
+                else:
+                    vals = num[idx]
+                    flat = self.cast_ints(vals, prim, t0, what, f"{member}[].{name}") if cat == 0 else vals.astype(self.float_dtype if prim == "FLOAT" else np.float64)
+                    cols[name] = Ragged(offsets, flat, shapes)
+            else:  # nested struct
+                cols[name] = self.assemble(f[2], pos, cnt, n, t0, what, f"{member}[].{name}")
+        return StructArray(node.template, cols, n)
+
+
+def _flat_ok(t: Template) -> bool:
+    return False
+
+
+def _reshape_list(items: list, shape: tuple[int, ...]) -> list:
+    if len(shape) <= 1:
+        return items
+    step = int(np.prod(shape[1:]))
+    return [_reshape_list(items[i * step : (i + 1) * step], shape[1:]) for i in range(shape[0])]
