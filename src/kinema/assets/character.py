@@ -170,14 +170,16 @@ def _deg(a: float) -> float:
 
 
 def _walk(names: list[str], rest: np.ndarray, frame_index: dict[str, int]) -> AnimationSet:
-    """A 1 s walk cycle in place, 17 keys, rotation keys on limbs and a position track on Hips."""
+    """A 1 s walk cycle in place, 17 keys: rotation + rest-offset position keys on limbs, a bobbing position on Hips."""
     n = 17
     phase = np.linspace(0.0, 2 * math.pi, n)
     times = np.linspace(0.0, TICKS_PER_SECOND, n)
     anims: list[Animation] = []
 
     def rot(name: str, mats: list[np.ndarray]) -> None:
-        anims.append(Animation(name, rotation=_rot_track(times, mats)))
+        # Keys replace a bone's whole local matrix (S·R·T, book semantics): keep its rest offset as T.
+        offset = np.tile(rest[frame_index[name], 3, :3], (len(times), 1))
+        anims.append(Animation(name, rotation=_rot_track(times, mats), position=KeyTrack(times, offset)))
 
     hips_rest = rest[frame_index["Hips"], 3, :3]
     bob = np.stack([hips_rest + np.array([0.0, 0.025 * math.cos(2 * p) - 0.02, 0.0]) for p in phase])
@@ -211,7 +213,9 @@ def _wave(names: list[str], rest: np.ndarray, frame_index: dict[str, int]) -> An
     anims: list[Animation] = []
 
     def rot(name: str, mats: list[np.ndarray]) -> None:
-        anims.append(Animation(name, rotation=_rot_track(times, mats)))
+        # Keys replace a bone's whole local matrix (S·R·T, book semantics): keep its rest offset as T.
+        offset = np.tile(rest[frame_index[name], 3, :3], (len(times), 1))
+        anims.append(Animation(name, rotation=_rot_track(times, mats), position=KeyTrack(times, offset)))
 
     hips_rest = rest[frame_index["Hips"], 3, :3]
     anims.append(Animation("Hips", rotation=_rot_track(times, [mat4.identity() for _ in phase]),
