@@ -33,7 +33,11 @@ MAX_DT = 1.0 / 30.0
 
 @dataclass
 class WorldConfig:
-    """Step settings. Damping rates are in 1/s (velocity decays as ``exp(-rate t)``)."""
+    """Step settings. Damping rates are in 1/s (velocity decays as ``exp(-rate t)``).
+
+    ``depenetration_speed`` (m/s) bounds how fast overlap that a substep did not cause itself
+    (bodies placed inside each other) is pushed out.
+    """
 
     dt: float = 1.0 / 240.0
     substeps: int = 4
@@ -43,6 +47,7 @@ class WorldConfig:
     linear_damping: float = 0.0
     angular_damping: float = 0.0
     contact_margin: float = 0.002
+    depenetration_speed: float = 2.0
     self_collision: bool = True
     max_steps_per_advance: int = 8
 
@@ -98,6 +103,25 @@ class World:
     def exclude_pair(self, a: int, b: int) -> None:
         """Never collide bodies ``a`` and ``b`` (jointed pairs are excluded automatically)."""
         self.excluded_pairs.add((min(a, b), max(a, b)))
+
+    def touching_pairs(self, indices: ArrayLike | None = None, margin: float = 0.005) -> list[tuple[int, int]]:
+        """Pairs among ``indices`` (default: all bodies) that touch or overlap in their current poses."""
+        from .narrowphase import collide
+
+        b = self.bodies
+        idx = np.arange(len(b)) if indices is None else np.asarray(indices, np.intp)
+        out = np.zeros((8, 9))
+        poly, tmp, pts = np.zeros((16, 3)), np.zeros((16, 3)), np.zeros((16, 7))
+        found = []
+        for ii, i in enumerate(idx):
+            for j in idx[ii + 1:]:
+                if np.linalg.norm(b.x[i] - b.x[j]) > b.bound[i] + b.bound[j] + margin:
+                    continue
+                k = collide(int(b.shape[i]), tuple(b.x[i]), tuple(b.q[i]), tuple(b.dims[i]),
+                            int(b.shape[j]), tuple(b.x[j]), tuple(b.q[j]), tuple(b.dims[j]), margin, out, 0, poly, tmp, pts)
+                if k:
+                    found.append((int(min(i, j)), int(max(i, j))))
+        return found
 
     def add_plane(self, normal=(0.0, 1.0, 0.0), offset: float = 0.0, **kw) -> int:
         return self.colliders.add_plane(normal, offset, **kw)
@@ -177,7 +201,7 @@ class World:
                 b.force, b.torque, b.group, cfg.self_collision, excluded,
                 c.planes, c.plane_material, c.spheres, c.sphere_material, c.boxes, c.box_material, pairs, radius,
                 self.joints.bodies, self.joints.params, g, cfg.dt, cfg.substeps, cfg.iterations, cfg.velocity_iterations,
-                cfg.linear_damping, cfg.angular_damping, cfg.contact_margin,
+                cfg.linear_damping, cfg.angular_damping, cfg.contact_margin, cfg.depenetration_speed,
                 ci, cf, scratch, jl, buf, poly, tmp, pts, stats,
             )
             done += k

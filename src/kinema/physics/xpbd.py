@@ -54,7 +54,8 @@ J_COLS = 28
 C_N, C_RA, C_RB = 0, 3, 6
 C_E, C_MU, C_LN, C_LT, C_VN0, C_JN, C_JT = 9, 10, 11, 12, 13, 14, 15
 C_RAW, C_RBW, C_WN = 18, 21, 24  # world lever arms and normal mass, set for the velocity passes
-C_COLS = 25
+C_DONE = 25                      # penetration removed so far in this substep
+C_COLS = 26
 
 # scratch columns per body
 S_XP, S_QP, S_VP, S_WP, S_QPRED, S_IW = 0, 3, 7, 10, 13, 17
@@ -185,6 +186,7 @@ def _emit(ci, cf, k, a, b, pa, pb, n, x, q, v, w, scratch, e, mu):
     cf[k, C_LN] = 0.0
     cf[k, C_LT] = 0.0
     cf[k, C_JN] = 0.0
+    cf[k, C_DONE] = 0.0
     cf[k, C_VN0] = dot(n, sub(va, vb))
     return k + 1
 
@@ -392,13 +394,22 @@ def _contact_points(x, q, ci, cf, k):
 
 
 @njit(**_J)
-def _solve_contacts(x, q, inv_m, inv_i, ci, cf, nc, scratch, h):
+def _solve_contacts(x, q, inv_m, inv_i, ci, cf, nc, scratch, h, max_push):
+    """Non-penetration and static friction. A substep removes at most the penetration its own
+    motion made (approach speed × h) plus ``max_push``: older overlap (bodies created inside each
+    other) is pushed out at a bounded speed instead of launching the bodies."""
     for k in range(nc):
         a, b, pa, ra, pb, rb = _contact_points(x, q, ci, cf, k)
         n = _v3o(cf, k, C_N)
         d = dot(sub(pb, pa), n)
         if d <= 0.0:
             continue
+        budget = max(-cf[k, C_VN0], 0.0) * h + max_push - cf[k, C_DONE]
+        if d > budget:
+            d = budget
+            if d <= 0.0:
+                continue
+        cf[k, C_DONE] += d
         wa = _pos_w(inv_m, inv_i, q, a, ra, n)
         wb = _pos_w(inv_m, inv_i, q, b, rb, n)
         den = wa + wb
@@ -586,11 +597,12 @@ def _solve_velocities(v, w, inv_m, ci, cf, nc, scratch, h, v_rest):
 def step(x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, force, torque,
          planes, plane_mat, spheres, sphere_mat, boxes, box_mat, pairs, npairs,
          ji, jf, gravity, dt, substeps, iterations, vel_iterations, lin_damp, ang_damp, margin,
-         ci, cf, scratch, jl, buf, poly, tmp, pts, stats):
+         depenetration_speed, ci, cf, scratch, jl, buf, poly, tmp, pts, stats):
     """Advance all bodies by ``dt``; ``stats`` gets (max contacts in a substep, contacts wanted)."""
     h = dt / substeps
     g = math.sqrt(gravity[0] ** 2 + gravity[1] ** 2 + gravity[2] ** 2)
     v_rest = 2.0 * g * h
+    max_push = depenetration_speed * h + 2.0 * g * h * h
     for s in range(substeps):
         _predict(x, q, v, w, inv_m, inv_i, force, torque, gravity, h, lin_damp, ang_damp, scratch)
         want = _contacts(x, q, v, w, inv_m, shape, dims, bound, mat, planes, plane_mat, spheres, sphere_mat,
@@ -605,7 +617,7 @@ def step(x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, force, torque,
                 jl[j, c] = 0.0
         for it in range(iterations):
             _solve_joints(x, q, inv_m, inv_i, ji, jf, jl, h)
-            _solve_contacts(x, q, inv_m, inv_i, ci, cf, nc, scratch, h)
+            _solve_contacts(x, q, inv_m, inv_i, ci, cf, nc, scratch, h, max_push)
         _update_velocities(x, q, v, w, inv_m, scratch, h)
         if vel_iterations > 0:
             _prepare_velocities(x, q, inv_m, inv_i, ci, cf, nc, scratch)
@@ -620,7 +632,7 @@ def step(x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, force, torque,
 def run(nsteps, x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, force, torque, group, self_collision, excluded,
         planes, plane_mat, spheres, sphere_mat, boxes, box_mat, pairs, radius,
         ji, jf, gravity, dt, substeps, iterations, vel_iterations, lin_damp, ang_damp, margin,
-        ci, cf, scratch, jl, buf, poly, tmp, pts, stats):
+        depenetration_speed, ci, cf, scratch, jl, buf, poly, tmp, pts, stats):
     """``nsteps`` steps, each with its own broad phase. Returns the steps done: fewer when the
     pair or contact buffers must grow first (``stats[2]`` = pairs wanted, ``stats[3]`` = contacts
     bound); the caller grows them and calls again for the rest."""
@@ -640,6 +652,6 @@ def run(nsteps, x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, force, torque
         step(x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, force, torque,
              planes, plane_mat, spheres, sphere_mat, boxes, box_mat, pairs, npairs,
              ji, jf, gravity, dt, substeps, iterations, vel_iterations, lin_damp, ang_damp, margin,
-             ci, cf, scratch, jl, buf, poly, tmp, pts, stats)
+             depenetration_speed, ci, cf, scratch, jl, buf, poly, tmp, pts, stats)
         stats[4] = npairs
     return nsteps
