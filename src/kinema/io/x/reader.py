@@ -52,6 +52,7 @@ _OK_KIND[0, INT] = True
 _OK_KIND[1, INT] = True
 _OK_KIND[1, FLOAT] = True
 _OK_KIND[2, STRING] = True
+_SIGNED = frozenset(('CHAR', 'SWORD', 'SDWORD'))
 _ENDS_MEMBERS = frozenset((NAME, OBRACE, CBRACE))
 _OK_SEP = np.array([False, True, True, False] + [False] * 252, dtype=bool)
 
@@ -408,6 +409,8 @@ class _Parser:
             if k != INT:
                 raise self.err(f"{what}: bad value for {prim} {member}", t, expected=f"an integer ({prim})")
             v = self.num[t]
+            if self.tk.binary and v >= 2147483648.0 and prim in _SIGNED:
+                v -= 4294967296.0  # binary integers are 32-bit words
             lo, hi = INT_RANGES[prim]
             if not lo <= v <= hi:
                 raise self.err(f"{what}: {prim} {member} out of range", t, expected=f"{lo}..{hi}")
@@ -448,6 +451,8 @@ class _Parser:
 
     def cast_ints(self, vals: np.ndarray, prim: str, t: int, what: str, member: str) -> np.ndarray:
         lo, hi = INT_RANGES[prim]
+        if self.tk.binary and prim in _SIGNED and len(vals):
+            vals = np.where(vals >= 2147483648.0, vals - 4294967296.0, vals)
         if len(vals):
             mn, mx = vals.min(), vals.max()
             if mn < lo or mx > hi:
