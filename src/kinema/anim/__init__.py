@@ -13,12 +13,16 @@ from __future__ import annotations
 
 from .animator import Pose, SceneAnimator
 from .blending import Layer, apply_update, blend_additive, blend_book, blend_normalized
+from .mixer import Action, Event, Mixer
 from .sampling import LOOP_MODES, Clip, bound_ticks, loop_mode
 from .skeleton import Skeleton
 from .skinning import SkinBinding, dqs, lbs, lbs_numpy, normal_palette
 
 __all__ = [
+    "Action",
     "Clip",
+    "Event",
+    "Mixer",
     "LOOP_MODES",
     "Layer",
     "Pose",
