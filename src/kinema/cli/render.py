@@ -191,7 +191,13 @@ def _run(args: argparse.Namespace) -> int:
             written.append(("contact sheet", sheet_out))
     for w in renderer.textures.warnings:
         print(f"warning: {w}")
-    what = "rest pose" if not player.animated else ("blend " + ",".join(f"{k}={v:g}" for k, v in blend.items()) if blend else f"set {set_name or player.set_names[0] if player.set_names else '-'}")
+    if not player.animated:
+        what = "rest pose"
+    elif blend:
+        what = "blend " + ",".join(f"{k or '(unnamed)'}={v:g}" for k, v in blend.items())
+    else:
+        shown = set_name if set_name is not None else (player.set_names[0] if player.set_names else None)
+        what = f"set {shown or '(unnamed)'}"
     print(f"{Path(args.file).name}: {len(times)} moment{'s' if len(times) != 1 else ''}, {what}, {args.skinning} skinning, {size[0]}x{size[1]}")
     for label, p in written:
         print(f"  {label}: {p}")

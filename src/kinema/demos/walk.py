@@ -16,7 +16,7 @@ import numpy as np
 from ..assets import crate, ground
 from ..assets.character import character
 from ..math import mat4
-from ..scene import Camera, Drawable, Scene, Snapshot
+from ..scene import Camera, Drawable, Material, Mesh, Scene, Snapshot
 from . import Demo, register
 
 __all__ = ["Walk"]
@@ -32,21 +32,29 @@ def _animator(scene: Scene) -> Any | None:
     return SceneAnimator(scene)
 
 
+def _blob_shadow(radius: float = 0.38, sides: int = 24) -> Mesh:
+    """A dark, half-transparent disc just above the ground (drawn blended, after opaque meshes)."""
+    a = -np.arange(sides) * (2 * math.pi / sides)  # clockwise seen from above: front face up
+    ring = np.stack([radius * np.cos(a), np.full(sides, 0.004), radius * 0.8 * np.sin(a)], axis=1)
+    mat = Material("Shadow", (0.05, 0.07, 0.05, 0.45))
+    return Mesh("Shadow", ring, [sides], np.arange(sides), None, [mat], normals=np.tile([0.0, 1.0, 0.0], (sides, 1)))
+
+
 @register
 class Walk(Demo):
     name = "walk"
     title = "kinema: walking around the crate"
     chapter = 0
     description = "The built-in skinned character walks a circle around a textured crate on a checkered ground."
-    radius = 1.7        # metres from the crate's centre
-    speed = 1.25        # metres per second along the circle (the walk cycle is 1 s)
-    duration = 2 * math.pi * 1.7 / 1.25
+    radius = 1.8        # metres from the crate's centre
+    speed = 1.6         # metres per second: the walk cycle's mean stance-foot speed (no sliding on average)
+    duration = 2 * math.pi * 1.8 / 1.6  # one lap
     keys = {"r": "reverse direction", "f": "follow / fixed camera"}
 
     def __init__(self, data_dir=None) -> None:
         super().__init__(data_dir)
         self.character = character()
-        self.props = Scene.merged([ground(), crate(position=tuple(CRATE_AT))])
+        self.props = Scene.merged([ground(size=40.0, tiles=32), crate(position=tuple(CRATE_AT))])
         self.animator = _animator(self.character)
         self.source = "built-in assets" + ("" if self.animator is not None else " (rest pose: kinema.anim not installed)")
         self.skinning = "gpu"
@@ -54,6 +62,7 @@ class Walk(Demo):
         self.follow = False
         self._t0, self._a0, self._now = 0.0, 0.0, 0.0  # angle a0 at time t0, then a0 + dir*w*(t - t0)
         self._prop_drawables = [Drawable(m, world=self.props.mesh_world(m)) for m in self.props.meshes]
+        self._shadow = _blob_shadow()
         self._bones = {i: np.array([self.character.frames.find(n) for n in m.skin.bone_names])
                        for i, m in enumerate(self.character.meshes) if m.skin is not None}
         self._last: dict[str, np.ndarray] = {}
@@ -83,14 +92,15 @@ class Walk(Demo):
         lo = CRATE_AT + np.array([-r, 0.0, -r])
         hi = CRATE_AT + np.array([r, 1.9, r])
         center = (lo + hi) / 2
-        eye = center + np.array([1.5, 3.1, -5.6])
-        return Camera(eye=eye, target=center - np.array([0.0, 0.35, 0.0]), near=0.1, far=60.0)
+        eye = center + np.array([1.7, 2.2, -6.3])
+        return Camera(eye=eye, target=center - np.array([0.0, 0.25, 0.0]), near=0.1, far=60.0)
 
     # -- Demo API ---------------------------------------------------------------------------
     def snapshot(self, t: float) -> Snapshot:
         self._now = t
         world = self.root(t)
         drawables = list(self._prop_drawables)
+        drawables.append(Drawable(self._shadow, world=mat4.translation(world[3, :3] * (1, 0, 1))))
         if self.animator is not None:
             pose = self.animator.evaluate(t, set_name="walk", loop=True)
             drawables += list(self.animator.drawables(pose, world=world, skinning=self.skinning))

@@ -129,12 +129,15 @@ class Renderer:
         depth = ctx.depth_renderbuffer(size, samples=self.samples)
         self._fbo = ctx.framebuffer([color], depth)
         self._attachments = [self._fbo, color, depth]
+        # A colour-only framebuffer to read and blit from (a blit with depth would need the window's
+        # exact depth format): the resolved multisample picture, or a view of the same colour buffer.
         if self.samples:
             rcolor = ctx.renderbuffer(size, 4)
             self._resolve = ctx.framebuffer([rcolor])
             self._attachments += [self._resolve, rcolor]
         else:
-            self._resolve = self._fbo
+            self._resolve = ctx.framebuffer([color])
+            self._attachments.append(self._resolve)
 
     @property
     def aspect(self) -> float:
@@ -199,6 +202,7 @@ class Renderer:
         overlays: Overlays | None = None,
         *,
         extra_text: str = "",
+        wrap_text: bool = True,
     ) -> None:
         """Draw ``snapshot`` into the offscreen framebuffer (read it with :meth:`read`)."""
         ov = overlays if overlays is not None else Overlays()
@@ -300,9 +304,9 @@ class Renderer:
             self._draw_lines(lines, np.tile([*lc[:3], 1.0], (len(lines), 1)), vp_bytes)
         text = "\n".join(t for t in (snapshot.text if ov.text else "", extra_text) if t)
         if text:
-            self._draw_text(text)
+            self._draw_text(text, wrap_text)
         ctx.disable(moderngl.DEPTH_TEST | moderngl.CULL_FACE | moderngl.BLEND)
-        if self._resolve is not self._fbo:
+        if self.samples:
             ctx.copy_framebuffer(self._resolve, self._fbo)
         stats.warnings = list(self.textures.warnings)
 
@@ -371,14 +375,14 @@ class Renderer:
         self.prog_quad["u_rect"].value = rect
         self._quad_vao.render(moderngl.TRIANGLE_STRIP)
 
-    def _draw_text(self, text: str) -> None:
+    def _draw_text(self, text: str, wrap: bool = True) -> None:
         from .text import text_image
 
         scale = 2 if self.size[1] >= 900 else 1
         if self._text_cache is None or self._text_cache[:2] != (text, scale):
             if self._text_cache is not None:
                 self._text_cache[2].release()
-            img = text_image(text, max_width=self.size[0] - 8, scale=scale)
+            img = text_image(text, max_width=self.size[0] - 8, scale=scale, wrap=wrap)
             tex = self.textures.upload(img, mipmaps=False)
             tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
             self._text_cache = (text, scale, tex, (img.shape[1], img.shape[0]))

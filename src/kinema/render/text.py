@@ -20,7 +20,17 @@ def font(size: int = 13):
         return ImageFont.load_default()
 
 
-def _wrap(text: str, fnt, max_width: int) -> list[str]:
+def _fit(line: str, fnt, max_width: int) -> str:
+    if fnt.getlength(line) <= max_width:
+        return line
+    while line and fnt.getlength(line + "…") > max_width:
+        line = line[:-1]
+    return line + "…"
+
+
+def _wrap(text: str, fnt, max_width: int, wrap: bool = True) -> list[str]:
+    if not wrap:
+        return [_fit(t, fnt, max_width) for t in text.split("\n")]
     lines: list[str] = []
     for para in text.split("\n"):
         words = para.split(" ")
@@ -37,13 +47,14 @@ def _wrap(text: str, fnt, max_width: int) -> list[str]:
 
 
 def text_image(
-    text: str, *, max_width: int = 10_000, scale: int = 1, color=(255, 255, 255, 255), box=(0, 0, 0, 150), pad: int = 4
+    text: str, *, max_width: int = 10_000, scale: int = 1, color=(255, 255, 255, 255), box=(0, 0, 0, 150), pad: int = 4,
+    wrap: bool = True,
 ) -> NDArray[np.uint8]:
-    """White text on a translucent dark box, ``(H, W, 4)`` uint8, wrapped to ``max_width`` pixels."""
+    """White text on a translucent dark box, ``(H, W, 4)`` uint8, wrapped (or cut) to ``max_width`` pixels."""
     from PIL import Image, ImageDraw
 
     fnt = font(13 * scale)
-    lines = _wrap(text, fnt, max_width - 2 * pad)
+    lines = _wrap(text, fnt, max_width - 2 * pad, wrap)
     asc, desc = fnt.getmetrics() if hasattr(fnt, "getmetrics") else (11, 3)
     line_h = asc + desc + 2
     w = int(max(fnt.getlength(t) for t in lines)) + 2 * pad

@@ -5,7 +5,7 @@ An app has ``snapshot(t) -> Snapshot``, ``keys`` (key name -> help text), ``on_k
 window keeps the rest:
 
 ``space``/``p`` play-pause, ``,`` / ``.`` slower/faster, ``k`` skeleton, ``b`` bounding boxes,
-``w`` wireframe, ``n`` normals, ``l`` lighting, ``h`` help line, ``c`` back to the app's camera,
+``w`` wireframe, ``n`` normals, ``l`` lighting, ``h`` every key / one help line, ``c`` back to the app's camera,
 ``F12`` screenshot, ``Esc`` quit. Mouse: left drag orbits, right (or shift+left) drag pans,
 the wheel zooms.
 
@@ -118,6 +118,9 @@ class _Viewer:
         import moderngl
         import pyglet
 
+        # pyglet checks glGetError after its own calls and would raise for moderngl's state; kinema
+        # checks its own. KINEMA_DEBUG keeps pyglet's checking on.
+        pyglet.options["debug_gl"] = bool(os.environ.get("KINEMA_DEBUG"))
         from .renderer import Overlays, Renderer
 
         self.app = app
@@ -184,7 +187,7 @@ class _Viewer:
             self.renderer.lighting = not self.renderer.lighting
             self.flash(f"lighting {'on' if self.renderer.lighting else 'off'}")
         elif name == "h":
-            self.show_help = not self.show_help
+            self.show_help = not self.show_help  # one line <-> every key
         elif name == "c":
             self.free_cam = None
             self.flash("camera reset")
@@ -229,21 +232,21 @@ class _Viewer:
 
     # -- drawing ----------------------------------------------------------------------------
     def help_text(self) -> str:
-        status = f"t={self.t:6.2f}s  x{self.speed:g}" + ("" if self.playing else "  PAUSED")
+        """One line: the app's help, time and speed; ``h`` shows every key instead."""
+        status = f"t={self.t:.2f}s x{self.speed:g}" + ("" if self.playing else " PAUSED")
         if self.message and time.perf_counter() < self.message_until:
-            status += f"  | {self.message}"
-        if not self.show_help:
-            return status
-        app = self.app.help_line()
-        own = "[space] play/pause  [,/.] speed  [k]skeleton [b]ounds [w]ire [n]ormals [l]ight  [c]am reset  [h]elp  [F12] shot  [esc] quit  mouse: drag orbit, right-drag pan, wheel zoom"
-        return f"{app}\n{own}\n{status}"
+            status += f" | {self.message}"
+        if self.show_help:
+            return f"{self.app.help_line()}  |  {status}  [h] keys"
+        own = "  ".join(f"[{k}] {v}" for k, v in WINDOW_KEYS.items())
+        return f"{self.app.help_line()}\n{own}  mouse: drag orbit, right-drag pan, wheel zoom\n{status}"
 
     def draw(self) -> None:
         snap = self.app.snapshot(self.t)
         self.last_camera = snap.camera
         if self.free_cam is not None:
             snap.camera = self.free_cam.camera()
-        self.renderer.render(snap, self.overlays, extra_text=self.help_text())
+        self.renderer.render(snap, self.overlays, extra_text=self.help_text(), wrap_text=not self.show_help)
         self.renderer.blit_to(self.ctx.screen)
 
     def save_screenshot(self, path: Path | None) -> Path:
@@ -257,7 +260,7 @@ class _Viewer:
         return path
 
     def grab(self) -> np.ndarray:
-        """What the window shows: the X server's pixels when readable, else the window's framebuffer."""
+        """What the window shows: the X server's pixels when readable, else the picture blitted to it."""
         w, h = self.window.get_framebuffer_size()
         try:
             from PIL import ImageGrab
@@ -269,8 +272,7 @@ class _Viewer:
                 return arr.copy()
         except Exception:  # no XCB support, Wayland, ...: read the window's own framebuffer
             pass
-        data = self.ctx.screen.read(viewport=(0, 0, w, h), components=3, alignment=1)
-        return np.frombuffer(data, np.uint8).reshape(h, w, 3)[::-1].copy()
+        return self.renderer.read()  # the picture that was blitted to the window
 
     def run(self) -> int:
         import pyglet

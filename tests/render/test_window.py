@@ -1,0 +1,114 @@
+"""The window under Xvfb: ``kinema view`` and a demo, driven by scripted frames and keys, screenshotted."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+import textwrap
+
+import numpy as np
+import pytest
+
+from .helpers import tiny_or_skip
+
+BG = np.array([0, 0, 64])
+
+
+@pytest.fixture(scope="module")
+def xvfb():
+    exe = shutil.which("Xvfb")
+    if exe is None:
+        pytest.skip("needs Xvfb (apt-get install xvfb) to open a window without a screen")
+    r, w = os.pipe()
+    proc = subprocess.Popen([exe, "-displayfd", str(w), "-screen", "0", "800x600x24", "-nolisten", "tcp"],
+                            pass_fds=(w,), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    os.close(w)
+    with os.fdopen(r) as f:
+        number = f.readline().strip()
+    if not number:
+        proc.kill()
+        pytest.skip("Xvfb did not start")
+    yield f":{number}"
+    proc.terminate()
+    proc.wait(timeout=10)
+
+
+def run(display, *args, timeout=120):
+    env = {**os.environ, "DISPLAY": display}
+    env.pop("WAYLAND_DISPLAY", None)
+    return subprocess.run([sys.executable, *args], capture_output=True, text=True, env=env, timeout=timeout)
+
+
+def shot(path):
+    from PIL import Image
+
+    return np.asarray(Image.open(path).convert("RGB")).astype(int)
+
+
+def model_pixels(img):
+    """Pixels of the 3-D view that are not background (below the one-line help box at the top)."""
+    view = img[24:]
+    return (np.abs(view - BG).sum(axis=2) > 40) & ~((view.max(axis=2) - view.min(axis=2) < 8) & (view.max(axis=2) < 8))
+
+
+def test_view_builtin_character_in_a_window(xvfb, tmp_path):
+    out = tmp_path / "view.png"
+    keys = "2:k,3:space,4:space,5:b,6:w,7:w,8:g,9:tab,10:1,11:2,12:],13:n,14:n"
+    r = run(xvfb, "-m", "kinema", "view", "builtin:character", "--size", "320x240", "--samples", "0",
+            "--frames", "16", "--keys", keys, "--screenshot", str(out))
+    assert r.returncode == 0, r.stderr
+    img = shot(out)
+    assert img.shape == (240, 320, 3)
+    mask = model_pixels(img)
+    assert mask.sum() > 400, "the character is not visible in the window"
+    ys, xs = np.nonzero(mask)
+    assert 80 < xs.mean() < 240  # roughly centred by the automatic camera
+    # The help line is drawn at the top left (text box over the background).
+    assert (np.abs(img[2:20, 2:200] - BG).sum(axis=2) > 40).mean() > 0.05
+
+
+@pytest.mark.shared
+def test_view_tiny_in_a_window(xvfb, tmp_path):
+    scene = tiny_or_skip(4)
+    out = tmp_path / "tiny.png"
+    r = run(xvfb, "-m", "kinema", "view", str(scene.source), "--size", "320x240", "--samples", "0",
+            "--frames", "8", "--keys", "3:k,5:space", "--screenshot", str(out))
+    assert r.returncode == 0, r.stderr
+    assert model_pixels(shot(out)).sum() > 400
+
+
+def test_window_passes_keys_to_any_demo(xvfb, tmp_path):
+    out = tmp_path / "demo.png"
+    script = textwrap.dedent(f"""
+        import numpy as np
+        from kinema.demos import Demo
+        from kinema.render.window import Script, run_window
+        from kinema.scene import Camera, Drawable, Material, Mesh, Snapshot
+
+        class Square(Demo):
+            name, title, keys = "sq", "square", {{"x": "turn red"}}
+            def __init__(self):
+                super().__init__(None)
+                self.pressed = []
+                self.mat = Material()
+                self.mesh = Mesh("sq", [[-1, 1, 0], [1, 1, 0], [1, -1, 0], [-1, -1, 0]], [4], [0, 1, 2, 3], None, [self.mat])
+            def on_key(self, key):
+                self.pressed.append(key)
+                self.mat.diffuse[:] = (1, 0, 0, 1)
+            def snapshot(self, t):
+                return Snapshot([Drawable(self.mesh)], Camera(eye=np.array([0, 0, -4.0])), background=(0, 0, 0.25))
+
+        d = Square()
+        run_window(d, (200, 150), "t", samples=0, script=Script(6, {{2: ["x"], 3: ["k"]}}, {str(out)!r}))
+        print("pressed", d.pressed)
+    """)
+    r = run(xvfb, "-c", script)
+    assert r.returncode == 0, r.stderr
+    assert "pressed ['x']" in r.stdout  # the demo's own key reached it; the window kept 'k'
+    img = shot(out)
+    centre = img[110, 100]
+    assert centre[0] > 100 and centre[1] < 30 and centre[2] < 30  # the square turned red
+    # The demo's help line is on screen: text pixels in the top-left box.
+    assert (np.abs(img[2:20, 2:150] - BG).sum(axis=2) > 40).mean() > 0.05
