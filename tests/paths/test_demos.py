@@ -126,7 +126,7 @@ def test_demos_on_book_data():
     p = d.poses(0.0)
     np.testing.assert_allclose(p["robot"][3, :3], (0, 10, 0), atol=1e-9)
     np.testing.assert_allclose(p["eye"], (0, 80, 300), atol=1e-6)
-    np.testing.assert_allclose(_forward(p["robot"]), (0, 0, 1), atol=0.02)  # first path heads +Z
+    np.testing.assert_allclose(_forward(d.poses(0.5)["robot"]), (0, 0, 1), atol=1e-9)  # first path heads +Z
     assert len(d.snapshot(1.0).drawables) == len(d.stage.robot.meshes) + len(d.stage.ground.meshes) >= 11
     r = demos.get("route")(data)
     frames = demos.run_headless(r, 2.0, 15)

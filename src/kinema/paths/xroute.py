@@ -34,6 +34,9 @@ __all__ = [
     "route_from_xobject",
     "route_to_xobject",
     "routes_from_xfile",
+    "routes_from_scene",
+    "route_objects",
+    "route_templates",
     "read_routes",
     "write_routes",
 ]
@@ -161,62 +164,74 @@ def _xio():
     return xio
 
 
-def _guid(obj: Any) -> uuid.UUID | None:
-    g = getattr(obj, "guid", None)
-    if g is None:
-        return None
-    if isinstance(g, uuid.UUID):
-        return g
-    try:
-        return uuid.UUID(str(g).strip("<>{} "))
-    except ValueError:
-        return None
+_REGISTRY: Any = None
+
+
+def route_templates() -> Any:
+    """A :class:`kinema.io.x.TemplateRegistry`: the standard templates plus the book's Path and
+    Route (what the book's parser registers; a file's own definitions still win)."""
+    global _REGISTRY
+    if _REGISTRY is None:
+        reg = _xio().TemplateRegistry.standard()
+        reg.register(TEMPLATES)
+        _REGISTRY = reg
+    return _REGISTRY
 
 
 def _is_route(obj: Any) -> bool:
-    g = _guid(obj)
+    g = getattr(obj, "guid", None)
     if g is not None:
         return g == ROUTE_GUID
     return getattr(obj, "template_name", None) == "Route"
 
 
 def route_from_xobject(obj: Any, mapping: Mapping = "arc") -> Route:
-    """A :class:`Route` from an :class:`kinema.io.x.XObject` of the ``Route`` template."""
+    """A :class:`Route` from an :class:`kinema.io.x.XObject` whose template has the Route GUID."""
     if not _is_route(obj):
         raise InputError(f"object {getattr(obj, 'name', '')!r} is a {getattr(obj, 'template_name', '?')}, not a Route", expected=f"template GUID {ROUTE_GUID}")
-    return route_from_values(obj.values, getattr(obj, "name", None) or "", mapping)
+    return route_from_values(obj.values, obj.name or "", mapping)
 
 
-def _walk(objects: Iterable[Any]) -> Iterable[Any]:
-    for o in objects:
-        if getattr(o, "is_reference", False) or getattr(o, "reference", False):
-            continue
-        yield o
-        yield from _walk(getattr(o, "children", []) or [])
+def route_objects(xfile: Any) -> list[Any]:
+    """The ``Route`` data objects of an :class:`~kinema.io.x.XFile` (by template GUID, at any
+    depth, file order; references are not visited twice)."""
+    return [o for o, _parent, _depth, is_ref in xfile.walk() if not is_ref and _is_route(o)]
 
 
 def routes_from_xfile(xfile: Any, mapping: Mapping = "arc") -> RouteList:
-    """Every ``Route`` object (by GUID) in an :class:`kinema.io.x.XFile`, depth-first in file order."""
-    return RouteList(route_from_xobject(o, mapping) for o in _walk(xfile.objects) if _is_route(o))
+    """Every ``Route`` object in an :class:`kinema.io.x.XFile` as a :class:`RouteList`."""
+    return RouteList(route_from_xobject(o, mapping) for o in route_objects(xfile))
+
+
+def routes_from_scene(scene: Any, mapping: Mapping = "arc") -> RouteList:
+    """The routes of a :class:`kinema.scene.Scene` loaded from an .X file (``kinema.load``): its
+    ``extras`` objects whose template has the Route GUID, whatever the template is called."""
+    objs = [o for group in scene.extras.values() for o in group if _is_route(o)]
+    return RouteList(route_from_xobject(o, mapping) for o in objs)
 
 
 def read_routes(source: str | os.PathLike[str] | bytes, mapping: Mapping = "arc") -> RouteList:
-    """Read the routes of an .X file (a path or the file's bytes) through :func:`kinema.io.x.read`."""
-    return routes_from_xfile(_xio().read(source), mapping)
+    """Read the routes of an .X file (a path or the file's bytes) through :func:`kinema.io.x.read`.
+
+    The Path and Route templates are known even if the file does not declare them."""
+    return routes_from_xfile(_xio().read(source, templates=route_templates()), mapping)
 
 
 def route_to_xobject(route: Route) -> Any:
     """An :class:`kinema.io.x.XObject` of the book's ``Route`` template holding ``route``."""
-    return _xio().XObject(template_name="Route", guid=ROUTE_GUID, name=route.name or None, values=route_values(route), children=[])
+    xio = _xio()
+    reg = route_templates()
+    values = route_values(route)
+    values["Paths"] = xio.StructArray.from_dicts(reg["Path"], values["Paths"])
+    return xio.XObject(reg["Route"], route.name or None, values, [])
 
 
 def write_routes(
     routes: Route | Iterable[Route], path: str | os.PathLike[str] | None = None, *, format: str = "txt", float_size: int = 32
-) -> Any:
-    """Write routes (with the ``Path``/``Route`` templates) through :func:`kinema.io.x.write`.
+) -> bytes | None:
+    """Write routes (declaring the Path and Route templates) through :func:`kinema.io.x.write`.
 
-    Returns what the writer returns (the file's text/bytes when ``path`` is None).
-    """
+    Returns the file's bytes when ``path`` is None."""
     xio = _xio()
     rs = [routes] if isinstance(routes, Route) else list(routes)
-    return xio.write([route_to_xobject(r) for r in rs], path, format=format, float_size=float_size, templates=[PATH_TEMPLATE, ROUTE_TEMPLATE])
+    return xio.write([route_to_xobject(r) for r in rs], path, format=format, float_size=float_size, templates=route_templates())
