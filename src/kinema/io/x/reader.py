@@ -169,6 +169,7 @@ class _Parser:
                 w = self.tk.word(t)
                 if w is not None and w.lower() == "template":
                     tmpl, t = parse_template(self.tk, t, self.reg)
+                    tmpl._cache["registry"] = self.reg  # member types resolve here (the writer uses it)
                     self.reg.add(tmpl)
                     if tmpl.name in self.declared:
                         self.declared.remove(tmpl.name)

@@ -191,7 +191,10 @@ class _Flattener:
         self.out = _Stream()
 
     def member_template(self, m_type: str, owner: Template) -> Template:
-        t = self.reg.member_type(m_type)
+        home = owner._cache.get("registry")
+        t = home.member_type(m_type) if home is not None else None
+        if t is None:
+            t = self.reg.member_type(m_type)
         if t is None:
             raise XFileError(f"cannot write {owner.name}: unknown member type {m_type}")
         return t
@@ -411,7 +414,8 @@ def _flat_numeric(tmpl: Template, reg: TemplateRegistry, depth: int = 0) -> list
         else:
             if m.dims:
                 return None
-            sub = reg.member_type(m.type)
+            home = tmpl._cache.get("registry")
+            sub = (home.member_type(m.type) if home is not None else None) or reg.member_type(m.type)
             if sub is None:
                 return None
             inner = _flat_numeric(sub, reg, depth + 1)
@@ -449,7 +453,8 @@ def _with_dependencies(names: list[Template], reg: TemplateRegistry, declare_sta
         done.add(t.name)
         for m in t.members:
             if not m.primitive:
-                dep = reg.member_type(m.type)
+                home = t._cache.get("registry")
+                dep = (home.member_type(m.type) if home is not None else None) or reg.member_type(m.type)
                 if dep is not None and (declare_standard or dep.name not in std or not _is_standard_definition(dep)):
                     visit(dep, depth + 1)
         out.append(t)
