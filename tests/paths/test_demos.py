@@ -98,6 +98,18 @@ def test_timedmovement_robots_on_paths_facing_travel(builtin):
         assert np.all(np.einsum("ij,ij->i", fw[moving], unit[moving]) > 0.99)
 
 
+def test_timedmovement_book_loop(builtin):
+    d = demos.get("timedmovement")(None)
+    d.on_key("l")
+    d.on_key("m")
+    assert not d.bounce and d.mapping == "book"
+    p = d.paths[1]
+    period = round(p.book_length / d.SPEED * 1000.0)
+    for ms in (0, period // 2, period, period + 1):
+        s = (ms % (period + 1)) / period  # the book's (now mod (P+1)) / P
+        np.testing.assert_allclose(d.poses(ms / 1000.0)["robots"][1, 3, :3], p.point(s), atol=1e-9)
+
+
 def test_cinematic_camera_looks_at_the_robot(builtin):
     d = demos.get("cinematic")(None)
     eye_route = d.cinematic.eye_route
