@@ -2,8 +2,6 @@
 
 import numpy as np
 import pytest
-from scipy.integrate import quad
-
 from kinema.paths import BezierPath, StraightPath, bezier_book_length, bezier_point, book_loop_scalar, segment_from_record, straight_point
 from kinema.errors import InputError
 from kinema.timing import calc_movement
@@ -56,7 +54,10 @@ def test_t2_7_bezier_book_length_and_distance():
 
 def test_true_arc_length_matches_adaptive_quadrature():
     b = BezierPath(*P)
-    ref, _ = quad(lambda s: float(np.linalg.norm(b.tangent(s))), 0, 1, epsabs=1e-12, epsrel=1e-12)
+    # Independent reference: composite Simpson on 200 000 intervals (error ~1e-15 here).
+    s = np.linspace(0.0, 1.0, 200_001)
+    f = np.linalg.norm(b.tangent(s), axis=1)
+    ref = (f[0] + f[-1] + 4 * f[1:-1:2].sum() + 2 * f[2:-1:2].sum()) * (s[1] - s[0]) / 3
     assert b.arc_length == pytest.approx(ref, abs=1e-9)
     assert b.arc_length == pytest.approx(141.956, abs=1e-3)  # spec: "true arc length ≈ 141.956"
     assert b.book_length / b.arc_length - 1 == pytest.approx(0.0164, abs=5e-4)
