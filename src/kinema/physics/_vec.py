@@ -11,7 +11,7 @@ import math
 
 from numba import njit
 
-_J = dict(cache=True, nogil=True)
+_J = dict(cache=True, nogil=True, error_model="numpy")
 
 
 @njit(**_J)

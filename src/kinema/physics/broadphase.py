@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-_J = dict(cache=True, nogil=True)
+_J = dict(cache=True, nogil=True, error_model="numpy")
 
 
 @njit(**_J)

@@ -19,7 +19,7 @@ from numba import njit
 
 from ._vec import add, cross, dot, norm, qrot, qrot_inv, scale, sub, unit
 
-_J = dict(cache=True, nogil=True)
+_J = dict(cache=True, nogil=True, error_model="numpy")
 
 BOX, SPHERE, CAPSULE = 0, 1, 2
 MAX_PAIR_CONTACTS = 8

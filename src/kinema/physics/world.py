@@ -42,7 +42,7 @@ class WorldConfig:
     dt: float = 1.0 / 240.0
     substeps: int = 4
     iterations: int = 1
-    velocity_iterations: int = 8
+    velocity_iterations: int = 4
     gravity: tuple[float, float, float] = (0.0, -9.81, 0.0)
     linear_damping: float = 0.0
     angular_damping: float = 0.0

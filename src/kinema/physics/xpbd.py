@@ -36,7 +36,7 @@ from ._vec import (
 from .broadphase import sweep_pairs
 from .narrowphase import MAX_PAIR_CONTACTS, SPHERE, collide, collide_plane
 
-_J = dict(cache=True, nogil=True)
+_J = dict(cache=True, nogil=True, error_model="numpy")
 
 # joint float columns
 J_LA, J_LB = 0, 3            # anchors in body A / body B space (world point when the body is -1)
@@ -622,8 +622,8 @@ def step(x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, force, torque,
         if vel_iterations > 0:
             _prepare_velocities(x, q, inv_m, inv_i, ci, cf, nc, scratch)
         for it in range(vel_iterations):
-            # stop early once a pass changes no contact velocity by more than 1e-5 m/s
-            if _solve_velocities(v, w, inv_m, ci, cf, nc, scratch, h, v_rest) < 1e-5:
+            # stop early once a pass changes no contact velocity by more than 0.1 mm/s
+            if _solve_velocities(v, w, inv_m, ci, cf, nc, scratch, h, v_rest) < 1e-4:
                 break
     return 0
 
