@@ -317,7 +317,8 @@ class _Parser:
             if ref.instance_guid is not None and ref.name is not None:
                 g = [c for c in cands if c[1].instance_guid == ref.instance_guid]
                 cands = g or cands
-            cands = [c for c in cands if id(c[1]) not in ancestors]
+            if len(cands) > 1:  # an object cannot sensibly refer to its own ancestor: prefer others
+                cands = [c for c in cands if id(c[1]) not in ancestors] or cands
             if not cands:
                 what = ref.name if ref.name is not None else str(ref.instance_guid)
                 raise self.tk.error(
