@@ -19,17 +19,18 @@ def gl_context():
 
 @pytest.fixture(scope="session")
 def make_renderer(gl_context):
-    """``make_renderer(size, samples=0, lighting=True)``: one Renderer per setting, reused."""
+    """``make_renderer(size, samples=0, lighting=True, shading="vertex")``: Renderers reused per size."""
     from kinema.render.renderer import Renderer
 
     cache: dict = {}
 
-    def make(size=(160, 120), samples=0, lighting=True):
+    def make(size=(160, 120), samples=0, lighting=True, shading="vertex"):
         key = (tuple(size), samples)
         if key not in cache:
             cache[key] = Renderer(size, ctx=gl_context, samples=samples)
         r = cache[key]
         r.lighting = lighting
+        r.shading = shading
         r.set_background_image(None)
         r.textures.search_dirs = []
         return r

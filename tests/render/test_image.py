@@ -163,9 +163,10 @@ def test_texture_files_named_by_materials(make_renderer, tmp_path, suffix):
     check_quadrants(out, cam)
 
 
+@pytest.mark.parametrize("shading", ["vertex", "pixel"])
 @pytest.mark.parametrize("angle_deg", [0.0, 35.0, 60.0, 89.0, 120.0])
-def test_lighting_of_a_face_at_a_known_angle(make_renderer, angle_deg):
-    r = make_renderer((W, H))
+def test_lighting_of_a_face_at_a_known_angle(make_renderer, angle_deg, shading):
+    r = make_renderer((W, H), shading=shading)
     d = np.array([0.8, 0.6, 0.4])
     amb = np.array([0.1, 0.2, 0.3])
     mat = Material(diffuse=(*d, 1.0))
@@ -191,18 +192,29 @@ def test_lighting_follows_the_world_rotation_of_normals(make_renderer):
     np.testing.assert_allclose(img[H // 2, W // 2], d * math.cos(rot) * 255, atol=2)
 
 
-def test_emissive_and_specular(make_renderer):
-    r = make_renderer((W, H))
+@pytest.mark.parametrize("shading", ["vertex", "pixel"])
+def test_emissive_and_specular(make_renderer, shading):
+    r = make_renderer((W, H), shading=shading)
     # Light from behind the face: only emissive + ambient remain.
     mat = Material(diffuse=(0.5, 0.5, 0.5, 1), emissive=(0.2, 0.1, 0.0))
     snap = Snapshot([Drawable(quad(-2, -2, 2, 2, material=mat, uvs=False))], front_camera(), background=BG,
                     light_direction=np.array([0.0, 0.0, -1.0]), ambient=(0.2, 0.2, 0.2))
     np.testing.assert_allclose(r.render_image(snap)[H // 2, W // 2], np.array([0.2 + 0.1, 0.1 + 0.1, 0.1]) * 255, atol=2)
-    # Light along the view axis: at the image centre N.H = 1, so the highlight adds the specular colour.
-    mat = Material(diffuse=(0.25, 0.25, 0.25, 1), power=10.0, specular=(0.5, 0.25, 0.0))
+    # Light along the view axis (N.L = 1) plus a highlight: specular * (N.H)^power with H the half
+    # vector toward the eye at (0, 0, -4). Per pixel N.H = 1 at the image centre; per vertex the
+    # centre lies on the diagonal TL-BR of the quad's two triangles, so it gets those corners' mean.
+    spec, power = np.array([0.5, 0.25, 0.0]), 10.0
+    mat = Material(diffuse=(0.25, 0.25, 0.25, 1), power=power, specular=tuple(spec))
     snap = Snapshot([Drawable(quad(-2, -2, 2, 2, material=mat, uvs=False))], front_camera(), background=BG,
                     light_direction=np.array([0.0, 0.0, 1.0]), ambient=(0.0, 0.0, 0.0))
-    np.testing.assert_allclose(r.render_image(snap)[H // 2, W // 2], np.array([0.75, 0.5, 0.25]) * 255, atol=3)
+    if shading == "pixel":
+        ndh = 1.0
+    else:
+        v = np.array([0.0, 0.0, -4.0]) - np.array([-2.0, 2.0, 0.0])
+        h = np.array([0.0, 0.0, -1.0]) + v / np.linalg.norm(v)
+        ndh = -h[2] / np.linalg.norm(h)  # the same at both corners
+    expected = 0.25 + spec * ndh**power
+    np.testing.assert_allclose(r.render_image(snap)[H // 2, W // 2], expected * 255, atol=2)
 
 
 def test_vertex_colours_replace_the_diffuse_colour(make_renderer):

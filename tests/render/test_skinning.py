@@ -31,7 +31,7 @@ def reference_lbs(positions, normals, idx, wts, palette, unweighted):
 
 
 def random_skinned_mesh(rng, nv=400, nb=300, k=6):
-    """Many bones (beyond a 64 KB uniform block's worth is not needed, but >256), 6 influences."""
+    """Many bones (more than a byte can index), 6 influences per vertex, random weights."""
     pos = rng.normal(size=(nv, 3))
     tris = rng.integers(0, nv, size=(nv, 3))
     vi, bi, wi = [], [], []
@@ -54,10 +54,12 @@ def random_palette(rng, nb):
     return mat4.compose(s, q, t)
 
 
-def test_gpu_skinning_matches_reference_with_many_bones_and_influences(make_renderer):
+@pytest.mark.parametrize("nb", [300, 2000])  # palette in a uniform block / in a texture (any bone count)
+def test_gpu_skinning_matches_reference_with_many_bones_and_influences(make_renderer, nb):
     rng = np.random.default_rng(7)
-    mesh = random_skinned_mesh(rng)
+    mesh = random_skinned_mesh(rng, nb=nb)
     r = make_renderer()
+    assert (nb + 1 <= r.max_ubo_bones) == (nb == 300)
     palette = random_palette(rng, mesh.skin.n_bones)
     unweighted = mat4.translation([1.0, 2.0, 3.0]) @ mat4.rotation_x(0.3)
     g = r.mesh_gpu(mesh)

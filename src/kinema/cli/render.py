@@ -43,6 +43,8 @@ def add_scene_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--samples", type=int, default=4, help="multisampling per pixel, 0 for none (default 4)")
     p.add_argument("--background", default="0,0,0.25", help="background colour R,G,B in 0..1 (default the book's 0,0,0.25) or an image file")
     p.add_argument("--unlit", action="store_true", help="no lighting: diffuse x texture (the book's default render state)")
+    p.add_argument("--shading", choices=("vertex", "pixel"), default="vertex",
+                   help="light per vertex (D3D's Gouraud, default) or per pixel")
     for name, what in (("skeleton", "the skeleton"), ("bounds", "bounding boxes"), ("wireframe", "triangle edges"), ("normals", "vertex normals")):
         p.add_argument(f"--{name}", action="store_true", help=f"draw {what} on top")
 
@@ -165,7 +167,8 @@ def _run(args: argparse.Namespace) -> int:
     lo, hi = player.posed_bounds(sample, set_name, blend)
     camera = parse_camera(args.camera, lo, hi, size[0] / size[1])
     dirs = [scene.source.parent] if getattr(scene, "source", None) else []
-    renderer = Renderer(size, samples=args.samples, texture_dirs=dirs, lighting=not args.unlit, background_image=bg_image)
+    renderer = Renderer(size, samples=args.samples, texture_dirs=dirs, lighting=not args.unlit, background_image=bg_image,
+                        anisotropy=8.0, shading=args.shading)
     overlays = Overlays(skeleton=args.skeleton, bounds=args.bounds, wireframe=args.wireframe, normals=args.normals, text=False)
 
     def snap(t: float):

@@ -13,7 +13,7 @@ from pathlib import Path
 
 from ..errors import InputError
 from .demo import parse_size
-from .render import add_scene_arguments, check_common, load_scene, parse_blend
+from .render import add_scene_arguments, check_common, load_scene, parse_background, parse_blend
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -49,9 +49,14 @@ def run(args: argparse.Namespace) -> int:
     if blend:
         app.blend = {app.player.check_set(k) or k: w for k, w in blend.items()}
         app.selected = next(reversed(app.blend))
+    app.background, bg_image = parse_background(args.background)
+    from ..render.renderer import Overlays
+
+    overlays = Overlays(skeleton=args.skeleton, bounds=args.bounds, wireframe=args.wireframe, normals=args.normals)
     dirs = [scene.source.parent] if getattr(scene, "source", None) else []
     try:
         return run_window(app, size, f"{Path(args.file).name} - kinema view", samples=args.samples, script=script,
-                          texture_dirs=dirs)
+                          texture_dirs=dirs, shading=args.shading, lighting=not args.unlit, overlays=overlays,
+                          background_image=bg_image)
     except GLUnavailable as e:
         raise InputError(f"cannot render: {e}") from None

@@ -158,9 +158,9 @@ def parse_camera(text: str | None, lo: ArrayLike, hi: ArrayLike, aspect: float) 
         cam = Camera(eye=eye, target=target, fov_y=fov, near=max(dist - 3 * radius, dist * 1e-3), far=dist + 4 * radius)
     if "up" in items:
         cam.up = _vec(items["up"], 3, "up")
-        d = cam.target - cam.eye
-        if np.linalg.norm(np.cross(cam.up, d)) < 1e-9:
-            raise InputError("camera up is parallel to the view direction")
+    d = cam.target - cam.eye
+    if np.linalg.norm(np.cross(cam.up, d)) < 1e-9 * max(np.linalg.norm(d), 1e-300) * max(np.linalg.norm(cam.up), 1e-300):
+        raise InputError("the camera looks along its up vector", expected="another eye, or up=X,Y,Z across the view")
     cam.near = num("near", cam.near)
     cam.far = num("far", cam.far)
     if not 0 < cam.near < cam.far:

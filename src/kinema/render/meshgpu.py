@@ -78,8 +78,11 @@ class MeshGPU:
     color_vbo: moderngl.Buffer | None = None
     skin_vbo: moderngl.Buffer | None = None
     n_bones: int = 0
+    influences: int = 0
     dynamic_vbo: moderngl.Buffer | None = None
     palette_tex: moderngl.Texture | None = None
+    palette_ubo: moderngl.Buffer | None = None
+    palette_kind: str = "ubo"
     triangles: NDArray[np.int32] | None = None
     vaos: dict = field(default_factory=dict)
 
@@ -110,6 +113,8 @@ class MeshGPU:
         if mesh.is_skinned and mesh.skin is not None:
             g.n_bones = mesh.skin.n_bones
             idx, wts = cls.skin_attributes(mesh)
+            used = np.flatnonzero(wts.any(axis=0))
+            g.influences = int(used.max()) + 1 if len(used) else 1
             data = np.concatenate([idx[ra.source].view(np.float32), wts[ra.source]], axis=1)
             g.skin_vbo = ctx.buffer(np.ascontiguousarray(data).tobytes())
         return g
@@ -166,16 +171,34 @@ class MeshGPU:
         else:
             self.dynamic_vbo.write(data)
 
-    def upload_palette(self, ctx: moderngl.Context, bones: np.ndarray) -> moderngl.Texture:
+    def upload_palette(self, ctx: moderngl.Context, bones: np.ndarray, max_ubo_bones: int = 0) -> str:
+        """Write the palette for this frame; returns ``"ubo"`` or ``"texture"`` (where it went)."""
         texels = palette_texels(bones, self.n_bones)
         rows = texels.shape[0]
+        data = texels.tobytes()
+        if rows <= max_ubo_bones:
+            if self.palette_ubo is None or self.palette_ubo.size != len(data):
+                if self.palette_ubo is not None:
+                    self.palette_ubo.release()
+                self.palette_ubo = ctx.buffer(data, dynamic=True)
+            else:
+                self.palette_ubo.write(data)
+            return "ubo"
         if self.palette_tex is None or self.palette_tex.height != rows:
             if self.palette_tex is not None:
                 self.palette_tex.release()
             self.palette_tex = ctx.texture((7, rows), 4, dtype="f4")
             self.palette_tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
-        self.palette_tex.write(texels.tobytes())
-        return self.palette_tex
+        self.palette_tex.write(data)
+        return "texture"
+
+    def bind_palette(self, kind: str) -> None:
+        if kind == "ubo":
+            assert self.palette_ubo is not None
+            self.palette_ubo.bind_to_uniform_block(0)
+        else:
+            assert self.palette_tex is not None
+            self.palette_tex.use(1)
 
     def vao(self, ctx: moderngl.Context, program: moderngl.Program, key: str, *, dynamic: bool, skinned: bool) -> moderngl.VertexArray:
         k = (key, dynamic, skinned)
@@ -188,7 +211,7 @@ class MeshGPU:
                 content.append((self.color_vbo, "4f", "in_color"))
             if skinned and self.skin_vbo is not None:
                 content.append((self.skin_vbo, "4i 4i 4f 4f", "in_bones0", "in_bones1", "in_weights0", "in_weights1"))
-            index = None if key == "feedback" else self.ibo
+            index = None if key.startswith("feedback") else self.ibo
             self.vaos[k] = ctx.vertex_array(program, content, index_buffer=index, index_element_size=4, skip_errors=True)
         return self.vaos[k]
 
@@ -196,7 +219,8 @@ class MeshGPU:
         for v in self.vaos.values():
             v.release()
         self.vaos.clear()
-        for b in (self.static_vbo, self.ibo, self.uv_vbo, self.color_vbo, self.skin_vbo, self.dynamic_vbo, self.palette_tex):
+        for b in (self.static_vbo, self.ibo, self.uv_vbo, self.color_vbo, self.skin_vbo, self.dynamic_vbo, self.palette_tex,
+                  self.palette_ubo):
             if b is not None:
                 b.release()
 

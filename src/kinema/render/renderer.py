@@ -32,12 +32,16 @@ from .meshgpu import MeshGPU, world_normal_matrix
 from .shaders import build_program
 from .textures import TextureCache
 
-__all__ = ["Renderer", "Overlays", "LIGHT_COLOR"]
+__all__ = ["Renderer", "Overlays", "LIGHT_COLOR", "SHADING"]
 
 U8 = NDArray[np.uint8]
 
 #: Colour of the directional light (D3DLIGHT9.Diffuse and .Specular).
 LIGHT_COLOR = (1.0, 1.0, 1.0)
+
+#: Where lighting is computed: per vertex and interpolated (D3D's fixed-function Gouraud shading,
+#: the book's look, and the fast path on llvmpipe) or per pixel (smoother highlights).
+SHADING = ("vertex", "pixel")
 
 
 @dataclass
@@ -71,7 +75,9 @@ class Renderer:
 
     ``samples`` > 0 renders multisampled and resolves before reading. ``texture_dirs`` are searched
     for texture files materials name without a ``texture_path``. ``lighting=False`` gives the book's
-    default render state (lighting off): colour = diffuse × texture.
+    default render state (lighting off): colour = diffuse × texture. ``shading`` is "vertex"
+    (D3D fixed-function Gouraud, default) or "pixel". Textures are trilinear
+    mipmapped; ``anisotropy`` > 1 adds anisotropic filtering (sharper ground planes, slower on llvmpipe).
     """
 
     def __init__(
@@ -83,24 +89,25 @@ class Renderer:
         texture_dirs: Iterable[str | Path] = (),
         lighting: bool = True,
         background_image: U8 | None = None,
+        anisotropy: float = 1.0,
+        shading: str = "vertex",
     ) -> None:
         self.ctx = ctx if ctx is not None else headless_context()
         self.samples = int(samples)
         self.lighting = lighting
-        self.textures = TextureCache(self.ctx, texture_dirs)
+        if shading not in SHADING:
+            raise ValueError(f"shading must be one of {SHADING}, got {shading!r}")
+        self.shading = shading
+        self.textures = TextureCache(self.ctx, texture_dirs, anisotropy)
         self.stats = FrameStats()
         self._meshes: "weakref.WeakKeyDictionary[Mesh, MeshGPU]" = weakref.WeakKeyDictionary()
         ctx = self.ctx
-        self.prog = build_program(ctx, "mesh.vert.glsl", "mesh.frag.glsl")
-        self.prog_skin = build_program(ctx, "mesh.vert.glsl", "mesh.frag.glsl", defines=("SKINNING",))
-        self.prog_feedback = build_program(ctx, "feedback.vert.glsl", varyings=("out_position", "out_normal"))
+        # Bone palettes go in a uniform block when they fit (fast on llvmpipe), else in a texture.
+        block = int(ctx.info.get("GL_MAX_UNIFORM_BLOCK_SIZE", 16384) or 16384)
+        self.max_ubo_bones = min(block // (7 * 16), 585)
+        self._programs: dict[tuple[str, str | None, int, str], moderngl.Program] = {}
         self.prog_line = build_program(ctx, "line.vert.glsl", "line.frag.glsl")
         self.prog_quad = build_program(ctx, "quad.vert.glsl", "quad.frag.glsl")
-        for p in (self.prog, self.prog_skin):
-            _set(p, "u_texture", 0)
-            _set(p, "u_light_color", LIGHT_COLOR)
-        for p in (self.prog_skin, self.prog_feedback):
-            _set(p, "u_palette", 1)
         _set(self.prog_quad, "u_texture", 0)
         self._quad_vbo = ctx.buffer(np.array([0, 0, 1, 0, 0, 1, 1, 1], np.float32).tobytes())
         self._quad_vao = ctx.vertex_array(self.prog_quad, [(self._quad_vbo, "2f", "in_corner")])
@@ -149,6 +156,36 @@ class Renderer:
             self._bg_tex.release()
         self._bg_tex = None if image is None else self.textures.upload(np.asarray(image, np.uint8), mipmaps=False)
 
+    def program(self, purpose: str = "mesh", palette: str | None = None, influences: int = 0) -> moderngl.Program:
+        """A compiled variant (made on first use, then cached): ``purpose`` "mesh" (drawing, with
+        the renderer's current ``shading``) or "feedback" (transform feedback), ``palette`` None (no
+        skinning), "ubo" or "texture", and the skinned mesh's influence count."""
+        shading = self.shading if purpose == "mesh" else ""
+        key = (purpose, palette, influences if palette else 0, shading)
+        prog = self._programs.get(key)
+        if prog is None:
+            defines: list[str] = []
+            if shading == "pixel":
+                defines.append("PER_PIXEL")
+            if palette is not None:
+                defines += ["SKINNING", f"INFLUENCES {max(1, min(influences, 8))}"]
+                if palette == "ubo":
+                    defines += ["PALETTE_UBO", f"PALETTE_VEC4 {self.max_ubo_bones * 7}"]
+            if purpose == "mesh":
+                prog = build_program(self.ctx, "mesh.vert.glsl", "mesh.frag.glsl", defines=tuple(defines))
+                _set(prog, "u_texture", 0)
+                _set(prog, "u_light_color", LIGHT_COLOR)
+            else:
+                prog = build_program(self.ctx, "feedback.vert.glsl", defines=tuple(defines), varyings=("out_position", "out_normal"))
+            _set(prog, "u_palette", 1)
+            if "Palette" in prog:
+                prog["Palette"].binding = 0
+            self._programs[key] = prog
+        return prog
+
+    def _mesh_programs(self) -> list[moderngl.Program]:
+        return [p for k, p in self._programs.items() if k[0] == "mesh" and k[3] == self.shading]
+
     # -- meshes -----------------------------------------------------------------------------
     def mesh_gpu(self, mesh: Mesh) -> MeshGPU:
         g = self._meshes.get(mesh)
@@ -168,12 +205,13 @@ class Renderer:
         g = self.mesh_gpu(mesh)
         if g.skin_vbo is None:
             raise ValueError(f"mesh {mesh.name!r} has no skin")
-        tex = g.upload_palette(self.ctx, bones)
-        tex.use(1)
+        kind = g.upload_palette(self.ctx, bones, self.max_ubo_bones)
+        g.bind_palette(kind)
         out = self.ctx.buffer(reserve=g.n_render * 24)
         assert self._fbo is not None
         self._fbo.use()
-        vao = g.vao(self.ctx, self.prog_feedback, "feedback", dynamic=False, skinned=True)
+        prog = self.program("feedback", kind, g.influences)
+        vao = g.vao(self.ctx, prog, f"feedback-{kind}", dynamic=False, skinned=True)
         vao.transform(out, mode=moderngl.POINTS, vertices=g.n_render)
         data = np.frombuffer(out.read(), dtype=np.float32).reshape(-1, 6)
         out.release()
@@ -224,7 +262,8 @@ class Renderer:
         eye = tuple(float(v) for v in cam.eye)
         light = np.asarray(snapshot.light_direction, dtype=np.float64)
         light = tuple(float(v) for v in light / max(np.linalg.norm(light), 1e-12))
-        for p in (self.prog, self.prog_skin):
+        prepared = [self._prepare(d, stats) for d in snapshot.drawables]  # compiles variants first
+        for p in self._mesh_programs():
             p["u_view_proj"].write(vp_bytes)
             _set(p, "u_eye", eye)
             _set(p, "u_light_dir", light)
@@ -239,7 +278,6 @@ class Renderer:
         ctx.cull_face = "back"
         ctx.depth_func = "<"
 
-        prepared = [self._prepare(d, stats) for d in snapshot.drawables]
         transparent: list[tuple[float, tuple, int, int, int, Material]] = []
         for item in prepared:
             if item is None:
@@ -317,14 +355,18 @@ class Renderer:
         g = self.mesh_gpu(mesh)
         if d.positions is not None:
             g.upload_posed(self.ctx, d.positions, d.normals)
-            prog, vao = self.prog, g.vao(self.ctx, self.prog, "mesh", dynamic=True, skinned=False)
+            prog = self.program()
+            vao = g.vao(self.ctx, prog, f"mesh-{self.shading}", dynamic=True, skinned=False)
             stats.cpu_skinned += 1
         elif d.bones is not None and g.skin_vbo is not None:
-            g.upload_palette(self.ctx, d.bones)
-            prog, vao = self.prog_skin, g.vao(self.ctx, self.prog_skin, "mesh", dynamic=False, skinned=True)
+            kind = g.upload_palette(self.ctx, d.bones, self.max_ubo_bones)
+            prog = self.program("mesh", kind, g.influences)
+            vao = g.vao(self.ctx, prog, f"mesh-{self.shading}-{kind}", dynamic=False, skinned=True)
+            g.palette_kind = kind
             stats.gpu_skinned += 1
         else:
-            prog, vao = self.prog, g.vao(self.ctx, self.prog, "mesh", dynamic=False, skinned=False)
+            prog = self.program()
+            vao = g.vao(self.ctx, prog, f"mesh-{self.shading}", dynamic=False, skinned=False)
         return d, g, prog, vao
 
     def _set_world(self, prog: moderngl.Program, world: np.ndarray) -> None:
@@ -337,8 +379,8 @@ class Renderer:
         d, g, prog, vao = item
         self._set_world(prog, d.world)
         _set(prog, "u_vertex_color", g.color_vbo is not None)
-        if prog is self.prog_skin and g.palette_tex is not None:
-            g.palette_tex.use(1)
+        if d.bones is not None and d.positions is None and g.skin_vbo is not None:
+            g.bind_palette(g.palette_kind)
         tex = self.textures.get(mat) if g.uv_vbo is not None or mat.image is not None else None
         if tex is not None and g.uv_vbo is not None:
             tex.use(0)

@@ -27,6 +27,7 @@ class SceneApp:
         self.blend: dict[str, float] = {}
         self.selected: str | None = None
         self.lines = lines
+        self.background: tuple[float, float, float] = (0.0, 0.0, 0.25)  # the book's RGB(0, 0, 64)
         length = max(self.player.length_seconds(names[self.current] if names else None), 1e-3) if names else 0.0
         times = np.linspace(0.0, length, 9)[:-1] if length else [0.0]
         lo, hi = self.player.posed_bounds(times, names[self.current] if names else None)
@@ -45,7 +46,8 @@ class SceneApp:
         return self.sets[self.current] if self.sets else None
 
     def snapshot(self, t: float) -> Snapshot:
-        return self.player.snapshot(t, self.camera, set_name=self.set_name(), weights=self.weights(), lines=self.lines)
+        return self.player.snapshot(t, self.camera, set_name=self.set_name(), weights=self.weights(), lines=self.lines,
+                                    background=self.background)
 
     def on_key(self, key: str) -> None:
         if key == "tab" and self.sets:

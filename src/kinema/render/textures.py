@@ -67,15 +67,17 @@ def find_texture(name: str, search_dirs: Iterable[str | os.PathLike[str]]) -> Pa
 class TextureCache:
     """GL textures for materials, made on first use; missing or broken files give ``None`` once."""
 
-    def __init__(self, ctx: moderngl.Context, search_dirs: Iterable[str | os.PathLike[str]] = ()) -> None:
+    def __init__(self, ctx: moderngl.Context, search_dirs: Iterable[str | os.PathLike[str]] = (), anisotropy: float = 1.0) -> None:
         self.ctx = ctx
+        self.anisotropy = float(anisotropy)
         self.search_dirs = [Path(d) for d in search_dirs]
         self._by_material: "weakref.WeakKeyDictionary[Material, moderngl.Texture | None]" = weakref.WeakKeyDictionary()
         self._by_path: dict[Path, moderngl.Texture | None] = {}
         self.warnings: list[str] = []
 
     def upload(self, image: U8, *, mipmaps: bool = True) -> moderngl.Texture:
-        """An ``(H, W, 3|4)`` uint8 image (top row first) as a linear-filtered repeating texture."""
+        """An ``(H, W, 3|4)`` uint8 image (top row first) as a repeating texture: trilinear mipmapped
+        (plus anisotropic filtering when the cache's ``anisotropy`` > 1), or plain linear."""
         img = np.asarray(image)
         if img.ndim != 3 or img.shape[2] not in (3, 4) or img.dtype != np.uint8:
             raise FormatError(f"texture image must be (H, W, 3|4) uint8, got {img.shape} {img.dtype}")
@@ -87,10 +89,11 @@ class TextureCache:
         if mipmaps:
             tex.build_mipmaps()
             tex.filter = (moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR)
-            try:
-                tex.anisotropy = 8.0
-            except Exception:  # pragma: no cover - extension missing
-                pass
+            if self.anisotropy > 1.0:
+                try:
+                    tex.anisotropy = self.anisotropy
+                except Exception:  # pragma: no cover - extension missing
+                    pass
         else:
             tex.filter = (moderngl.LINEAR, moderngl.LINEAR)
         return tex

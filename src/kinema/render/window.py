@@ -134,7 +134,7 @@ class _Viewer:
             self.window = pyglet.window.Window(width=size[0], height=size[1], caption=title, resizable=True)
         self.ctx = moderngl.create_context(require=330)
         fb = self.window.get_framebuffer_size()
-        self.renderer = Renderer(tuple(fb), ctx=self.ctx, samples=samples, texture_dirs=texture_dirs)
+        self.renderer = Renderer(tuple(fb), ctx=self.ctx, samples=samples, texture_dirs=texture_dirs, anisotropy=8.0)
         self.overlays = Overlays()
         self.playing = True
         self.speed = 1.0
@@ -313,11 +313,18 @@ class _Viewer:
 
 
 def run_window(app: App, size: tuple[int, int] = (800, 600), title: str = "kinema", *, samples: int = 4,
-               script: Script | None = None, texture_dirs=()) -> int:
+               script: Script | None = None, texture_dirs=(), shading: str = "vertex", lighting: bool = True,
+               overlays=None, background_image=None) -> int:
     """Open the window and play ``app`` until the user quits (or the script ends)."""
     check_display()
     try:
         viewer = _Viewer(app, size, title, samples=samples, script=script, texture_dirs=texture_dirs)
+        viewer.renderer.shading = shading
+        viewer.renderer.lighting = lighting
+        if overlays is not None:
+            viewer.overlays = overlays
+        if background_image is not None:
+            viewer.renderer.set_background_image(background_image)
     except InputError:
         raise
     except Exception as e:

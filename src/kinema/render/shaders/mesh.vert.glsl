@@ -1,7 +1,8 @@
 #version 330 core
 // Meshes in kinema's row-vector convention: matrices are uploaded as stored (row-major bytes),
 // GLSL reads them as their transpose, and M^T * v == (v @ M)^T (see kinema.conventions).
-// Defines added by the loader: SKINNING (bone palette, see skin.glsl).
+// Defines added by the renderer: SKINNING (bone palette, see skin.glsl), PER_PIXEL (lighting in
+// mesh.frag instead of here).
 uniform mat4 u_world;         // row-vector world matrix
 uniform mat3 u_world_normal;  // row-vector normal matrix inv(world3x3)^T
 uniform mat4 u_view_proj;     // view @ projection @ D3D_TO_GL_CLIP
@@ -16,10 +17,16 @@ in vec4 in_color;
 #include "skin.glsl"
 #endif
 
+out vec2 v_uv;
+#ifdef PER_PIXEL
 out vec3 v_world;
 out vec3 v_normal;
-out vec2 v_uv;
 out vec4 v_color;
+#else
+#include "lighting.glsl"
+out vec4 v_lit;
+out vec3 v_spec;
+#endif
 
 void main() {
     vec3 p = in_position;
@@ -28,10 +35,14 @@ void main() {
     skin(p, n);
 #endif
     vec4 w = u_world * vec4(p, 1.0);
+    v_uv = in_uv;
+#ifdef PER_PIXEL
     v_world = w.xyz / w.w;
     v_normal = u_world_normal * n;
-    v_uv = in_uv;
     v_color = in_color;
+#else
+    d3d_light(w.xyz / w.w, u_world_normal * n, in_color, v_lit, v_spec);
+#endif
     gl_Position = u_view_proj * w;
     gl_Position.z -= u_depth_bias * gl_Position.w;
 }
