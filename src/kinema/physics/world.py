@@ -35,6 +35,9 @@ MAX_DT = 1.0 / 30.0
 class WorldConfig:
     """Step settings. Damping rates are in 1/s (velocity decays as ``exp(-rate t)``).
 
+    ``contact_margin`` (m): contact points closer than this plus how far the body can move in the
+    substep are solved (only while they overlap), so joints cannot push a limb into an obstacle
+    unnoticed.
     ``depenetration_speed`` (m/s) bounds how fast overlap that a substep did not cause itself
     (bodies placed inside each other) is pushed out.
     """
@@ -46,7 +49,7 @@ class WorldConfig:
     gravity: tuple[float, float, float] = (0.0, -9.81, 0.0)
     linear_damping: float = 0.0
     angular_damping: float = 0.0
-    contact_margin: float = 0.002
+    contact_margin: float = 0.01
     depenetration_speed: float = 2.0
     self_collision: bool = True
     max_steps_per_advance: int = 8

@@ -54,7 +54,7 @@ J_COLS = 28
 C_N, C_RA, C_RB = 0, 3, 6
 C_E, C_MU, C_LN, C_LT, C_VN0, C_JN, C_JT = 9, 10, 11, 12, 13, 14, 15
 C_RAW, C_RBW, C_WN = 18, 21, 24  # world lever arms and normal mass, set for the velocity passes
-C_DONE = 25                      # penetration removed so far in this substep
+C_KEEP = 25                      # overlap left in this substep: the old overlap less max_push
 C_COLS = 26
 
 # scratch columns per body
@@ -157,7 +157,7 @@ def _predict(x, q, v, w, inv_m, inv_i, force, torque, gravity, h, lin_damp, ang_
 
 
 @njit(**_J)
-def _emit(ci, cf, k, a, b, pa, pb, n, x, q, v, w, scratch, e, mu):
+def _emit(ci, cf, k, a, b, pa, pb, n, x, q, v, w, scratch, e, mu, max_push):
     if k >= ci.shape[0]:
         return k + 1
     ci[k, 0] = a
@@ -176,6 +176,10 @@ def _emit(ci, cf, k, a, b, pa, pb, n, x, q, v, w, scratch, e, mu):
     else:
         rb = pb
         vb = (0.0, 0.0, 0.0)
+    # how deep the same two material points overlapped when the substep began
+    pa0 = add(_v3o(scratch, a, S_XP), qrot(_q4o(scratch, a, S_QP), ra))
+    pb0 = add(_v3o(scratch, b, S_XP), qrot(_q4o(scratch, b, S_QP), rb)) if b >= 0 else pb
+    cf[k, C_KEEP] = max(dot(sub(pb0, pa0), n) - max_push, 0.0)
     for j in range(3):
         cf[k, C_N + j] = n[j]
         cf[k, C_RA + j] = ra[j]
@@ -186,14 +190,19 @@ def _emit(ci, cf, k, a, b, pa, pb, n, x, q, v, w, scratch, e, mu):
     cf[k, C_LN] = 0.0
     cf[k, C_LT] = 0.0
     cf[k, C_JN] = 0.0
-    cf[k, C_DONE] = 0.0
     cf[k, C_VN0] = dot(n, sub(va, vb))
     return k + 1
 
 
 @njit(**_J)
+def _reach(v, w, bound, i, h):
+    """How far any point of body ``i`` can move in a substep (speculative contact margin)."""
+    return h * (math.sqrt(v[i, 0] ** 2 + v[i, 1] ** 2 + v[i, 2] ** 2) + bound[i] * math.sqrt(w[i, 0] ** 2 + w[i, 1] ** 2 + w[i, 2] ** 2))
+
+
+@njit(**_J)
 def _contacts(x, q, v, w, inv_m, shape, dims, bound, mat, planes, plane_mat, spheres, sphere_mat,
-              boxes, box_mat, pairs, npairs, margin, ci, cf, scratch, buf, poly, tmp, pts):
+              boxes, box_mat, pairs, npairs, margin, max_push, h, ci, cf, scratch, buf, poly, tmp, pts):
     k = 0
     n = x.shape[0]
     ident = (0.0, 0.0, 0.0, 1.0)
@@ -203,52 +212,63 @@ def _contacts(x, q, v, w, inv_m, shape, dims, bound, mat, planes, plane_mat, sph
         xi = _v3(x, i)
         qi = _q4(q, i)
         di = _v3(dims, i)
-        for p in range(planes.shape[0]):
-            if planes[p, 0] * xi[0] + planes[p, 1] * xi[1] + planes[p, 2] * xi[2] + planes[p, 3] - bound[i] > margin:
-                continue
-            m = collide_plane(shape[i], xi, qi, di, planes[p], margin, buf, 0)
-            e = 0.5 * (mat[i, 0] + plane_mat[p, 0])
-            mu = 0.5 * (mat[i, 1] + plane_mat[p, 1])
-            for c in range(m):
-                k = _emit(ci, cf, k, i, -1, _v3o(buf, c, 0), _v3o(buf, c, 3), _v3o(buf, c, 6), x, q, v, w, scratch, e, mu)
+        marg = margin + _reach(v, w, bound, i, h)
         for s in range(spheres.shape[0]):
             c0 = (spheres[s, 0], spheres[s, 1], spheres[s, 2])
-            rr = bound[i] + spheres[s, 3] + margin
+            rr = bound[i] + spheres[s, 3] + marg
             d = sub(xi, c0)
             if dot(d, d) > rr * rr:
                 continue
-            m = collide(shape[i], xi, qi, di, SPHERE, c0, ident, (spheres[s, 3], 0.0, 0.0), margin, buf, 0, poly, tmp, pts)
+            m = collide(shape[i], xi, qi, di, SPHERE, c0, ident, (spheres[s, 3], 0.0, 0.0), marg, buf, 0, poly, tmp, pts)
             e = 0.5 * (mat[i, 0] + sphere_mat[s, 0])
             mu = 0.5 * (mat[i, 1] + sphere_mat[s, 1])
             for c in range(m):
-                k = _emit(ci, cf, k, i, -1, _v3o(buf, c, 0), _v3o(buf, c, 3), _v3o(buf, c, 6), x, q, v, w, scratch, e, mu)
+                k = _emit(ci, cf, k, i, -1, _v3o(buf, c, 0), _v3o(buf, c, 3), _v3o(buf, c, 6), x, q, v, w, scratch, e, mu, max_push)
         for s in range(boxes.shape[0]):
             xb = (boxes[s, 0], boxes[s, 1], boxes[s, 2])
             qb = (boxes[s, 3], boxes[s, 4], boxes[s, 5], boxes[s, 6])
             hb = (boxes[s, 7], boxes[s, 8], boxes[s, 9])
-            rr = bound[i] + norm(hb) + margin
+            rr = bound[i] + norm(hb) + marg
             d = sub(xi, xb)
             if dot(d, d) > rr * rr:
                 continue
-            m = collide(shape[i], xi, qi, di, 0, xb, qb, hb, margin, buf, 0, poly, tmp, pts)
+            m = collide(shape[i], xi, qi, di, 0, xb, qb, hb, marg, buf, 0, poly, tmp, pts)
             e = 0.5 * (mat[i, 0] + box_mat[s, 0])
             mu = 0.5 * (mat[i, 1] + box_mat[s, 1])
             for c in range(m):
-                k = _emit(ci, cf, k, i, -1, _v3o(buf, c, 0), _v3o(buf, c, 3), _v3o(buf, c, 6), x, q, v, w, scratch, e, mu)
+                k = _emit(ci, cf, k, i, -1, _v3o(buf, c, 0), _v3o(buf, c, 3), _v3o(buf, c, 6), x, q, v, w, scratch, e, mu, max_push)
     for pp in range(npairs):
         a = pairs[pp, 0]
         b = pairs[pp, 1]
+        pmarg = margin + _reach(v, w, bound, a, h) + _reach(v, w, bound, b, h)
         xa = _v3(x, a)
         xb = _v3(x, b)
-        rr = bound[a] + bound[b] + margin
+        rr = bound[a] + bound[b] + pmarg
         d = sub(xa, xb)
         if dot(d, d) > rr * rr:
             continue
-        m = collide(shape[a], xa, _q4(q, a), _v3(dims, a), shape[b], xb, _q4(q, b), _v3(dims, b), margin, buf, 0, poly, tmp, pts)
+        m = collide(shape[a], xa, _q4(q, a), _v3(dims, a), shape[b], xb, _q4(q, b), _v3(dims, b), pmarg, buf, 0, poly, tmp, pts)
         e = 0.5 * (mat[a, 0] + mat[b, 0])
         mu = 0.5 * (mat[a, 1] + mat[b, 1])
         for c in range(m):
-            k = _emit(ci, cf, k, a, b, _v3o(buf, c, 0), _v3o(buf, c, 3), _v3o(buf, c, 6), x, q, v, w, scratch, e, mu)
+            k = _emit(ci, cf, k, a, b, _v3o(buf, c, 0), _v3o(buf, c, 3), _v3o(buf, c, 6), x, q, v, w, scratch, e, mu, max_push)
+    # planes last: Gauss-Seidel ends every pass on them, so the ground wins where a limb is
+    # wedged between it and an obstacle
+    for i in range(n):
+        if inv_m[i] == 0.0:
+            continue
+        xi = _v3(x, i)
+        qi = _q4(q, i)
+        di = _v3(dims, i)
+        marg = margin + _reach(v, w, bound, i, h)
+        for p in range(planes.shape[0]):
+            if planes[p, 0] * xi[0] + planes[p, 1] * xi[1] + planes[p, 2] * xi[2] + planes[p, 3] - bound[i] > marg:
+                continue
+            m = collide_plane(shape[i], xi, qi, di, planes[p], marg, buf, 0)
+            e = 0.5 * (mat[i, 0] + plane_mat[p, 0])
+            mu = 0.5 * (mat[i, 1] + plane_mat[p, 1])
+            for c in range(m):
+                k = _emit(ci, cf, k, i, -1, _v3o(buf, c, 0), _v3o(buf, c, 3), _v3o(buf, c, 6), x, q, v, w, scratch, e, mu, max_push)
     return k
 
 
@@ -394,22 +414,16 @@ def _contact_points(x, q, ci, cf, k):
 
 
 @njit(**_J)
-def _solve_contacts(x, q, inv_m, inv_i, ci, cf, nc, scratch, h, max_push):
-    """Non-penetration and static friction. A substep removes at most the penetration its own
-    motion made (approach speed × h) plus ``max_push``: older overlap (bodies created inside each
-    other) is pushed out at a bounded speed instead of launching the bodies."""
+def _solve_contacts(x, q, inv_m, inv_i, ci, cf, nc, scratch, h):
+    """Non-penetration and static friction. New overlap is removed whole; overlap the two points
+    already had when the substep began (bodies created inside each other) only by ``max_push``
+    per substep, so it is pushed out at a bounded speed instead of launching the bodies."""
     for k in range(nc):
         a, b, pa, ra, pb, rb = _contact_points(x, q, ci, cf, k)
         n = _v3o(cf, k, C_N)
-        d = dot(sub(pb, pa), n)
+        d = dot(sub(pb, pa), n) - cf[k, C_KEEP]
         if d <= 0.0:
             continue
-        budget = max(-cf[k, C_VN0], 0.0) * h + max_push - cf[k, C_DONE]
-        if d > budget:
-            d = budget
-            if d <= 0.0:
-                continue
-        cf[k, C_DONE] += d
         wa = _pos_w(inv_m, inv_i, q, a, ra, n)
         wb = _pos_w(inv_m, inv_i, q, b, rb, n)
         den = wa + wb
@@ -606,7 +620,7 @@ def step(x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, force, torque,
     for s in range(substeps):
         _predict(x, q, v, w, inv_m, inv_i, force, torque, gravity, h, lin_damp, ang_damp, scratch)
         want = _contacts(x, q, v, w, inv_m, shape, dims, bound, mat, planes, plane_mat, spheres, sphere_mat,
-                         boxes, box_mat, pairs, npairs, margin, ci, cf, scratch, buf, poly, tmp, pts)
+                         boxes, box_mat, pairs, npairs, margin, max_push, h, ci, cf, scratch, buf, poly, tmp, pts)
         nc = min(want, ci.shape[0])
         if want > stats[1]:
             stats[1] = want
@@ -617,7 +631,7 @@ def step(x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, force, torque,
                 jl[j, c] = 0.0
         for it in range(iterations):
             _solve_joints(x, q, inv_m, inv_i, ji, jf, jl, h)
-            _solve_contacts(x, q, inv_m, inv_i, ci, cf, nc, scratch, h, max_push)
+            _solve_contacts(x, q, inv_m, inv_i, ci, cf, nc, scratch, h)
         _update_velocities(x, q, v, w, inv_m, scratch, h)
         if vel_iterations > 0:
             _prepare_velocities(x, q, inv_m, inv_i, ci, cf, nc, scratch)
@@ -642,7 +656,8 @@ def run(nsteps, x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, force, torque
     for it in range(nsteps):
         for i in range(n):
             sp = math.sqrt(v[i, 0] ** 2 + v[i, 1] ** 2 + v[i, 2] ** 2)
-            radius[i] = bound[i] + sp * dt + 0.5 * g * dt * dt + 2.0 * margin
+            wsp = math.sqrt(w[i, 0] ** 2 + w[i, 1] ** 2 + w[i, 2] ** 2)
+            radius[i] = bound[i] * (1.0 + wsp * dt) + sp * dt + 0.5 * g * dt * dt + 2.0 * margin
         npairs = sweep_pairs(x, radius, inv_m, group, self_collision, excluded, pairs)
         need = per_body * n + MAX_PAIR_CONTACTS * npairs
         if npairs > pairs.shape[0] or need > ci.shape[0]:
