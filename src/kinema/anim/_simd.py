@@ -15,6 +15,10 @@ multiply-adds. On AVX-512 that is one instruction per influence.
 for the vector form)
 with ``(x, y, z) = src[s_off:s_off+3]``. All arrays are 1-D and contiguous; ``P``, ``w``, ``src``
 and ``dst`` share one float type (float32 or float64); ``idx`` is any integer type.
+
+Caching caveat: numba's on-disk cache of a kernel that inlines these intrinsics is invalidated
+by changes to the kernel's own module only; after editing this file, touch
+``skinning.py`` and ``crowd.py`` (or clear their ``__pycache__``).
 """
 
 from __future__ import annotations
@@ -24,7 +28,7 @@ from numba import types
 from numba.core import cgutils
 from numba.extending import intrinsic
 
-__all__ = ["blend_transform_point", "blend_transform_vector"]
+__all__ = ["blend_transform_point", "blend_transform_vector", "blend_transform_normal"]
 
 _I32 = ir.IntType(32)
 _I64 = ir.IntType(64)
@@ -41,6 +45,8 @@ def _quarter(builder: ir.IRBuilder, v: ir.Value, start: int) -> ir.Value:
 
 
 _FAST = ("fast",)
+#: Influence counts up to this get straight-line code.
+UNROLL = 8
 
 
 def _typecheck(P, idx, w, src, dst) -> bool:  # type: ignore[no-untyped-def]
@@ -51,17 +57,17 @@ def _typecheck(P, idx, w, src, dst) -> bool:  # type: ignore[no-untyped-def]
     return isinstance(idx.dtype, types.Integer)
 
 
-def _make(use_t: bool):  # type: ignore[no-untyped-def]
+def _make(use_t: bool, normalize: bool = False):  # type: ignore[no-untyped-def]
     @intrinsic
     def kernel(typingctx, P, p_off, idx, w, i_off, K, src, s_off, dst, d_off):  # type: ignore[no-untyped-def]
         if not _typecheck(P, idx, w, src, dst):
             return None
-        return types.void(P, p_off, idx, w, i_off, K, src, s_off, dst, d_off), _codegen(use_t, idx.dtype.signed)
+        return types.void(P, p_off, idx, w, i_off, K, src, s_off, dst, d_off), _codegen(use_t, idx.dtype.signed, normalize)
 
     return kernel
 
 
-def _codegen(use_t: bool, signed: bool):  # type: ignore[no-untyped-def]
+def _codegen(use_t: bool, signed: bool, normalize: bool = False):  # type: ignore[no-untyped-def]
     def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
         Pa, poff, ia, wa, ioff, kk, sa, soff, da, doff = args
         at = signature.args
@@ -77,9 +83,9 @@ def _codegen(use_t: bool, signed: bool):  # type: ignore[no-untyped-def]
         poff, ioff, kk, soff, doff = as64(1, poff), as64(4, ioff), as64(5, kk), as64(7, soff), as64(9, doff)
         ft = Pd.type.pointee
         v16 = ir.VectorType(ft, 16)
-        accp = cgutils.alloca_once_value(builder, ir.Constant(v16, [0.0] * 16))
-        with cgutils.for_range(builder, kk) as loop:
-            j = builder.add(ioff, loop.index)
+        align = 8 if ft.intrinsic_name == "f64" else 4
+
+        def term(j: ir.Value) -> ir.Value:
             raw = builder.load(builder.gep(idd, [j]))
             if raw.type.width == 64:
                 b = raw
@@ -87,10 +93,35 @@ def _codegen(use_t: bool, signed: bool):  # type: ignore[no-untyped-def]
                 b = builder.sext(raw, _I64) if signed else builder.zext(raw, _I64)
             wk = builder.load(builder.gep(wd, [j]))
             row_ptr = builder.gep(Pd, [builder.add(poff, builder.mul(b, ir.Constant(_I64, 16)))])
-            row = builder.load(builder.bitcast(row_ptr, v16.as_pointer()), align=ft.intrinsic_name == "f64" and 8 or 4)
-            acc = builder.load(accp)
-            builder.store(builder.fadd(acc, builder.fmul(_splat(builder, wk, 16), row, flags=_FAST), flags=_FAST), accp)
-        acc = builder.load(accp)
+            row = builder.load(builder.bitcast(row_ptr, v16.as_pointer()), align=align)
+            return builder.fmul(_splat(builder, wk, 16), row, flags=_FAST)
+
+        # K = 1..UNROLL: straight-line code (a predictable switch per vertex); otherwise a loop.
+        accp = cgutils.alloca_once_value(builder, ir.Constant(v16, [0.0] * 16))
+        done = builder.append_basic_block("acc.done")
+        loop_bb = builder.append_basic_block("acc.loop")
+        sw = builder.switch(kk, loop_bb)
+        incoming = []
+        for n in range(1, UNROLL + 1):
+            bb = builder.append_basic_block(f"acc.k{n}")
+            sw.add_case(ir.Constant(_I64, n), bb)
+            builder.position_at_end(bb)
+            acc = term(ioff)
+            for k in range(1, n):
+                acc = builder.fadd(acc, term(builder.add(ioff, ir.Constant(_I64, k))), flags=_FAST)
+            incoming.append((acc, builder.block))
+            builder.branch(done)
+        builder.position_at_end(loop_bb)
+        builder.store(ir.Constant(v16, [0.0] * 16), accp)
+        with cgutils.for_range(builder, kk) as loop:
+            j = builder.add(ioff, loop.index)
+            builder.store(builder.fadd(builder.load(accp), term(j), flags=_FAST), accp)
+        incoming.append((builder.load(accp), builder.block))
+        builder.branch(done)
+        builder.position_at_end(done)
+        acc = builder.phi(v16)
+        for val, blk in incoming:
+            acc.add_incoming(val, blk)
         x = builder.load(builder.gep(sd, [soff]))
         y = builder.load(builder.gep(sd, [builder.add(soff, ir.Constant(_I64, 1))]))
         z = builder.load(builder.gep(sd, [builder.add(soff, ir.Constant(_I64, 2))]))
@@ -99,6 +130,16 @@ def _codegen(use_t: bool, signed: bool):  # type: ignore[no-untyped-def]
         r = builder.fadd(r, builder.fmul(_splat(builder, z, 4), _quarter(builder, acc, 8), flags=_FAST), flags=_FAST)
         if use_t:
             r = builder.fadd(r, _quarter(builder, acc, 12), flags=_FAST)
+        if normalize:
+            comps = [builder.extract_element(r, ir.Constant(_I32, c)) for c in range(3)]
+            sq = [builder.fmul(c, c, flags=_FAST) for c in comps]
+            d = builder.fadd(builder.fadd(sq[0], sq[1], flags=_FAST), sq[2], flags=_FAST)
+            sqrt = builder.module.declare_intrinsic("llvm.sqrt", [ft])
+            # 1 / sqrt(d); zero vectors stay zero (d clamped, so no division by zero).
+            dsafe = builder.select(builder.fcmp_ordered(">", d, ir.Constant(ft, 1e-30)), d, ir.Constant(ft, 1.0))
+            ln = builder.call(sqrt, [dsafe], fastmath=_FAST)
+            inv = builder.fdiv(ir.Constant(ft, 1.0), ln, flags=_FAST)
+            r = builder.fmul(r, _splat(builder, inv, 4), flags=_FAST)
         for c in range(3):
             builder.store(builder.extract_element(r, ir.Constant(_I32, c)), builder.gep(dd, [builder.add(doff, ir.Constant(_I64, c))]))
         return context.get_dummy_value()
@@ -110,3 +151,5 @@ def _codegen(use_t: bool, signed: bool):  # type: ignore[no-untyped-def]
 blend_transform_point = _make(True)
 #: Directions: ``[x y z 0] · ΣwP`` (rows 0-2; used with the inverse-transpose palette for normals).
 blend_transform_vector = _make(False)
+#: Like :data:`blend_transform_vector`, then scaled to unit length (zero vectors stay zero).
+blend_transform_normal = _make(False, normalize=True)

@@ -241,28 +241,20 @@ def _kernel():  # type: ignore[no-untyped-def]
     if _LBS is None:
         import numba
 
-        from ._simd import blend_transform_point, blend_transform_vector
+        from ._simd import blend_transform_normal, blend_transform_point
 
         @numba.njit(cache=True, boundscheck=False, nogil=True)
         def lbs_kernel(P, NP, idx, w, K, src_p, src_n, dst_p, dst_n, n_chars, n_verts, n_pal, do_normals):  # type: ignore[no-untyped-def]
             for c in range(n_chars):
                 po = c * n_pal * 16
                 do = c * n_verts * 3
-                for v in range(n_verts):
-                    blend_transform_point(P, po, idx, w, v * K, K, src_p, 3 * v, dst_p, do + 3 * v)
-                if do_normals:
+                if do_normals:  # one fused pass: each vertex's indices and weights are read once
                     for v in range(n_verts):
-                        o = do + 3 * v
-                        blend_transform_vector(NP, po, idx, w, v * K, K, src_n, 3 * v, dst_n, o)
-                        x = dst_n[o]
-                        y = dst_n[o + 1]
-                        z = dst_n[o + 2]
-                        ln = np.sqrt(x * x + y * y + z * z)
-                        if ln > 0:
-                            inv = 1.0 / ln
-                            dst_n[o] = x * inv
-                            dst_n[o + 1] = y * inv
-                            dst_n[o + 2] = z * inv
+                        blend_transform_point(P, po, idx, w, v * K, K, src_p, 3 * v, dst_p, do + 3 * v)
+                        blend_transform_normal(NP, po, idx, w, v * K, K, src_n, 3 * v, dst_n, do + 3 * v)
+                else:
+                    for v in range(n_verts):
+                        blend_transform_point(P, po, idx, w, v * K, K, src_p, 3 * v, dst_p, do + 3 * v)
 
         _LBS = lbs_kernel
     return _LBS
