@@ -8,7 +8,7 @@ their mesh's frame: they get an extra palette entry, the frame's combined matrix
 
 :class:`SkinBinding` packs a mesh's skin once: float32 positions/normals/weights, uint8 palette
 indices when there are at most 256 entries (uint16 otherwise), padded to the largest influence
-count. :func:`lbs` runs the fused single-pass numba kernel (:mod:`._simd`) over one or many
+count. :func:`lbs` runs the fused single-pass numba kernel (:mod:`._kernels`) over one or many
 characters; :func:`lbs_numpy` is the NumPy fallback and reference; :func:`dqs` is dual-quaternion
 skinning (no "candy wrapper" collapse on twisted joints), with any scale/shear of a bone blended
 linearly before the rigid part ("scale then DQ").
@@ -236,31 +236,12 @@ def lbs_numpy(
 
 
 def _kernel():  # type: ignore[no-untyped-def]
-    """The numba kernel, compiled on first use (kept out of import time)."""
-    global _LBS
-    if _LBS is None:
-        import numba
+    """The numba kernel (module ``._kernels``, imported on first use to keep numba out of import time)."""
+    from ._kernels import lbs_kernel
 
-        from ._simd import blend_transform_normal, blend_transform_point
-
-        @numba.njit(cache=True, boundscheck=False, nogil=True)
-        def lbs_kernel(P, NP, idx, w, K, src_p, src_n, dst_p, dst_n, n_chars, n_verts, n_pal, do_normals):  # type: ignore[no-untyped-def]
-            for c in range(n_chars):
-                po = c * n_pal * 16
-                do = c * n_verts * 3
-                if do_normals:  # one fused pass: each vertex's indices and weights are read once
-                    for v in range(n_verts):
-                        blend_transform_point(P, po, idx, w, v * K, K, src_p, 3 * v, dst_p, do + 3 * v)
-                        blend_transform_normal(NP, po, idx, w, v * K, K, src_n, 3 * v, dst_n, do + 3 * v)
-                else:
-                    for v in range(n_verts):
-                        blend_transform_point(P, po, idx, w, v * K, K, src_p, 3 * v, dst_p, do + 3 * v)
-
-        _LBS = lbs_kernel
-    return _LBS
+    return lbs_kernel
 
 
-_LBS = None
 
 
 def pack_palette(palette: ArrayLike, dtype: np.dtype | type = np.float32) -> NDArray:
