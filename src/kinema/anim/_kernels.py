@@ -60,17 +60,17 @@ def _typecheck(P, idx, w, src, dst) -> bool:  # type: ignore[no-untyped-def]
     return isinstance(idx.dtype, types.Integer)
 
 
-def _make(use_t: bool, normalize: bool = False):  # type: ignore[no-untyped-def]
+def _make(use_t: bool, normalize: bool = False, wide: bool = False):  # type: ignore[no-untyped-def]
     @intrinsic
     def kernel(typingctx, P, p_off, idx, w, i_off, K, src, s_off, dst, d_off):  # type: ignore[no-untyped-def]
         if not _typecheck(P, idx, w, src, dst):
             return None
-        return types.void(P, p_off, idx, w, i_off, K, src, s_off, dst, d_off), _codegen(use_t, idx.dtype.signed, normalize)
+        return types.void(P, p_off, idx, w, i_off, K, src, s_off, dst, d_off), _codegen(use_t, idx.dtype.signed, normalize, wide)
 
     return kernel
 
 
-def _codegen(use_t: bool, signed: bool, normalize: bool = False):  # type: ignore[no-untyped-def]
+def _codegen(use_t: bool, signed: bool, normalize: bool = False, wide: bool = False):  # type: ignore[no-untyped-def]
     def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
         Pa, poff, ia, wa, ioff, kk, sa, soff, da, doff = args
         at = signature.args
@@ -143,8 +143,12 @@ def _codegen(use_t: bool, signed: bool, normalize: bool = False):  # type: ignor
             ln = builder.call(sqrt, [dsafe], fastmath=_FAST)
             inv = builder.fdiv(ir.Constant(ft, 1.0), ln, flags=_FAST)
             r = builder.fmul(r, _splat(builder, inv, 4), flags=_FAST)
-        for c in range(3):
-            builder.store(builder.extract_element(r, ir.Constant(_I32, c)), builder.gep(dd, [builder.add(doff, ir.Constant(_I64, c))]))
+        if wide:  # one 4-wide store; its 4th lane is overwritten by the next vertex's x
+            v4 = ir.VectorType(ft, 4)
+            builder.store(r, builder.bitcast(builder.gep(dd, [doff]), v4.as_pointer()), align=align)
+        else:
+            for c in range(3):
+                builder.store(builder.extract_element(r, ir.Constant(_I32, c)), builder.gep(dd, [builder.add(doff, ir.Constant(_I64, c))]))
         return context.get_dummy_value()
 
     return codegen
@@ -156,23 +160,37 @@ blend_transform_point = _make(True)
 blend_transform_vector = _make(False)
 #: Like :data:`blend_transform_vector`, then scaled to unit length (zero vectors stay zero).
 blend_transform_normal = _make(False, normalize=True)
+#: Wide-store forms: write 4 floats (``dst[d_off + 3]`` gets garbage). Only for a vertex that is
+#: followed by another one written afterwards, never for the last 3 floats of ``dst``.
+blend_transform_point_w = _make(True, wide=True)
+blend_transform_normal_w = _make(False, normalize=True, wide=True)
 
 
 _njit = numba.njit(cache=True, boundscheck=False, nogil=True)
 
 
 @_njit
+def _skin_one(P, NP, po, idx, w, K, src_p, src_n, dst_p, dst_n, do, n_verts, do_normals):  # type: ignore[no-untyped-def]
+    """Skin ``n_verts`` vertices with the palette at ``P[po:]`` into ``dst[do:]`` (one fused pass)."""
+    last = n_verts - 1
+    if do_normals:
+        for v in range(last):
+            blend_transform_point_w(P, po, idx, w, v * K, K, src_p, 3 * v, dst_p, do + 3 * v)
+            blend_transform_normal_w(NP, po, idx, w, v * K, K, src_n, 3 * v, dst_n, do + 3 * v)
+        if last >= 0:
+            blend_transform_point(P, po, idx, w, last * K, K, src_p, 3 * last, dst_p, do + 3 * last)
+            blend_transform_normal(NP, po, idx, w, last * K, K, src_n, 3 * last, dst_n, do + 3 * last)
+    else:
+        for v in range(last):
+            blend_transform_point_w(P, po, idx, w, v * K, K, src_p, 3 * v, dst_p, do + 3 * v)
+        if last >= 0:
+            blend_transform_point(P, po, idx, w, last * K, K, src_p, 3 * last, dst_p, do + 3 * last)
+
+
+@_njit
 def lbs_kernel(P, NP, idx, w, K, src_p, src_n, dst_p, dst_n, n_chars, n_verts, n_pal, do_normals):  # type: ignore[no-untyped-def]
     for c in range(n_chars):
-        po = c * n_pal * 16
-        do = c * n_verts * 3
-        if do_normals:  # one fused pass: each vertex's indices and weights are read once
-            for v in range(n_verts):
-                blend_transform_point(P, po, idx, w, v * K, K, src_p, 3 * v, dst_p, do + 3 * v)
-                blend_transform_normal(NP, po, idx, w, v * K, K, src_n, 3 * v, dst_n, do + 3 * v)
-        else:
-            for v in range(n_verts):
-                blend_transform_point(P, po, idx, w, v * K, K, src_p, 3 * v, dst_p, do + 3 * v)
+        _skin_one(P, NP, c * n_pal * 16, idx, w, K, src_p, src_n, dst_p, dst_n, c * n_verts * 3, n_verts, do_normals)
 
 
 # ----------------------------------------------------------------------------------- crowd kernel
@@ -450,11 +468,4 @@ def crowd_kernel(  # type: ignore[no-untyped-def]
                 NP[o + 9] = c21 * inv
                 NP[o + 10] = c22 * inv
         # skin
-        do = n * V * 3
-        if do_normals:
-            for v in range(V):
-                blend_transform_point(P, po, idx, wts, v * K, K, pos, 3 * v, out_p, do + 3 * v)
-                blend_transform_normal(NP, po, idx, wts, v * K, K, nrm, 3 * v, out_n, do + 3 * v)
-        else:
-            for v in range(V):
-                blend_transform_point(P, po, idx, wts, v * K, K, pos, 3 * v, out_p, do + 3 * v)
+        _skin_one(P, NP, po, idx, wts, K, pos, nrm, out_p, out_n, n * V * 3, V, do_normals)

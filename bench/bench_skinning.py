@@ -1,0 +1,73 @@
+"""CPU skinning throughput (one core) against the memory-bandwidth limit measured in the same run.
+
+Synthetic mesh as in peer-baselines §5: 64 bones, 4 influences per vertex, float32 positions and
+weights, uint8 palette indices (kinema's packed layout), rigid bone matrices. Timed through
+``kinema.anim.skinning.lbs_numba`` (palette packing included), best of several calls.
+
+The limit is ``memory_bandwidth / bytes moved per vertex-influence`` where the bytes are what
+this layout really moves: positions 12 + indices K + weights 4K + output 12 bytes per vertex
+(+ 12 in and 12 out for normals). 1M vertices (44 MB) keep the working set out of cache.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .bench_bandwidth import measure_copy_gbs
+from .common import Result, timeit
+
+NAME = "skinning"
+
+
+def _mesh(nv: int, k: int, bones: int, seed: int = 0):  # type: ignore[no-untyped-def]
+    rng = np.random.default_rng(seed)
+    pos = rng.standard_normal((nv, 3)).astype(np.float32)
+    nrm = rng.standard_normal((nv, 3)).astype(np.float32)
+    idx = rng.integers(0, bones, (nv, k)).astype(np.uint8)
+    w = rng.random((nv, k)).astype(np.float32)
+    w /= w.sum(axis=1, keepdims=True)
+    q, _ = np.linalg.qr(rng.standard_normal((bones, 3, 3)))
+    pal = np.zeros((bones, 4, 4))
+    pal[:, :3, :3] = q
+    pal[:, 3, :3] = rng.standard_normal((bones, 3))
+    pal[:, 3, 3] = 1.0
+    return pos, nrm, idx, w, pal
+
+
+def run(quick: bool = False) -> list[Result]:
+    from kinema.anim.skinning import lbs_numba, lbs_numpy
+
+    nv = 250_000 if quick else 1_000_000
+    k, bones = 4, 64
+    reps = 5 if quick else 15
+    gbs = measure_copy_gbs(128 if quick else 512, 3 if quick else 7)
+    pos, nrm, idx, w, pal = _mesh(nv, k, bones)
+    out = np.empty((nv, 3), np.float32)
+    out_n = np.empty((nv, 3), np.float32)
+    results = [Result("memory_bandwidth", gbs, "GB/s", notes="numpy copyto, read+write, same run")]
+    # correctness on a slice before timing
+    ref, ref_n = lbs_numpy(pos[:1000], nrm[:1000], idx[:1000], w[:1000], pal)
+    got, got_n = lbs_numba(pos[:1000], nrm[:1000], idx[:1000], w[:1000], pal)
+    assert np.abs(got - ref).max() < 1e-4 and np.abs(got_n - ref_n).max() < 1e-4
+    for normals in (False, True):
+        n_in = nrm if normals else None
+        best, med = timeit(lambda: lbs_numba(pos, n_in, idx, w, pal, out=out, out_normals=out_n), reps=reps, warmup=2)
+        bytes_per_vertex = 12 + k + 4 * k + 12 + (24 if normals else 0)
+        vi = nv * k / best
+        limit = gbs * 1e9 / (bytes_per_vertex / k)
+        label = "positions+normals" if normals else "positions"
+        results.append(
+            Result(
+                f"skinning_lbs_{label.replace('+', '_')}", vi / 1e6, "M vertex-influences/s",
+                peer=f"memory-bandwidth limit ({gbs:.1f} GB/s / {bytes_per_vertex / k:.1f} B per influence)", peer_value=limit / 1e6,
+                notes=f"{nv} vertices x {k} influences, {bones} bones, float32/uint8, one core; {nv / best / 1e6:.0f} M vertices/s, "
+                f"{bytes_per_vertex * nv / best / 1e9:.1f} GB/s moved, median {nv * k / med / 1e6:.0f} M vi/s",
+            )
+        )
+    # the NumPy fallback on a smaller slice (it is ~10-30x slower)
+    m = nv // 10
+    tn, _ = timeit(lambda: lbs_numpy(pos[:m], None, idx[:m], w[:m], pal), reps=3, warmup=1)
+    tb, _ = timeit(lambda: lbs_numba(pos[:m], None, idx[:m], w[:m], pal, out=out[:m]), reps=reps, warmup=1)
+    results.append(Result("skinning_numpy_fallback", m * k / tn / 1e6, "M vertex-influences/s", peer="kinema numba kernel", peer_value=m * k / tb / 1e6,
+                          notes=f"{m} vertices, float64 einsum reference"))
+    return results
