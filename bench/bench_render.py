@@ -1,8 +1,10 @@
 """Offscreen render fps of one animated tiny.x at 640x480, kinema (moderngl/llvmpipe) vs Panda3D.
 
 Both sides render the same frame budget the same way (peer-baselines §3c): 10 warm-up frames,
-then reps × frames; the pose changes every frame ("anim": joints and skinning each frame) or is
-held ("static"); "readback" copies every frame to RAM, which also forces it to finish. The camera
+then reps × frames, kinema's and Panda's repetitions alternating (the machine is shared, so both
+see the same load; the figure is the best repetition); the pose changes every frame ("anim":
+joints and skinning each frame) or is held ("static"); every frame is copied to RAM (readback),
+which also forces it to finish. The camera
 looks at the model's tight bounds from 3.6 × their bounding radius, with Panda's default vertical
 field of view (30°), so the character covers about the same ~9 % of the pixels on both sides.
 
@@ -12,7 +14,7 @@ anisotropic filtering), no multisampling. Panda: ``Actor`` through its own Direc
 (``load-file-type p3ptloader`` first), ``ctrl.pose(f % n)`` in a sort -100 task, CPU skinning
 (Panda's GPU skinning is unavailable on llvmpipe), textured, unlit; pipes ``p3headlessgl``
 (the same llvmpipe) and ``p3tinydisplay`` (Panda's own software rasteriser). Each Panda case
-runs in a fresh process (ShowBase is one per process).
+runs in its own process (one ShowBase per process), kept alive between repetitions.
 """
 
 from __future__ import annotations
@@ -36,8 +38,9 @@ DIST_RADII = 3.6
 FOV_Y_DEG = 30.0  # Panda's default lens: 40° x 30°
 
 
-def _panda_child(path: str, pipe: str, mode: str, readback: bool, reps: int, frames: int) -> dict:
-    """Runs in a subprocess: Panda3D renders tiny.x offscreen, returns fps per rep and coverage."""
+def _panda_server(path: str, pipe: str, mode: str, readback: bool) -> None:
+    """Runs in a subprocess: sets Panda3D up, then renders ``N`` frames per ``rep N`` line on stdin
+    and answers ``fps F``; ``quit`` answers with the pixel coverage and the GL renderer."""
     from panda3d.core import loadPrcFileData
 
     loadPrcFileData("", "\n".join([
@@ -54,8 +57,7 @@ def _panda_child(path: str, pipe: str, mode: str, readback: bool, reps: int, fra
     base.disableMouse()
     actor = Actor(path)
     actor.reparentTo(base.render)
-    names = actor.getAnimNames()
-    ctrl = actor.getAnimControl(names[0])
+    ctrl = actor.getAnimControl(actor.getAnimNames()[0])
     nf = ctrl.getNumFrames()
     lo, hi = actor.getTightBounds()
     center = (lo + hi) / 2
@@ -80,14 +82,19 @@ def _panda_child(path: str, pipe: str, mode: str, readback: bool, reps: int, fra
     base.taskMgr.add(pose_task, "pose", sort=-100)
     for _ in range(10):
         base.taskMgr.step()
-    fps = []
-    for _ in range(reps):
-        t0 = time.perf_counter()
-        for _ in range(frames):
-            base.taskMgr.step()
-        if not readback:
-            base.graphicsEngine.syncFrame()
-        fps.append(frames / (time.perf_counter() - t0))
+    print("ready", flush=True)
+    for line in sys.stdin:
+        cmd = line.split()
+        if cmd and cmd[0] == "rep":
+            frames = int(cmd[1])
+            t0 = time.perf_counter()
+            for _ in range(frames):
+                base.taskMgr.step()
+            if not readback:
+                base.graphicsEngine.syncFrame()
+            print(f"fps {frames / (time.perf_counter() - t0)}", flush=True)
+        else:
+            break
     coverage = None
     if tex is not None:
         import numpy as np
@@ -95,71 +102,106 @@ def _panda_child(path: str, pipe: str, mode: str, readback: bool, reps: int, fra
         img = np.frombuffer(bytes(tex.getRamImageAs("RGB")), np.uint8).reshape(tex.getYSize(), tex.getXSize(), 3)
         bg = img[0, 0].astype(int)
         coverage = float((np.abs(img.astype(int) - bg).sum(axis=2) > 24).mean())
-    info = base.win.getGsg().getDriverRenderer()
-    return {"fps": fps, "coverage": coverage, "renderer": info, "frames_in_anim": nf}
+    info = {"coverage": coverage, "renderer": base.win.getGsg().getDriverRenderer(), "frames_in_anim": nf}
+    print("done " + json.dumps(info), flush=True)
 
 
-def panda(path: Path, pipe: str, mode: str, readback: bool, reps: int, frames: int) -> dict | None:
-    code = (f"import json, bench.bench_render as b; "
-            f"print('RESULT', json.dumps(b._panda_child({str(path)!r}, {pipe!r}, {mode!r}, {readback}, {reps}, {frames})))")
-    try:
-        r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=REPO, timeout=600)
-    except subprocess.TimeoutExpired:
-        return None
-    for line in r.stdout.splitlines():
-        if line.startswith("RESULT "):
-            return json.loads(line[7:])
-    sys.stderr.write(f"bench render: Panda3D ({pipe}, {mode}) failed: {r.stderr.strip().splitlines()[-1:]}\n")
-    return None
+class PandaRunner:
+    """A Panda3D process kept alive so its repetitions can alternate with kinema's (fair under load)."""
+
+    def __init__(self, path: Path, pipe: str, mode: str, readback: bool = True) -> None:
+        code = f"import bench.bench_render as b; b._panda_server({str(path)!r}, {pipe!r}, {mode!r}, {readback})"
+        self.proc = subprocess.Popen([sys.executable, "-c", code], cwd=REPO, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                     stderr=subprocess.PIPE, text=True)
+        self.fps: list[float] = []
+        self.info: dict = {}
+        line = self._line()
+        if line != "ready":
+            err = self.proc.stderr.read() if self.proc.stderr else ""
+            raise RuntimeError(f"Panda3D ({pipe}, {mode}) did not start: {err.strip().splitlines()[-1:] or line}")
+
+    def _line(self) -> str:
+        assert self.proc.stdout is not None
+        while True:
+            line = self.proc.stdout.readline()
+            if not line:
+                return ""
+            if line.startswith(("ready", "fps ", "done ")):
+                return line.strip()
+
+    def rep(self, frames: int) -> float:
+        assert self.proc.stdin is not None
+        self.proc.stdin.write(f"rep {frames}\n")
+        self.proc.stdin.flush()
+        fps = float(self._line().split()[1])
+        self.fps.append(fps)
+        return fps
+
+    def close(self) -> dict:
+        assert self.proc.stdin is not None
+        self.proc.stdin.write("quit\n")
+        self.proc.stdin.flush()
+        line = self._line()
+        self.info = json.loads(line[5:]) if line.startswith("done ") else {}
+        self.proc.wait(timeout=60)
+        return self.info
 
 
-def kinema_fps(path: Path, mode: str, reps: int, frames: int, skinning: str = "cpu") -> dict:
-    import numpy as np
+class KinemaRunner:
+    """kinema's side of one case: load, pose (CPU or GPU skinning), render and read back each frame."""
 
-    import kinema
-    from kinema.anim import SceneAnimator
-    from kinema.render.renderer import Renderer
-    from kinema.scene import Camera, Snapshot
+    def __init__(self, path: Path, mode: str, skinning: str = "cpu") -> None:
+        import numpy as np
 
-    scene = kinema.load(path)
-    anim = SceneAnimator(scene)
-    lo, hi = anim.bounds()
-    center = (lo + hi) / 2
-    radius = float(np.linalg.norm(hi - lo)) / 2
-    cam = Camera(eye=center + np.array([0.0, 0.0, -DIST_RADII * radius]), target=center, fov_y=math.radians(FOV_Y_DEG),
-                 near=radius * 0.5, far=radius * 10)
-    r = Renderer(SIZE, samples=0, texture_dirs=[path.parent])
-    clip_seconds = anim.clips[0].length / anim.clips[0].ticks_per_second
-    fixed = anim.drawables(anim.evaluate(0.0), skinning=skinning)
-    count = [0]
+        import kinema
+        from kinema.anim import SceneAnimator
+        from kinema.render.renderer import Renderer
+        from kinema.scene import Camera, Snapshot
 
-    def frame() -> None:
-        if mode == "anim":
+        self.np, self.Snapshot = np, Snapshot
+        scene = kinema.load(path)
+        self.anim = anim = SceneAnimator(scene)
+        lo, hi = anim.bounds()
+        center = (lo + hi) / 2
+        radius = float(np.linalg.norm(hi - lo)) / 2
+        self.camera = Camera(eye=center + np.array([0.0, 0.0, -DIST_RADII * radius]), target=center,
+                             fov_y=math.radians(FOV_Y_DEG), near=radius * 0.5, far=radius * 10)
+        self.renderer = Renderer(SIZE, samples=0, texture_dirs=[path.parent])
+        self.mode, self.skinning = mode, skinning
+        self.clip_seconds = anim.clips[0].length / anim.clips[0].ticks_per_second
+        self.fixed = anim.drawables(anim.evaluate(0.0), skinning=skinning)
+        self.count = 0
+        self.fps: list[float] = []
+        for _ in range(10):
+            self.frame()
+
+    def frame(self) -> None:
+        if self.mode == "anim":
             # A new pose every frame, stepping through the clip like Panda's pose(f % n).
-            t = (count[0] % 62) / 62 * clip_seconds
-            drawables = anim.drawables(anim.evaluate(t), skinning=skinning)
+            t = (self.count % 62) / 62 * self.clip_seconds
+            drawables = self.anim.drawables(self.anim.evaluate(t), skinning=self.skinning)
         else:
-            drawables = fixed
-        count[0] += 1
-        r.render(Snapshot(drawables, cam))
-        r.read()
+            drawables = self.fixed
+        self.count += 1
+        self.renderer.render(self.Snapshot(drawables, self.camera))
+        self.renderer.read()
 
-    for _ in range(10):
-        frame()
-    fps = []
-    for _ in range(reps):
+    def rep(self, frames: int) -> float:
         t0 = time.perf_counter()
         for _ in range(frames):
-            frame()
-        fps.append(frames / (time.perf_counter() - t0))
-    img = r.read()
-    bg = np.array([0, 0, 64])
-    coverage = float((np.abs(img.astype(int) - bg).sum(axis=2) > 24).mean())
-    from kinema.render.context import describe
+            self.frame()
+        fps = frames / (time.perf_counter() - t0)
+        self.fps.append(fps)
+        return fps
 
-    out = {"fps": fps, "coverage": coverage, "renderer": describe(r.ctx), "gpu_skinned": r.stats.gpu_skinned}
-    r.release()
-    return out
+    def close(self) -> dict:
+        from kinema.render.context import describe
+
+        img = self.renderer.read()
+        coverage = float((self.np.abs(img.astype(int) - (0, 0, 64)).sum(axis=2) > 24).mean())
+        info = {"coverage": coverage, "renderer": describe(self.renderer.ctx), "gpu_skinned": self.renderer.stats.gpu_skinned}
+        self.renderer.release()
+        return info
 
 
 def run(quick: bool = False) -> list[Result]:
@@ -167,26 +209,30 @@ def run(quick: bool = False) -> list[Result]:
         raise FileNotFoundError(f"{TINY} (the book's CD data) is needed for the render benchmark")
     reps, frames = (3, 50) if quick else (7, 200)
     results: list[Result] = []
-    cases = [("anim", "cpu"), ("anim", "gpu"), ("static", "cpu")]
-    peers = {}
-    for mode in ("anim", "static"):
-        peers[("p3headlessgl", mode)] = panda(TINY, "p3headlessgl", mode, True, reps, frames)
-    peers[("p3tinydisplay", "anim")] = panda(TINY, "p3tinydisplay", "anim", True, reps, frames)
-    for mode, skinning in cases:
-        k = kinema_fps(TINY, mode, reps, frames, skinning)
-        best, med = max(k["fps"]), statistics.median(k["fps"])
-        p = peers.get(("p3headlessgl", mode))
+    cases = [("anim", "cpu", "p3headlessgl"), ("anim", "gpu", "p3headlessgl"), ("static", "cpu", "p3headlessgl"),
+             ("anim", "gpu", "p3tinydisplay")]
+    for mode, skinning, pipe in cases:
+        try:
+            peer: PandaRunner | None = PandaRunner(TINY, pipe, mode)
+        except (RuntimeError, OSError) as e:
+            sys.stderr.write(f"bench render: {e}\n")
+            peer = None
+        ours = KinemaRunner(TINY, mode, skinning)
+        for _ in range(reps):  # alternate, so both sides see the same machine load
+            ours.rep(frames)
+            if peer is not None:
+                peer.rep(frames)
+        k_info = ours.close()
+        p_info = peer.close() if peer is not None else {}
         label = f"render_tiny_640x480_{mode}" + (f"_{skinning}_skinning" if mode == "anim" else "")
-        notes = f"readback, median {med:.0f} fps, coverage {k['coverage']:.1%}; {k['renderer']}"
-        if p is not None:
-            notes += f"; Panda median {statistics.median(p['fps']):.0f} fps, coverage {p['coverage']:.1%}"
-        results.append(Result(label, best, "fps", peer="Panda3D p3headlessgl (llvmpipe)" if p else "Panda3D (failed)",
-                              peer_value=max(p["fps"]) if p else None, notes=notes))
-        if mode == "anim":
-            t = peers.get(("p3tinydisplay", "anim"))
-            if t is not None:
-                results.append(Result(label + "_vs_tinypanda", best, "fps", peer="Panda3D p3tinydisplay (software)",
-                                      peer_value=max(t["fps"]), notes=f"Panda median {statistics.median(t['fps']):.0f} fps"))
+        if pipe != "p3headlessgl":
+            label += "_vs_tinypanda"
+        notes = f"readback, median {statistics.median(ours.fps):.0f} fps, coverage {k_info['coverage']:.1%}"
+        if peer is not None:
+            notes += f"; Panda median {statistics.median(peer.fps):.0f} fps, coverage {p_info.get('coverage') or 0:.1%}"
+        peer_name = {"p3headlessgl": "Panda3D p3headlessgl (llvmpipe)", "p3tinydisplay": "Panda3D p3tinydisplay (software)"}[pipe]
+        results.append(Result(label, max(ours.fps), "fps", peer=peer_name if peer else f"{peer_name} (failed)",
+                              peer_value=max(peer.fps) if peer else None, notes=notes))
     return results
 
 

@@ -80,6 +80,8 @@ class MeshGPU:
     n_bones: int = 0
     influences: int = 0
     dynamic_vbo: moderngl.Buffer | None = None
+    dynamic_nbo: moderngl.Buffer | None = None
+    identity_source: bool = False
     palette_tex: moderngl.Texture | None = None
     palette_ubo: moderngl.Buffer | None = None
     palette_kind: str = "ubo"
@@ -106,6 +108,7 @@ class MeshGPU:
         static = ctx.buffer(np.ascontiguousarray(np.concatenate([pos, nrm], axis=1)).tobytes() if n else b"\0" * 24)
         ibo = ctx.buffer(np.ascontiguousarray(sorted_tris).tobytes() if len(sorted_tris) else b"\0" * 12)
         g = cls(mesh, n, ra.source.astype(np.int32), normal_source(mesh), pos, nrm, static, ibo, subsets, triangles=tris)
+        g.identity_source = n == mesh.n_vertices and bool(np.array_equal(ra.source, np.arange(n)))
         if ra.uvs is not None:
             g.uv_vbo = ctx.buffer(ra.uvs.astype(np.float32).tobytes())
         if ra.colors is not None:
@@ -142,16 +145,18 @@ class MeshGPU:
         per render vertex, or per entry of ``mesh.normals``; missing normals are recomputed.
         """
         p = np.asarray(positions, dtype=np.float32).reshape(-1, 3)
-        if len(p) == self.n_render and len(p) != self.mesh.n_vertices:
+        if len(p) == self.mesh.n_vertices:
+            rp = p if self.identity_source else p[self.source]
+        elif len(p) == self.n_render:
             rp = p
         else:
-            rp = p[self.source]
+            raise ValueError(f"mesh {self.mesh.name!r}: {len(p)} posed positions for {self.mesh.n_vertices} vertices")
         if normals is None:
             rn = _smooth_normals(rp, self.triangles)
         else:
             nn = np.asarray(normals, dtype=np.float32).reshape(-1, 3)
             if len(nn) == self.mesh.n_vertices:  # file vertex order (SceneAnimator's output)
-                rn = nn[self.source]
+                rn = nn if self.identity_source else nn[self.source]
             elif len(nn) == self.n_render:
                 rn = nn
             elif self.normal_source is not None and self.mesh.normals is not None and len(nn) == len(self.mesh.normals):
@@ -161,15 +166,19 @@ class MeshGPU:
         return np.ascontiguousarray(rp), np.ascontiguousarray(rn)
 
     def upload_posed(self, ctx: moderngl.Context, positions: np.ndarray, normals: np.ndarray | None) -> None:
+        """Write this frame's CPU-skinned vertices (two buffers, written straight from the arrays)."""
         rp, rn = self.posed_arrays(positions, normals)
-        data = np.ascontiguousarray(np.concatenate([rp, rn], axis=1)).tobytes()
-        if self.dynamic_vbo is None or self.dynamic_vbo.size != len(data):
-            if self.dynamic_vbo is not None:
-                self.dynamic_vbo.release()
-            self.dynamic_vbo = ctx.buffer(data, dynamic=True)
+        if self.dynamic_vbo is None or self.dynamic_vbo.size != rp.nbytes:
+            for b in (self.dynamic_vbo, self.dynamic_nbo):
+                if b is not None:
+                    b.release()
+            self.dynamic_vbo = ctx.buffer(rp, dynamic=True)
+            self.dynamic_nbo = ctx.buffer(rn, dynamic=True)
             self.vaos = {k: v for k, v in self.vaos.items() if not k[1]}
         else:
-            self.dynamic_vbo.write(data)
+            self.dynamic_vbo.write(rp)
+            assert self.dynamic_nbo is not None
+            self.dynamic_nbo.write(rn)
 
     def upload_palette(self, ctx: moderngl.Context, bones: np.ndarray, max_ubo_bones: int = 0) -> str:
         """Write the palette for this frame; returns ``"ubo"`` or ``"texture"`` (where it went)."""
@@ -203,8 +212,10 @@ class MeshGPU:
     def vao(self, ctx: moderngl.Context, program: moderngl.Program, key: str, *, dynamic: bool, skinned: bool) -> moderngl.VertexArray:
         k = (key, dynamic, skinned)
         if k not in self.vaos:
-            base = self.dynamic_vbo if dynamic else self.static_vbo
-            content = [(base, "3f 3f", "in_position", "in_normal")]
+            if dynamic:
+                content = [(self.dynamic_vbo, "3f", "in_position"), (self.dynamic_nbo, "3f", "in_normal")]
+            else:
+                content = [(self.static_vbo, "3f 3f", "in_position", "in_normal")]
             if self.uv_vbo is not None:
                 content.append((self.uv_vbo, "2f", "in_uv"))
             if self.color_vbo is not None:
@@ -219,8 +230,8 @@ class MeshGPU:
         for v in self.vaos.values():
             v.release()
         self.vaos.clear()
-        for b in (self.static_vbo, self.ibo, self.uv_vbo, self.color_vbo, self.skin_vbo, self.dynamic_vbo, self.palette_tex,
-                  self.palette_ubo):
+        for b in (self.static_vbo, self.ibo, self.uv_vbo, self.color_vbo, self.skin_vbo, self.dynamic_vbo, self.dynamic_nbo,
+                  self.palette_tex, self.palette_ubo):
             if b is not None:
                 b.release()
 
