@@ -29,21 +29,43 @@ XFILES = [
 ]
 
 
-def _pairs_close(bind_a, posed_a, bind_b, posed_b, tol_match, tol, skip_a=None, k=16):
-    """For each vertex of A, some vertex of B at the same stored position has the same posed position."""
-    from scipy.spatial import cKDTree
+def _pairs(a: np.ndarray, b: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray]:
+    """All index pairs ``(i, j)`` with ``|a[i] - b[j]| <= tol`` (grid hashing; NumPy only)."""
+    cell = 2.0 * tol
+    ka = np.floor(a / cell).astype(np.int64)
+    kb = np.floor(b / cell).astype(np.int64)
+    lo = np.minimum(ka.min(0), kb.min(0)) - 1
+    span = np.maximum(ka.max(0), kb.max(0)) - lo + 2
 
-    tree = cKDTree(bind_b)
-    d, j = tree.query(bind_a, k=min(k, len(bind_b)), distance_upper_bound=tol_match)
-    d, j = d.reshape(len(bind_a), -1), j.reshape(len(bind_a), -1)
-    found = np.isfinite(d)
-    assert found[:, 0].all(), f"vertex {int(np.flatnonzero(~found[:, 0])[0])} has no counterpart"
-    jj = np.where(found, j, 0)
-    err = np.where(found, np.linalg.norm(posed_b[jj] - posed_a[:, None, :], axis=-1), np.inf).min(axis=1)
-    # many coincident vertices (poles, seams): look at all of them where the k nearest did not match
-    for i in np.flatnonzero((err > tol) & found[:, -1]):
-        cand = tree.query_ball_point(bind_a[i], tol_match)
-        err[i] = np.linalg.norm(posed_b[cand] - posed_a[i], axis=1).min()
+    def key(k: np.ndarray) -> np.ndarray:
+        k = k - lo
+        return (k[:, 0] * span[1] + k[:, 1]) * span[2] + k[:, 2]
+
+    order = np.argsort(key(kb), kind="stable")
+    sorted_keys = key(kb)[order]
+    ii, jj = [], []
+    for d in np.array(np.meshgrid([-1, 0, 1], [-1, 0, 1], [-1, 0, 1])).reshape(3, -1).T:
+        q = key(ka + d)
+        start = np.searchsorted(sorted_keys, q, "left")
+        stop = np.searchsorted(sorted_keys, q, "right")
+        n = stop - start
+        i = np.repeat(np.arange(len(a)), n)
+        j = order[np.repeat(start, n) + (np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n))]
+        ii.append(i)
+        jj.append(j)
+    i, j = np.concatenate(ii), np.concatenate(jj)
+    close = np.linalg.norm(a[i] - b[j], axis=1) <= tol
+    return i[close], j[close]
+
+
+def _pairs_close(bind_a, posed_a, pairs, posed_b, tol, skip_a=None):
+    """For each vertex of A, some vertex of B at the same stored position (``pairs``) has the same posed position."""
+    i, j = pairs
+    has = np.zeros(len(bind_a), dtype=bool)
+    has[i] = True
+    assert has.all(), f"vertex {int(np.flatnonzero(~has)[0])} at {bind_a[~has][0]} has no counterpart"
+    err = np.full(len(bind_a), np.inf)
+    np.minimum.at(err, i, np.linalg.norm(posed_b[j] - posed_a[i], axis=1))
     if skip_a is not None:
         err = np.where(skip_a, 0.0, err)
     worst = float(err.max(initial=0.0))
@@ -66,6 +88,11 @@ def _compare(rel: str, tmp_path, tick_shift: float, max_times: int = 12, load_op
         times = times[np.unique(np.linspace(0, len(times) - 1, max_times).round().astype(int))]
     checked = 0
     broken = ref.broken_nodes(0)
+    stored, _, _ = ref.skinned(None)
+    ours_stored = np.concatenate([m.positions for m in scene.meshes])
+    match = 1e-5 * size  # the JSON export prints 6 significant digits
+    ab = _pairs(stored, ours_stored, match)
+    ba = _pairs(ours_stored, stored, match)
     for t in times:
         pose = anim.evaluate_ticks(t + tick_shift, None, loop=False)
         mats = ref.file_matrices(t, **ref_opts)
@@ -76,18 +103,13 @@ def _compare(rel: str, tmp_path, tick_shift: float, max_times: int = 12, load_op
             np.testing.assert_allclose(pose.model[j, 3, :3], m[3, :3], atol=tol, err_msg=f"{name} at {t}")
             np.testing.assert_allclose(pose.model[j, :3, :3], m[:3, :3], atol=1e-4 * max(1.0, np.abs(m[:3, :3]).max()), err_msg=f"{name} at {t}")
             checked += 1
-        stored, posed, trusted = ref.skinned(t, **ref_opts)
-        ours_stored = np.concatenate([m.positions for m in scene.meshes])
+        _, posed, trusted = ref.skinned(t, **ref_opts)
         ours_posed = anim.posed_vertices(pose)
-        match = 1e-5 * size  # the JSON export prints 6 significant digits
-        _pairs_close(stored, posed, ours_stored, ours_posed, match, tol, skip_a=~trusted)
+        _pairs_close(stored, posed, ab, ours_posed, tol, skip_a=~trusted)
         # the other way round, skipping our vertices that sit where an untrusted Assimp vertex sits
-        from scipy.spatial import cKDTree
-
         skip = np.zeros(len(ours_stored), dtype=bool)
-        if np.any(~trusted):
-            skip = np.isfinite(cKDTree(stored[~trusted]).query(ours_stored, k=1, distance_upper_bound=match)[0])
-        _pairs_close(ours_stored, ours_posed, stored, posed, match, tol, skip_a=skip)
+        skip[ba[0][~trusted[ba[1]]]] = True
+        _pairs_close(ours_stored, ours_posed, ba, posed, tol, skip_a=skip)
         assert trusted.mean() > 0.5, "too few vertices Assimp can represent"
     assert checked > 0
 
