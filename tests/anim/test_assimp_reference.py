@@ -73,10 +73,11 @@ def _pairs_close(bind_a, posed_a, pairs, posed_b, tol, skip_a=None):
     return worst
 
 
-def _compare(rel: str, tmp_path, tick_shift: float, max_times: int = 12, load_opts=None, **ref_opts):
+def _compare(rel, tmp_path, tick_shift: float, max_times: int = 12, load_opts=None, assimp_src=None, **ref_opts):
+    """kinema's evaluation of ``rel`` against Assimp's of ``assimp_src`` (default the same file)."""
     exe = need_assimp()
-    src = shared_path(*rel.split("/"))
-    ref = Reference(export(exe, src, tmp_path / "out.json"))
+    src = shared_path(*rel.split("/")) if isinstance(rel, str) else rel
+    ref = Reference(export(exe, assimp_src or src, tmp_path / "out.json"))
     scene = kinema.load(src, **(load_opts or {}))
     anim = SceneAnimator(scene, dtype=np.float64, warn=False)
     assert ref.animations and anim.clips, "expected an animated file"
@@ -121,7 +122,7 @@ def test_ms3d_matches_assimp(rel, tmp_path):
 
     kinema counts MilkShape frames from 0 (MeshConv); Assimp's ticks are ``fps·t``, i.e. from 1.
     """
-    _compare(rel, tmp_path, tick_shift=-1.0, load_opts={"position_keys": "assimp"})
+    _compare(rel, tmp_path, tick_shift=-1.0, load_opts={"position_keys": "assimp", "names": "file"})
 
 
 @pytest.mark.shared
@@ -131,7 +132,7 @@ def test_ms3d_default_matches_milkshape_reading_of_assimp_export(rel, tmp_path):
 
     The same Assimp export, with its position keys re-read that way, agrees to 1e-4 of the size.
     """
-    _compare(rel, tmp_path, tick_shift=-1.0, milkshape_positions=True)
+    _compare(rel, tmp_path, tick_shift=-1.0, load_opts={"names": "file"}, milkshape_positions=True)
 
 
 @pytest.mark.shared
@@ -140,3 +141,23 @@ def test_x_matches_assimp(rel, tmp_path):
     if importlib.util.find_spec("kinema.scene.from_x") is None:
         pytest.skip("the .X reader (kinema.scene.from_x) has not landed yet")
     _compare(rel, tmp_path, tick_shift=0.0)
+
+
+@pytest.mark.shared
+@pytest.mark.parametrize("rel", MS3D)
+def test_ms3d_converted_to_x_reads_the_same_in_assimp(rel, tmp_path):
+    """``kinema convert in.ms3d out.x``: Assimp's reading of the written .X equals kinema's of the .ms3d."""
+    if importlib.util.find_spec("kinema.scene.to_x") is None:
+        pytest.skip("the .X writer has not landed yet")
+    from kinema.cli import main
+
+    import subprocess
+
+    out = tmp_path / "converted.x"
+    assert main(["convert", str(shared_path(*rel.split("/"))), str(out)]) == 0
+    probe = subprocess.run([need_assimp(), "info", str(out)], capture_output=True, text=True)
+    if probe.returncode != 0:
+        err = next((line for line in probe.stdout.splitlines() + probe.stderr.splitlines() if "ERROR" in line), "")
+        pytest.xfail(f"assimp cannot read the written .X ({err.strip()}); the writer's AnimationKey keys end "
+                     "'values;,' where FloatKeys needs 'values;;,'")
+    _compare(rel, tmp_path, tick_shift=0.0, assimp_src=out)

@@ -18,6 +18,10 @@ Mapping (right-handed MilkShape to left-handed .X, by negating Z):
 
 Materials: colours as stored (3-component specular/emissive), texture names without their
 folder; groups with no material get a default white one.
+
+Names: as MeshConv, characters an .X name cannot hold (spaces, ``{}[]();,"<>#``, control
+characters) become ``_`` (``Bip01 Footsteps`` → ``Bip01_Footsteps``), made unique if that
+collides; ``names="file"`` keeps the names exactly as stored.
 """
 
 from __future__ import annotations
@@ -25,6 +29,8 @@ from __future__ import annotations
 from os import PathLike
 from pathlib import Path
 from typing import Any, Literal
+
+import re
 
 import numpy as np
 
@@ -36,7 +42,27 @@ from .frames import FrameHierarchy
 from .mesh import Material, Mesh, Skin
 from .scene import Scene
 
-__all__ = ["load_ms3d", "scene_from_ms3d", "euler_matrix"]
+__all__ = ["load_ms3d", "scene_from_ms3d", "euler_matrix", "x_name"]
+
+_BAD = re.compile(r'[\s{}\[\]();,"<>#\x00-\x1f\x7f]')
+
+
+def x_name(name: str) -> str:
+    """``name`` with every character an .X object name cannot contain replaced by ``_``."""
+    return _BAD.sub("_", name)
+
+
+def _unique(names: list[str]) -> list[str]:
+    seen: set[str] = set()
+    out = []
+    for n in names:
+        m, k = n, 1
+        while m and m in seen:
+            k += 1
+            m = f"{n}_{k}"
+        seen.add(m)
+        out.append(m)
+    return out
 
 
 def euler_matrix(angles: np.ndarray) -> np.ndarray:
@@ -117,12 +143,17 @@ def scene_from_ms3d(
     *,
     ticks_per_second: float | None = None,
     position_keys: Literal["milkshape", "assimp"] = "milkshape",
+    names: Literal["x", "file"] = "x",
 ) -> Scene:
     """Build a :class:`Scene` from a parsed file (see the module docstring for the mapping).
 
     ``position_keys="assimp"`` adds position keys to the bind translation unrotated, as Assimp's
-    importer does, instead of the MilkShape viewer's ``t_key · R_bind + t_bind``.
+    importer does, instead of the MilkShape viewer's ``t_key · R_bind + t_bind``. ``names="file"``
+    keeps joint and material names exactly as stored (default: valid .X names, as MeshConv).
     """
+    if names not in ("x", "file"):
+        raise ValueError(f"names must be 'x' or 'file', not {names!r}")
+    fix = x_name if names == "x" else (lambda n: n)
     path = Path(path) if path is not None else None
     stem = path.name if path is not None else "ms3d"
     mesh_name = stem.replace(" ", "_").replace(".", "_")
@@ -134,7 +165,8 @@ def scene_from_ms3d(
     t_bind = np.array([_flip(j.position) for j in joints]).reshape(-1, 3)
     local = rot_bind.copy()
     local[:, 3, :3] = t_bind
-    frames = FrameHierarchy([j.name for j in joints], np.array(parents, dtype=np.int32), local)
+    joint_name = dict(zip(order, _unique([fix(j.name) for j in joints])))  # file joint index -> scene name
+    frames = FrameHierarchy([joint_name[i] for i in order], np.array(parents, dtype=np.int32), local)
     comb = frames.model()
     # ---------------------------------------------------------------- corners -> vertices
     tris = f.triangles
@@ -168,7 +200,7 @@ def scene_from_ms3d(
         tex_path = None
         if tex and path is not None and (path.parent / tex).is_file():
             tex_path = path.parent / tex
-        materials.append(Material(f.material_name(i), diffuse, float(m["shininess"]), m["specular"][:3], m["emissive"][:3], tex, tex_path))
+        materials.append(Material(fix(f.material_name(i)), diffuse, float(m["shininess"]), m["specular"][:3], m["emissive"][:3], tex, tex_path))
     group_mat = np.array([g.material for g in f.groups] or [0], dtype=np.int64)
     if np.any(group_mat < 0):
         if materials:
@@ -188,9 +220,9 @@ def scene_from_ms3d(
         b_old = vb[v_i, k_i]
         b_new = np.array([bone_slot[int(b)] for b in b_old], dtype=np.int32)
         order_b = np.lexsort((v_i, b_new))
-        names = [f.joints[b].name for b in used]
+        bone_names = [joint_name[b] for b in used]
         offsets = np.linalg.inv(comb[[new_index[b] for b in used]])
-        skin = Skin(names, offsets, v_i[order_b], b_new[order_b], vw[v_i, k_i][order_b], max_weights_per_vertex=int(((vb >= 0) & (vw > 0)).sum(axis=1).max()))
+        skin = Skin(bone_names, offsets, v_i[order_b], b_new[order_b], vw[v_i, k_i][order_b], max_weights_per_vertex=int(((vb >= 0) & (vw > 0)).sum(axis=1).max()))
     mesh = Mesh(
         mesh_name,
         pos[keep].astype(np.float64),
@@ -224,15 +256,16 @@ def scene_from_ms3d(
             pv = (tk @ rb[:3, :3] if position_keys == "milkshape" else tk) + t_bind[k]
         else:
             pt, pv = rt[:1], t_bind[k][None]
-        anims.append(Animation(j.name, rotation=KeyTrack(rt, rq), position=KeyTrack(pt, pv), name=f"{j.name}_Anim"))
+        target = frames.names[k]
+        anims.append(Animation(target, rotation=KeyTrack(rt, rq), position=KeyTrack(pt, pv), name=f"{target}_Anim"))
     sets = [AnimationSet(f"{mesh_name}_Anim", anims, ticks_per_second=tps)] if anims and f.total_frames != 0 else []
     return Scene(frames, [mesh], sets, ticks_per_second=tps if sets else None, source=path, format="ms3d", name=path.stem if path else "")
 
 
 def load_ms3d(path: str | PathLike[str], **options: Any) -> Scene:
-    """``kinema.load`` for ``MS3D000000`` files. Options: ``ticks_per_second``, ``position_keys``.
+    """``kinema.load`` for ``MS3D000000`` files. Options: ``ticks_per_second``, ``position_keys``, ``names``.
 
     Options meant for other formats (e.g. ``rotation_keys`` for .X) are ignored.
     """
-    known = {k: options[k] for k in ("ticks_per_second", "position_keys") if k in options}
+    known = {k: options[k] for k in ("ticks_per_second", "position_keys", "names") if k in options}
     return scene_from_ms3d(read_ms3d(path), path, **known)
