@@ -31,6 +31,7 @@ def make_renderer(gl_context):
         r = cache[key]
         r.lighting = lighting
         r.shading = shading
+        r.specular = False
         r.set_background_image(None)
         r.textures.search_dirs = []
         return r

@@ -195,6 +195,7 @@ def test_lighting_follows_the_world_rotation_of_normals(make_renderer):
 @pytest.mark.parametrize("shading", ["vertex", "pixel"])
 def test_emissive_and_specular(make_renderer, shading):
     r = make_renderer((W, H), shading=shading)
+    r.specular = True
     # Light from behind the face: only emissive + ambient remain.
     mat = Material(diffuse=(0.5, 0.5, 0.5, 1), emissive=(0.2, 0.1, 0.0))
     snap = Snapshot([Drawable(quad(-2, -2, 2, 2, material=mat, uvs=False))], front_camera(), background=BG,
@@ -215,6 +216,9 @@ def test_emissive_and_specular(make_renderer, shading):
         ndh = -h[2] / np.linalg.norm(h)  # the same at both corners
     expected = 0.25 + spec * ndh**power
     np.testing.assert_allclose(r.render_image(snap)[H // 2, W // 2], expected * 255, atol=2)
+    # D3D's default (and the book's): no specular at all.
+    r.specular = False
+    np.testing.assert_allclose(r.render_image(snap)[H // 2, W // 2], (0.25 * 255,) * 3, atol=2)
 
 
 def test_vertex_colours_replace_the_diffuse_colour(make_renderer):

@@ -43,6 +43,7 @@ def add_scene_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--samples", type=int, default=4, help="multisampling per pixel, 0 for none (default 4)")
     p.add_argument("--background", default="0,0,0.25", help="background colour R,G,B in 0..1 (default the book's 0,0,0.25) or an image file")
     p.add_argument("--unlit", action="store_true", help="no lighting: diffuse x texture (the book's default render state)")
+    p.add_argument("--specular", action="store_true", help="specular highlights (D3D's SPECULARENABLE; off as in the book)")
     p.add_argument("--shading", choices=("vertex", "pixel"), default="vertex",
                    help="light per vertex (D3D's Gouraud, default) or per pixel")
     for name, what in (("skeleton", "the skeleton"), ("bounds", "bounding boxes"), ("wireframe", "triangle edges"), ("normals", "vertex normals")):
@@ -168,7 +169,7 @@ def _run(args: argparse.Namespace) -> int:
     camera = parse_camera(args.camera, lo, hi, size[0] / size[1])
     dirs = [scene.source.parent] if getattr(scene, "source", None) else []
     renderer = Renderer(size, samples=args.samples, texture_dirs=dirs, lighting=not args.unlit, background_image=bg_image,
-                        anisotropy=8.0, shading=args.shading)
+                        anisotropy=8.0, shading=args.shading, specular=args.specular)
     overlays = Overlays(skeleton=args.skeleton, bounds=args.bounds, wireframe=args.wireframe, normals=args.normals, text=False)
 
     def snap(t: float):

@@ -57,6 +57,6 @@ def run(args: argparse.Namespace) -> int:
     try:
         return run_window(app, size, f"{Path(args.file).name} - kinema view", samples=args.samples, script=script,
                           texture_dirs=dirs, shading=args.shading, lighting=not args.unlit, overlays=overlays,
-                          background_image=bg_image)
+                          background_image=bg_image, specular=args.specular)
     except GLUnavailable as e:
         raise InputError(f"cannot render: {e}") from None

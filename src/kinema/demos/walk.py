@@ -50,6 +50,7 @@ class Walk(Demo):
     speed = 1.6         # metres per second: the walk cycle's mean stance-foot speed (no sliding on average)
     duration = 2 * math.pi * 1.8 / 1.6  # one lap
     keys = {"r": "reverse direction", "f": "follow / fixed camera"}
+    specular = True  # the built-in materials have real highlights (power 5-40)
 
     def __init__(self, data_dir=None) -> None:
         super().__init__(data_dir)

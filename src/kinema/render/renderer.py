@@ -76,7 +76,8 @@ class Renderer:
     ``samples`` > 0 renders multisampled and resolves before reading. ``texture_dirs`` are searched
     for texture files materials name without a ``texture_path``. ``lighting=False`` gives the book's
     default render state (lighting off): colour = diffuse × texture. ``shading`` is "vertex"
-    (D3D fixed-function Gouraud, default) or "pixel". Textures are trilinear
+    (D3D fixed-function Gouraud, default) or "pixel". ``specular`` turns on specular highlights
+    (D3D's ``SPECULARENABLE``: off by default, and the book never turns it on). Textures are trilinear
     mipmapped; ``anisotropy`` > 1 adds anisotropic filtering (sharper ground planes, slower on llvmpipe).
     """
 
@@ -91,6 +92,7 @@ class Renderer:
         background_image: U8 | None = None,
         anisotropy: float = 1.0,
         shading: str = "vertex",
+        specular: bool = False,
     ) -> None:
         self.ctx = ctx if ctx is not None else headless_context()
         self.samples = int(samples)
@@ -98,6 +100,7 @@ class Renderer:
         if shading not in SHADING:
             raise ValueError(f"shading must be one of {SHADING}, got {shading!r}")
         self.shading = shading
+        self.specular = specular
         self.textures = TextureCache(self.ctx, texture_dirs, anisotropy)
         self.stats = FrameStats()
         self._meshes: "weakref.WeakKeyDictionary[Mesh, MeshGPU]" = weakref.WeakKeyDictionary()
@@ -269,6 +272,7 @@ class Renderer:
             _set(p, "u_light_dir", light)
             _set(p, "u_ambient", tuple(float(c) for c in snapshot.ambient[:3]))
             _set(p, "u_lighting", bool(self.lighting))
+            _set(p, "u_specular_enable", bool(self.specular))
             _set(p, "u_flat", False)
             _set(p, "u_depth_bias", 0.0)
 

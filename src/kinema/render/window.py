@@ -5,7 +5,7 @@ An app has ``snapshot(t) -> Snapshot``, ``keys`` (key name -> help text), ``on_k
 window keeps the rest:
 
 ``space``/``p`` play-pause, ``,`` / ``.`` slower/faster, ``k`` skeleton, ``b`` bounding boxes,
-``w`` wireframe, ``n`` normals, ``l`` lighting, ``h`` every key / one help line, ``c`` back to the app's camera,
+``w`` wireframe, ``n`` normals, ``l`` lighting, ``s`` specular, ``h`` every key / one help line, ``c`` back to the app's camera,
 ``F12`` screenshot, ``Esc`` quit. Mouse: left drag orbits, right (or shift+left) drag pans,
 the wheel zooms.
 
@@ -34,7 +34,7 @@ __all__ = ["App", "Script", "run_window", "check_display", "key_name", "WINDOW_K
 
 WINDOW_KEYS = {
     "space": "play/pause", ",": "slower", ".": "faster", "k": "skeleton", "b": "bounds", "w": "wireframe",
-    "n": "normals", "l": "lighting", "h": "help", "c": "camera reset", "f12": "screenshot", "escape": "quit",
+    "n": "normals", "l": "lighting", "s": "specular", "h": "help", "c": "camera reset", "f12": "screenshot", "escape": "quit",
 }
 
 _NAMES = {
@@ -186,6 +186,9 @@ class _Viewer:
         elif name == "l":
             self.renderer.lighting = not self.renderer.lighting
             self.flash(f"lighting {'on' if self.renderer.lighting else 'off'}")
+        elif name == "s":
+            self.renderer.specular = not self.renderer.specular
+            self.flash(f"specular {'on' if self.renderer.specular else 'off'}")
         elif name == "h":
             self.show_help = not self.show_help  # one line <-> every key
         elif name == "c":
@@ -314,13 +317,14 @@ class _Viewer:
 
 def run_window(app: App, size: tuple[int, int] = (800, 600), title: str = "kinema", *, samples: int = 4,
                script: Script | None = None, texture_dirs=(), shading: str = "vertex", lighting: bool = True,
-               overlays=None, background_image=None) -> int:
+               overlays=None, background_image=None, specular: bool | None = None) -> int:
     """Open the window and play ``app`` until the user quits (or the script ends)."""
     check_display()
     try:
         viewer = _Viewer(app, size, title, samples=samples, script=script, texture_dirs=texture_dirs)
         viewer.renderer.shading = shading
         viewer.renderer.lighting = lighting
+        viewer.renderer.specular = bool(getattr(app, "specular", False)) if specular is None else specular
         if overlays is not None:
             viewer.overlays = overlays
         if background_image is not None:
