@@ -184,6 +184,13 @@ def test_fuzzed_bytes_never_crash():
             pass
 
 
+def test_names_become_valid_x_names_and_stay_unique():
+    joints = [("a b", "", (0, 0, 0), (0, 0, 0), [], []), ("a_b", "a b", (0, 0, 0), (1, 0, 0), [], [])]
+    sc = scene_from_ms3d(parse_ms3d(build([((0, 0, 0), 1)] * 3, [TRI], joints=joints)))
+    assert sc.frames.names == ["a_b", "a_b_2"] and sc.meshes[0].skin.bone_names == ["a_b_2"]
+    assert scene_from_ms3d(parse_ms3d(build([((0, 0, 0), 1)] * 3, [TRI], joints=joints)), names="file").frames.names == ["a b", "a_b"]
+
+
 def test_milkshape_18_extra_weights():
     # vertex extras sub-version 2: boneIds[3], weights[3] (percent), extra uint32
     verts = [((1, 0, 0), 0)] * 3
@@ -206,6 +213,9 @@ def test_corpus_files_load():
     assert len(human.frames) == 48 and human.meshes[0].skin.n_bones == 25
     assert len(human.meshes[0].materials) == 4 and human.meshes[0].materials[0].texture == "chest2.bmp"
     assert human.animation_sets[0].ticks_per_second == 24
+    assert "Bip01_Footsteps" in human.frames.names and "Bip01_Footsteps" in [a.target for a in human.animation_sets[0].animations]
+    raw = kinema.load(base / "h3dview" / "human.ms3d", names="file")
+    assert "Bip01 Footsteps" in raw.frames.names
     jeep = kinema.load(base / "assimp" / "jeep1.ms3d")
     assert not jeep.animation_sets and jeep.meshes[0].skin is None and jeep.meshes[0].n_triangles == 2032
     spheres = kinema.load(base / "assimp" / "twospheres_withmats.ms3d")
