@@ -155,3 +155,25 @@ def test_dual_quaternion_no_candy_wrapper():
     np.testing.assert_allclose(dqs(pos2, None, idx1, w1, pal)[0], lbs_numpy(pos2, None, idx1, w1, pal)[0], atol=1e-12)
     sp = np.stack([np.eye(4), mat4.scaling([2, 1, 1]) @ mat4.rotation_y(0.4) @ mat4.translation([1, 2, 3])])
     np.testing.assert_allclose(dqs(pos2, None, idx1, w1, sp)[0], lbs_numpy(pos2, None, idx1, w1, sp)[0], atol=1e-12)
+
+
+def test_skin_render_splits_normals_per_corner():
+    from kinema.math import quat
+    from kinema.scene import Animation, Mesh, Skin
+
+    # a cube corner: 3 faces share vertex 0 with 3 different normals
+    fr = chain([np.eye(4)], names=["b"])
+    pos = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]], float)
+    faces = np.array([0, 1, 2, 0, 2, 3, 0, 3, 1])
+    nrm = np.eye(3)[[2, 0, 1]]
+    mesh = Mesh("corner", pos, [3, 3, 3], faces, normals=nrm, face_normal_indices=np.repeat([0, 1, 2], 3),
+                skin=Skin(["b"], np.eye(4)[None], np.arange(4), np.zeros(4, int), np.ones(4)))
+    rot = set_of("r", Animation("b", rotation=track([0], [quat.from_axis_angle([0, 1, 0], 0.5)])))
+    an = SceneAnimator(scene(fr, [mesh], [rot]), dtype=np.float64)
+    pose = an.evaluate(0.0)
+    p, n = an.skin_render(pose, 0)
+    ra = mesh.render_arrays()
+    R = mat4.rotation_y(0.5)
+    np.testing.assert_allclose(p, ra.positions @ R[:3, :3], atol=1e-12)
+    np.testing.assert_allclose(n, ra.normals @ R[:3, :3], atol=1e-12)
+    assert len(p) > 4  # vertex 0 was split

@@ -88,6 +88,7 @@ class SceneAnimator:
             for i, m in enumerate(scene.meshes)
         ]
         self._static_normals: dict[int, F64] = {}
+        self._render_skins: dict[int, SkinBinding] = {}
         if warn:
             for c in self.clips:
                 if c.unmatched:
@@ -274,6 +275,23 @@ class SceneAnimator:
         pos = mat4.transform_points(mesh.positions, m)
         nrm = mat4.transform_normals(self._static_vertex_normals(mesh_index), m) if normals else None
         return pos, nrm
+
+    def skin_render(self, pose: Pose, mesh_index: int) -> tuple[NDArray, NDArray]:
+        """Posed positions and normals per ``mesh.render_arrays()`` vertex (split where normals differ).
+
+        Use this instead of :meth:`skin` when a mesh's normals are per face corner (hard edges).
+        """
+        mesh = self.scene.meshes[mesh_index]
+        b = self.skins[mesh_index]
+        if b is not None:
+            if mesh_index not in self._render_skins:
+                self._render_skins[mesh_index] = b.for_render(mesh)
+            p, n = self._render_skins[mesh_index].skin(pose.model, backend=self.backend)
+            assert n is not None
+            return p, n
+        ra = mesh.render_arrays()
+        m = pose.model[..., mesh.frame, :, :] if mesh.frame is not None else np.eye(4)
+        return mat4.transform_points(ra.positions, m), mat4.transform_normals(ra.normals, m)
 
     def posed_vertices(self, pose: Pose) -> F64:
         """All meshes' posed positions concatenated in file order, ``(N, 3)`` (``kinema pose --vertices``)."""

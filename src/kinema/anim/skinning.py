@@ -165,6 +165,17 @@ class SkinBinding:
             missing_bones=missing,
         )
 
+    def for_render(self, mesh: Mesh) -> "SkinBinding":
+        """The same skin on ``mesh.render_arrays()`` vertices (split per normal), for per-corner normals."""
+        ra = mesh.render_arrays()
+        dt = self.positions.dtype
+        return SkinBinding(
+            mesh_index=self.mesh_index, bone_names=self.bone_names, bone_frames=self.bone_frames, offsets=self.offsets,
+            mesh_frame=self.mesh_frame, indices=np.ascontiguousarray(self.indices[ra.source]),
+            weights=np.ascontiguousarray(self.weights[ra.source]), positions=np.ascontiguousarray(ra.positions, dtype=dt),
+            normals=np.ascontiguousarray(ra.normals, dtype=dt), report=self.report, missing_bones=self.missing_bones,
+        )
+
     @property
     def n_bones(self) -> int:
         return len(self.bone_names)
