@@ -59,7 +59,7 @@ def check_silhouette(png, vertices, cam, w, h):
 
 @pytest.mark.shared
 @pytest.mark.parametrize("skinning", ["gpu", "cpu"])
-def test_render_tiny_png_shows_the_posed_character(tmp_path, skinning):
+def test_render_tiny_png_shows_the_posed_character(tmp_path, skinning, gl_context):
     scene = tiny_or_skip(4)
     SceneAnimator = anim_or_skip()
     anim = SceneAnimator(scene)
@@ -82,7 +82,7 @@ def test_render_tiny_png_shows_the_posed_character(tmp_path, skinning):
 
 
 @pytest.mark.shared
-def test_render_tiny_mp4_has_the_asked_frames_and_size(tmp_path):
+def test_render_tiny_mp4_has_the_asked_frames_and_size(tmp_path, gl_context):
     scene = tiny_or_skip(4)
     out = tmp_path / "tiny.mp4"
     rc = main(["render", str(scene.source), "--duration", "0.6", "--fps", "10", "--size", "128x96", "--samples", "0", "-o", str(out)])
@@ -92,7 +92,7 @@ def test_render_tiny_mp4_has_the_asked_frames_and_size(tmp_path):
     assert np.abs(frames[0].astype(int) - frames[-1].astype(int)).sum(axis=2).max() > 60  # it moves
 
 
-def test_render_builtin_still_video_gif_and_sheet(tmp_path, capsys):
+def test_render_builtin_still_video_gif_and_sheet(tmp_path, capsys, gl_context):
     anim_or_skip()
     png = tmp_path / "c.png"
     assert main(["render", "builtin:character", "--set", "WALK", "--time", "0.3", "--size", "120x90", "--samples", "0", "-o", str(png)]) == 0

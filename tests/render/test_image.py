@@ -238,6 +238,13 @@ def test_alpha_blended_subsets_are_drawn_after_opaque_ones(make_renderer):
     np.testing.assert_allclose(img[H // 2, W // 2], (127.5, 0, 127.5), atol=2)
 
 
+def test_alpha_zero_means_opaque(make_renderer):
+    r = make_renderer((W, H), lighting=False)
+    m = quad(-2, -2, 2, 2, material=Material(diffuse=(0, 0, 1, 0)), uvs=False)  # what SDK exporters write
+    img = r.render_image(Snapshot([Drawable(m)], front_camera(), background=(0, 1, 0)))
+    np.testing.assert_allclose(img[H // 2, W // 2], (0, 0, 255), atol=1)
+
+
 def test_depth_test_and_material_subsets(make_renderer):
     r = make_renderer((W, H), lighting=False)
     mats = [Material(diffuse=(1, 0, 0, 1)), Material(diffuse=(0, 1, 0, 1))]

@@ -17,7 +17,7 @@ BG = np.array([0, 0, 64])
 
 
 @pytest.fixture(scope="module")
-def xvfb():
+def xvfb(gl_context):  # no Mesa, no window either: skip with the EGL reason
     exe = shutil.which("Xvfb")
     if exe is None:
         pytest.skip("needs Xvfb (apt-get install xvfb) to open a window without a screen")

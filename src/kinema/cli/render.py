@@ -202,7 +202,8 @@ def _run(args: argparse.Namespace) -> int:
     else:
         shown = set_name if set_name is not None else (player.set_names[0] if player.set_names else None)
         what = f"set {shown or '(unnamed)'}"
-    print(f"{Path(args.file).name}: {len(times)} moment{'s' if len(times) != 1 else ''}, {what}, {args.skinning} skinning, {size[0]}x{size[1]}")
+    skin = f", {args.skinning} skinning" if any(m.is_skinned for m in scene.meshes) else ""
+    print(f"{Path(args.file).name}: {len(times)} moment{'s' if len(times) != 1 else ''}, {what}{skin}, {size[0]}x{size[1]}")
     for label, p in written:
         print(f"  {label}: {p}")
     renderer.release()

@@ -290,7 +290,7 @@ class Renderer:
             mats = d.mesh.material_list()
             for mi, first, count in g.subsets:
                 mat = mats[mi] if mi < len(mats) else mats[-1]
-                if mat.is_transparent:
+                if blended(mat):
                     depth = float((mat4.transform_points(g.bind_positions.mean(0, keepdims=True).astype(np.float64), d.world) @ view[:3, 2] + view[3, 2])[0])
                     transparent.append((depth, item, mi, first, count, mat))
                     continue
@@ -391,7 +391,10 @@ class Renderer:
             _set(prog, "u_textured", True)
         else:
             _set(prog, "u_textured", False)
-        _set(prog, "u_diffuse", tuple(float(c) for c in mat.diffuse))
+        diffuse = tuple(float(c) for c in mat.diffuse)
+        if not blended(mat):
+            diffuse = diffuse[:3] + (1.0,)
+        _set(prog, "u_diffuse", diffuse)
         _set(prog, "u_specular", tuple(float(c) for c in mat.specular))
         _set(prog, "u_power", float(mat.power))
         _set(prog, "u_emissive", tuple(float(c) for c in mat.emissive))
@@ -469,6 +472,16 @@ class Renderer:
             a.release()
         self._attachments = []
         self.size = (0, 0)
+
+
+def blended(mat: Material) -> bool:
+    """Alpha blended: diffuse alpha strictly between 0 and 1 (the book's rule is alpha != 1).
+
+    Alpha 0 is drawn opaque: many exporters (DirectX SDK media among them) write 0 for "not
+    set", and those models would vanish with alpha blending; the D3D samples never blend them.
+    """
+    a = float(mat.diffuse[3])
+    return 0.0 < a < 1.0
 
 
 def _set(prog: moderngl.Program, name: str, value) -> None:
