@@ -137,11 +137,10 @@ def _codegen(use_t: bool, signed: bool, normalize: bool = False, wide: bool = Fa
             comps = [builder.extract_element(r, ir.Constant(_I32, c)) for c in range(3)]
             sq = [builder.fmul(c, c, flags=_FAST) for c in comps]
             d = builder.fadd(builder.fadd(sq[0], sq[1], flags=_FAST), sq[2], flags=_FAST)
-            sqrt = builder.module.declare_intrinsic("llvm.sqrt", [ft])
             # 1 / sqrt(d); zero vectors stay zero (d clamped, so no division by zero).
             dsafe = builder.select(builder.fcmp_ordered(">", d, ir.Constant(ft, 1e-30)), d, ir.Constant(ft, 1.0))
-            ln = builder.call(sqrt, [dsafe], fastmath=_FAST)
-            inv = builder.fdiv(ir.Constant(ft, 1.0), ln, flags=_FAST)
+            sqrt = builder.module.declare_intrinsic("llvm.sqrt", [ft])
+            inv = builder.fdiv(ir.Constant(ft, 1.0), builder.call(sqrt, [dsafe], fastmath=_FAST), flags=_FAST)
             r = builder.fmul(r, _splat(builder, inv, 4), flags=_FAST)
         if wide:  # one 4-wide store; its 4th lane is overwritten by the next vertex's x
             v4 = ir.VectorType(ft, 4)
