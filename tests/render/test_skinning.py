@@ -133,3 +133,27 @@ def test_cpu_and_gpu_skinned_images_match(make_renderer):
     assert r.stats.gpu_skinned == 1
     diff = np.abs(imgs[0] - imgs[1]).max(axis=2)
     assert (diff > 12).mean() < 0.002  # shading may differ at a few split-normal pixels, the shapes do not
+
+
+@pytest.mark.parametrize("skinning", ["gpu", "cpu"])
+def test_two_characters_sharing_one_mesh_keep_their_own_poses(make_renderer, skinning):
+    """Drawables of one mesh each keep their own palette / posed vertices, overlays included."""
+    SceneAnimator = anim_or_skip()
+    from kinema.assets import character
+    from kinema.render.renderer import Overlays
+
+    scene = character()
+    anim = SceneAnimator(scene)
+    r = make_renderer((160, 120), lighting=False)
+    left, right = mat4.translation([-0.6, 0, 0]), mat4.translation([0.6, 0, 0])
+    walk, wave = anim.evaluate(0.3, "walk"), anim.evaluate(1.0, "wave")  # two different poses
+    a = anim.drawables(walk, world=left, skinning=skinning)
+    b = anim.drawables(wave, world=right, skinning=skinning)
+    cam = Camera(eye=np.array([0.0, 1.0, -4.5]), target=np.array([0.0, 0.9, 0.0]))
+    for ov in (Overlays(), Overlays(wireframe=True)):
+        both = r.render_image(Snapshot(a + b, cam, background=(0, 0, 0)), ov).astype(int)
+        only_a = r.render_image(Snapshot(a, cam, background=(0, 0, 0)), ov).astype(int)
+        only_b = r.render_image(Snapshot(b, cam, background=(0, 0, 0)), ov).astype(int)
+        assert only_a[:, :80].max() > 0 and only_b[:, 80:].max() > 0
+        assert np.abs(both[:, :80] - only_a[:, :80]).max() <= 1
+        assert np.abs(both[:, 80:] - only_b[:, 80:]).max() <= 1

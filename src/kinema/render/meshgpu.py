@@ -84,7 +84,7 @@ class MeshGPU:
     identity_source: bool = False
     palette_tex: moderngl.Texture | None = None
     palette_ubo: moderngl.Buffer | None = None
-    palette_kind: str = "ubo"
+    active: object | None = None  # the drawable whose posed data the buffers hold now
     triangles: NDArray[np.int32] | None = None
     vaos: dict = field(default_factory=dict)
 
@@ -165,9 +165,8 @@ class MeshGPU:
                 rn = _smooth_normals(rp, self.triangles)
         return np.ascontiguousarray(rp), np.ascontiguousarray(rn)
 
-    def upload_posed(self, ctx: moderngl.Context, positions: np.ndarray, normals: np.ndarray | None) -> None:
-        """Write this frame's CPU-skinned vertices (two buffers, written straight from the arrays)."""
-        rp, rn = self.posed_arrays(positions, normals)
+    def upload_posed(self, ctx: moderngl.Context, rp: F32, rn: F32) -> None:
+        """Write CPU-skinned render vertices (from :meth:`posed_arrays`) into the dynamic buffers."""
         if self.dynamic_vbo is None or self.dynamic_vbo.size != rp.nbytes:
             for b in (self.dynamic_vbo, self.dynamic_nbo):
                 if b is not None:
@@ -180,26 +179,29 @@ class MeshGPU:
             assert self.dynamic_nbo is not None
             self.dynamic_nbo.write(rn)
 
-    def upload_palette(self, ctx: moderngl.Context, bones: np.ndarray, max_ubo_bones: int = 0) -> str:
-        """Write the palette for this frame; returns ``"ubo"`` or ``"texture"`` (where it went)."""
-        texels = palette_texels(bones, self.n_bones)
-        rows = texels.shape[0]
+    @staticmethod
+    def palette_kind(texels: F32, max_ubo_bones: int) -> str:
+        """``"ubo"`` when the palette fits the uniform block, else ``"texture"``."""
+        return "ubo" if texels.shape[0] <= max_ubo_bones else "texture"
+
+    def upload_palette(self, ctx: moderngl.Context, texels: F32, kind: str) -> None:
+        """Write palette rows (from :func:`palette_texels`) into the uniform block or the texture."""
         data = texels.tobytes()
-        if rows <= max_ubo_bones:
+        if kind == "ubo":
             if self.palette_ubo is None or self.palette_ubo.size != len(data):
                 if self.palette_ubo is not None:
                     self.palette_ubo.release()
                 self.palette_ubo = ctx.buffer(data, dynamic=True)
             else:
                 self.palette_ubo.write(data)
-            return "ubo"
+            return
+        rows = texels.shape[0]
         if self.palette_tex is None or self.palette_tex.height != rows:
             if self.palette_tex is not None:
                 self.palette_tex.release()
             self.palette_tex = ctx.texture((7, rows), 4, dtype="f4")
             self.palette_tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
         self.palette_tex.write(data)
-        return "texture"
 
     def bind_palette(self, kind: str) -> None:
         if kind == "ubo":

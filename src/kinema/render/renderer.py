@@ -28,7 +28,7 @@ from ..conventions import FRONT_FACE, gl_matrix_bytes, gl_projection
 from ..math import mat4
 from ..scene import Drawable, Material, Mesh, Snapshot
 from .context import headless_context
-from .meshgpu import MeshGPU, world_normal_matrix
+from .meshgpu import MeshGPU, palette_texels, world_normal_matrix
 from .shaders import build_program
 from .textures import TextureCache
 
@@ -59,6 +59,19 @@ class Overlays:
     def toggle(self, name: str) -> bool:
         setattr(self, name, not getattr(self, name))
         return bool(getattr(self, name))
+
+
+@dataclass(eq=False)
+class _Item:
+    """One drawable ready to draw: ``mode`` is "static", "cpu" (``data`` = posed render vertices)
+    or the palette's home "ubo"/"texture" (``data`` = palette rows)."""
+
+    d: Drawable
+    g: MeshGPU
+    prog: moderngl.Program
+    vao: moderngl.VertexArray
+    mode: str
+    data: object
 
 
 @dataclass
@@ -208,7 +221,10 @@ class Renderer:
         g = self.mesh_gpu(mesh)
         if g.skin_vbo is None:
             raise ValueError(f"mesh {mesh.name!r} has no skin")
-        kind = g.upload_palette(self.ctx, bones, self.max_ubo_bones)
+        texels = palette_texels(bones, g.n_bones)
+        kind = g.palette_kind(texels, self.max_ubo_bones)
+        g.upload_palette(self.ctx, texels, kind)
+        g.active = None
         g.bind_palette(kind)
         out = self.ctx.buffer(reserve=g.n_render * 24)
         assert self._fbo is not None
@@ -286,7 +302,7 @@ class Renderer:
         for item in prepared:
             if item is None:
                 continue
-            d, g, prog, vao = item
+            d, g = item.d, item.g
             mats = d.mesh.material_list()
             for mi, first, count in g.subsets:
                 mat = mats[mi] if mi < len(mats) else mats[-1]
@@ -303,15 +319,17 @@ class Renderer:
             ctx.disable(moderngl.BLEND)
 
         # Overlays
-        wire_items = [it for it in prepared if it is not None and (ov.wireframe or it[0].wireframe)]
+        wire_items = [it for it in prepared if it is not None and (ov.wireframe or it.d.wireframe)]
         if wire_items:
             ctx.wireframe = True
-            for d, g, prog, vao in wire_items:
+            for it in wire_items:
+                prog = it.prog
+                self._activate(it)
                 _set(prog, "u_flat", True)
                 _set(prog, "u_flat_color", tuple(float(c) for c in ov.wire_color))
                 _set(prog, "u_depth_bias", 2e-4)
-                self._set_world(prog, d.world)
-                vao.render(moderngl.TRIANGLES)
+                self._set_world(prog, it.d.world)
+                it.vao.render(moderngl.TRIANGLES)
                 stats.draw_calls += 1
                 _set(prog, "u_flat", False)
                 _set(prog, "u_depth_bias", 0.0)
@@ -324,7 +342,7 @@ class Renderer:
             for item in prepared:
                 if item is None:
                     continue
-                pw, nw = self.posed_vertices(item[0])
+                pw, nw = self.posed_vertices(item.d)
                 if not len(pw):
                     continue
                 if ov.bounds:
@@ -352,39 +370,58 @@ class Renderer:
             ctx.copy_framebuffer(self._resolve, self._fbo)
         stats.warnings = list(self.textures.warnings)
 
-    def _prepare(self, d: Drawable, stats: FrameStats):
+    def _prepare(self, d: Drawable, stats: FrameStats) -> "_Item | None":
+        """What drawing ``d`` needs: its program, vertex array and this frame's posed data (not
+        uploaded yet: several drawables may share one mesh's buffers, see :meth:`_activate`)."""
         mesh = d.mesh
         if mesh.n_vertices == 0 or mesh.n_triangles == 0:
             return None
         g = self.mesh_gpu(mesh)
         if d.positions is not None:
-            g.upload_posed(self.ctx, d.positions, d.normals)
+            rp, rn = g.posed_arrays(d.positions, d.normals)
+            if g.dynamic_vbo is None or g.dynamic_vbo.size != rp.nbytes:
+                g.upload_posed(self.ctx, rp, rn)  # creates the buffers the vertex array needs
+                g.active = None
             prog = self.program()
             vao = g.vao(self.ctx, prog, f"mesh-{self.shading}", dynamic=True, skinned=False)
             stats.cpu_skinned += 1
-        elif d.bones is not None and g.skin_vbo is not None:
-            kind = g.upload_palette(self.ctx, d.bones, self.max_ubo_bones)
+            return _Item(d, g, prog, vao, "cpu", (rp, rn))
+        if d.bones is not None and g.skin_vbo is not None:
+            texels = palette_texels(d.bones, g.n_bones)
+            kind = g.palette_kind(texels, self.max_ubo_bones)
             prog = self.program("mesh", kind, g.influences)
             vao = g.vao(self.ctx, prog, f"mesh-{self.shading}-{kind}", dynamic=False, skinned=True)
-            g.palette_kind = kind
             stats.gpu_skinned += 1
-        else:
-            prog = self.program()
-            vao = g.vao(self.ctx, prog, f"mesh-{self.shading}", dynamic=False, skinned=False)
-        return d, g, prog, vao
+            return _Item(d, g, prog, vao, kind, texels)
+        prog = self.program()
+        vao = g.vao(self.ctx, prog, f"mesh-{self.shading}", dynamic=False, skinned=False)
+        return _Item(d, g, prog, vao, "static", None)
+
+    def _activate(self, item: "_Item") -> None:
+        """Put ``item``'s posed data in its mesh's buffers (unless they hold it already) and bind it."""
+        g = item.g
+        if item.mode == "static":
+            return
+        if g.active is not item:
+            if item.mode == "cpu":
+                g.upload_posed(self.ctx, *item.data)
+            else:
+                g.upload_palette(self.ctx, item.data, item.mode)
+            g.active = item
+        if item.mode != "cpu":
+            g.bind_palette(item.mode)
 
     def _set_world(self, prog: moderngl.Program, world: np.ndarray) -> None:
         w = np.asarray(world, dtype=np.float64)
         prog["u_world"].write(gl_matrix_bytes(w))
         _write(prog, "u_world_normal", gl_matrix_bytes(world_normal_matrix(w)))
 
-    def _draw_subset(self, item: tuple, mat: Material, first: int, count: int, stats: FrameStats) -> None:
-        # World matrix and palette are set per subset: transparent subsets come after other meshes.
-        d, g, prog, vao = item
+    def _draw_subset(self, item: "_Item", mat: Material, first: int, count: int, stats: FrameStats) -> None:
+        # World matrix and posed data are set per subset: transparent subsets come after other meshes.
+        d, g, prog, vao = item.d, item.g, item.prog, item.vao
+        self._activate(item)
         self._set_world(prog, d.world)
         _set(prog, "u_vertex_color", g.color_vbo is not None)
-        if d.bones is not None and d.positions is None and g.skin_vbo is not None:
-            g.bind_palette(g.palette_kind)
         tex = self.textures.get(mat) if g.uv_vbo is not None or mat.image is not None else None
         if tex is not None and g.uv_vbo is not None:
             tex.use(0)
@@ -509,7 +546,7 @@ def _scene_diagonal(r: Renderer, prepared) -> float:
     for item in prepared:
         if item is None:
             continue
-        d, g = item[0], item[1]
+        d, g = item.d, item.g
         p = mat4.transform_points(g.bind_positions.astype(np.float64), d.world)
         lo, hi = np.minimum(lo, p.min(0)), np.maximum(hi, p.max(0))
     return float(np.linalg.norm(hi - lo)) if np.all(np.isfinite(lo)) else 1.0
