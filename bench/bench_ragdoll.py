@@ -94,9 +94,10 @@ def _pivot_world(rot, offset, p):
 
 
 def _quat_xyzw(rot: np.ndarray) -> np.ndarray:
-    from scipy.spatial.transform import Rotation
+    """Bullet's (x, y, z, w) quaternion of a column-vector rotation (kinema's from its row-vector transpose)."""
+    from kinema.math import quat
 
-    return Rotation.from_matrix(rot).as_quat()
+    return quat.from_matrix(rot.T)
 
 
 # -- kinema ------------------------------------------------------------------------------------
@@ -155,9 +156,6 @@ def build_pybullet(p, n: int, substeps: int = 1) -> list[list[int]]:
 def pybullet_checks(p, dolls) -> tuple[float, float, float]:
     zs = [p.getBasePositionAndOrientation(i)[0][2] for d in dolls for i in d]
     worst = 0.0
-    for ids in dolls:
-        for a, b, piv in JOINTS:
-            pass
     for c in range(p.getNumConstraints()):
         info = p.getConstraintInfo(p.getConstraintUniqueId(c))
         pa, qa = p.getBasePositionAndOrientation(info[0])

@@ -38,6 +38,7 @@ class WorldConfig:
     ``contact_margin`` (m): contact points closer than this plus how far the body can move in the
     substep are solved (only while they overlap), so joints cannot push a limb into an obstacle
     unnoticed.
+    ``contact_passes`` extra sweeps over the contacts alone end each substep's position solve.
     ``depenetration_speed`` (m/s) bounds how fast overlap that a substep did not cause itself
     (bodies placed inside each other) is pushed out.
     """
@@ -51,13 +52,14 @@ class WorldConfig:
     angular_damping: float = 0.0
     contact_margin: float = 0.01
     depenetration_speed: float = 2.0
+    contact_passes: int = 2
     self_collision: bool = True
     max_steps_per_advance: int = 8
 
     def validate(self) -> None:
         if not (0 < self.dt <= MAX_DT + 1e-12):
             raise InputError(f"physics step dt={self.dt} out of range", expected=f"0 < dt <= {MAX_DT:.6g} s")
-        if self.substeps < 1 or self.iterations < 1 or self.velocity_iterations < 0:
+        if self.substeps < 1 or self.iterations < 1 or self.velocity_iterations < 0 or self.contact_passes < 0:
             raise InputError("substeps and iterations must be >= 1 (velocity_iterations >= 0)")
         if self.dt / self.substeps > MAX_SUBSTEP + 1e-12:
             raise InputError(
@@ -205,7 +207,7 @@ class World:
                 c.planes, c.plane_material, c.spheres, c.sphere_material, c.boxes, c.box_material, pairs, radius,
                 self.joints.bodies, self.joints.params, g, cfg.dt, cfg.substeps, cfg.iterations, cfg.velocity_iterations,
                 cfg.linear_damping, cfg.angular_damping, cfg.contact_margin, cfg.depenetration_speed,
-                ci, cf, scratch, jl, buf, poly, tmp, pts, stats,
+                cfg.contact_passes, ci, cf, scratch, jl, buf, poly, tmp, pts, stats,
             )
             done += k
             if done < n:  # grow the buffers and go on

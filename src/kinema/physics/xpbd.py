@@ -55,7 +55,9 @@ C_N, C_RA, C_RB = 0, 3, 6
 C_E, C_MU, C_LN, C_LT, C_VN0, C_JN, C_JT = 9, 10, 11, 12, 13, 14, 15
 C_RAW, C_RBW, C_WN = 18, 21, 24  # world lever arms and normal mass, set for the velocity passes
 C_KEEP = 25                      # overlap left in this substep: the old overlap less max_push
-C_COLS = 26
+C_BLOCK = 26                     # 1: its normal impulse is solved in its body's block
+C_COLS = 27
+MAX_BLOCK = 8                    # static contacts per body solved together
 
 # scratch columns per body
 S_XP, S_QP, S_VP, S_WP, S_QPRED, S_IW = 0, 3, 7, 10, 13, 17
@@ -542,9 +544,103 @@ def _vel_impulse(v, w, inv_m, scratch, i, r, p):
 
 
 @njit(**_J)
+def _static_blocks(ci, cf, nc, n_bodies):
+    """Per dynamic body, its active contacts with static geometry: ``(start (N+1), contact list)``.
+
+    Bodies with more than ``MAX_BLOCK`` of them stay with the plain Gauss-Seidel pass."""
+    start = np.zeros(n_bodies + 1, np.int64)
+    for k in range(nc):
+        cf[k, C_BLOCK] = 0.0
+        if ci[k, 1] < 0 and cf[k, C_WN] > 0.0:
+            start[ci[k, 0] + 1] += 1
+    for i in range(n_bodies):
+        start[i + 1] += start[i]
+    fill = start[:-1].copy()
+    lst = np.empty(max(start[n_bodies], 1), np.int64)
+    for k in range(nc):
+        if ci[k, 1] < 0 and cf[k, C_WN] > 0.0:
+            a = ci[k, 0]
+            lst[fill[a]] = k
+            fill[a] += 1
+    for i in range(n_bodies):
+        if 0 < start[i + 1] - start[i] <= MAX_BLOCK:
+            for j in range(start[i], start[i + 1]):
+                cf[lst[j], C_BLOCK] = 1.0
+    return start, lst
+
+
+@njit(**_J)
+def _solve_blocks(v, w, inv_m, cf, scratch, start, lst, h, v_rest, A, rn, iwrn, rhs, lo, p):
+    """Normal impulses of each body's static contacts solved together (projected Gauss-Seidel on
+    the small Delassus matrix until converged): a box landing flat rebounds with exactly ``e`` and
+    no spin, which one sweep over the contacts in turn cannot give. Returns the largest change."""
+    change = 0.0
+    for i in range(start.shape[0] - 1):
+        m = start[i + 1] - start[i]
+        if m == 0 or m > MAX_BLOCK:
+            continue
+        im = inv_m[i]
+        for j in range(m):
+            k = lst[start[i] + j]
+            n = _v3o(cf, k, C_N)
+            r = _v3o(cf, k, C_RAW)
+            c = cross(r, n)
+            t = _iw_mul(scratch, i, c)
+            for d in range(3):
+                rn[j, d] = c[d]
+                iwrn[j, d] = t[d]
+            vn = dot(n, _vel_point(v, w, i, r))
+            vn0 = cf[k, C_VN0]
+            e = cf[k, C_E] if -vn0 > v_rest else 0.0
+            rhs[j] = max(-e * vn0, 0.0) - vn
+            lo[j] = -cf[k, C_LN] / h - cf[k, C_JN]
+            p[j] = 0.0
+        for j in range(m):
+            kj = lst[start[i] + j]
+            for l in range(m):
+                kl = lst[start[i] + l]
+                A[j, l] = im * (cf[kj, C_N] * cf[kl, C_N] + cf[kj, C_N + 1] * cf[kl, C_N + 1] + cf[kj, C_N + 2] * cf[kl, C_N + 2]) \
+                    + rn[j, 0] * iwrn[l, 0] + rn[j, 1] * iwrn[l, 1] + rn[j, 2] * iwrn[l, 2]
+        for it in range(60):
+            delta = 0.0
+            for j in range(m):
+                res = rhs[j]
+                for l in range(m):
+                    res -= A[j, l] * p[l]
+                new = max(p[j] + res / A[j, j], lo[j])
+                delta = max(delta, abs(new - p[j]) * A[j, j])
+                p[j] = new
+            if delta < 1e-9:
+                break
+        dv0 = 0.0
+        dv1 = 0.0
+        dv2 = 0.0
+        dw0 = 0.0
+        dw1 = 0.0
+        dw2 = 0.0
+        for j in range(m):
+            k = lst[start[i] + j]
+            cf[k, C_JN] += p[j]
+            change = max(change, abs(p[j]) * A[j, j])
+            dv0 += p[j] * cf[k, C_N]
+            dv1 += p[j] * cf[k, C_N + 1]
+            dv2 += p[j] * cf[k, C_N + 2]
+            dw0 += p[j] * iwrn[j, 0]
+            dw1 += p[j] * iwrn[j, 1]
+            dw2 += p[j] * iwrn[j, 2]
+        v[i, 0] += dv0 * im
+        v[i, 1] += dv1 * im
+        v[i, 2] += dv2 * im
+        w[i, 0] += dw0
+        w[i, 1] += dw1
+        w[i, 2] += dw2
+    return change
+
+
+@njit(**_J)
 def _solve_velocities(v, w, inv_m, ci, cf, nc, scratch, h, v_rest):
-    """One Gauss-Seidel pass of restitution and dynamic friction; returns the largest velocity
-    change it made (m/s)."""
+    """One Gauss-Seidel pass of restitution and dynamic friction (normal impulses of contacts in
+    a block are left to :func:`_solve_blocks`); returns the largest velocity change it made (m/s)."""
     change = 0.0
     for k in range(nc):
         wn = cf[k, C_WN]
@@ -559,21 +655,12 @@ def _solve_velocities(v, w, inv_m, ci, cf, nc, scratch, h, v_rest):
         vrel = _vel_point(v, w, a, ra)
         if b >= 0:
             vrel = sub(vrel, _vel_point(v, w, b, rb))
-        vn = dot(n, vrel)
-        vn0 = cf[k, C_VN0]
-        e = cf[k, C_E] if -vn0 > v_rest else 0.0
-        target = max(-e * vn0, 0.0)
-        jn = (target - vn) / wn
-        acc = cf[k, C_JN]
-        floor = -lam / h  # the position pass's impulse may be undone, never turned into a pull
-        new = max(acc + jn, floor)
-        jn = new - acc
-        cf[k, C_JN] = new
+        if cf[k, C_BLOCK] > 0.0:
+            jn = 0.0
+        else:
+            jn = _normal_part(v, w, inv_m, cf, scratch, k, a, b, ra, rb, n, vrel, wn, lam, h, v_rest)
         if jn != 0.0:
             change = max(change, abs(jn) * wn)
-            p = scale(n, jn)
-            _vel_impulse(v, w, inv_m, scratch, a, ra, p)
-            _vel_impulse(v, w, inv_m, scratch, b, rb, scale(p, -1.0))
             vrel = add(vrel, scale(n, jn * wn))
         mu = cf[k, C_MU]
         if mu <= 0.0:
@@ -608,14 +695,40 @@ def _solve_velocities(v, w, inv_m, ci, cf, nc, scratch, h, v_rest):
 
 
 @njit(**_J)
+def _normal_part(v, w, inv_m, cf, scratch, k, a, b, ra, rb, n, vrel, wn, lam, h, v_rest):
+    """Restitution / non-penetration impulse of one contact (applied); returns it."""
+    vn = dot(n, vrel)
+    vn0 = cf[k, C_VN0]
+    e = cf[k, C_E] if -vn0 > v_rest else 0.0
+    target = max(-e * vn0, 0.0)
+    jn = (target - vn) / wn
+    acc = cf[k, C_JN]
+    floor = -lam / h  # the position pass's impulse may be undone, never turned into a pull
+    new = max(acc + jn, floor)
+    jn = new - acc
+    cf[k, C_JN] = new
+    if jn != 0.0:
+        p = scale(n, jn)
+        _vel_impulse(v, w, inv_m, scratch, a, ra, p)
+        _vel_impulse(v, w, inv_m, scratch, b, rb, scale(p, -1.0))
+    return jn
+
+
+@njit(**_J)
 def step(x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, force, torque,
          planes, plane_mat, spheres, sphere_mat, boxes, box_mat, pairs, npairs,
          ji, jf, gravity, dt, substeps, iterations, vel_iterations, lin_damp, ang_damp, margin,
-         depenetration_speed, ci, cf, scratch, jl, buf, poly, tmp, pts, stats):
+         depenetration_speed, contact_passes, ci, cf, scratch, jl, buf, poly, tmp, pts, stats):
     """Advance all bodies by ``dt``; ``stats`` gets (max contacts in a substep, contacts wanted)."""
     h = dt / substeps
     g = math.sqrt(gravity[0] ** 2 + gravity[1] ** 2 + gravity[2] ** 2)
     v_rest = 2.0 * g * h
+    bA = np.empty((MAX_BLOCK, MAX_BLOCK))
+    brn = np.empty((MAX_BLOCK, 3))
+    biwrn = np.empty((MAX_BLOCK, 3))
+    brhs = np.empty(MAX_BLOCK)
+    blo = np.empty(MAX_BLOCK)
+    bp = np.empty(MAX_BLOCK)
     max_push = depenetration_speed * h + 2.0 * g * h * h
     for s in range(substeps):
         _predict(x, q, v, w, inv_m, inv_i, force, torque, gravity, h, lin_damp, ang_damp, scratch)
@@ -632,12 +745,18 @@ def step(x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, force, torque,
         for it in range(iterations):
             _solve_joints(x, q, inv_m, inv_i, ji, jf, jl, h)
             _solve_contacts(x, q, inv_m, inv_i, ci, cf, nc, scratch, h)
+        # extra sweeps over the contacts alone: corners of one box fixed in turn push each
+        # other back in; a few more passes let them agree, and contacts have the last word
+        for it in range(contact_passes):
+            _solve_contacts(x, q, inv_m, inv_i, ci, cf, nc, scratch, h)
         _update_velocities(x, q, v, w, inv_m, scratch, h)
         if vel_iterations > 0:
             _prepare_velocities(x, q, inv_m, inv_i, ci, cf, nc, scratch)
+            start, lst = _static_blocks(ci, cf, nc, x.shape[0])
         for it in range(vel_iterations):
-            # stop early once a pass changes no contact velocity by more than 0.1 mm/s
-            if _solve_velocities(v, w, inv_m, ci, cf, nc, scratch, h, v_rest) < 1e-4:
+            # stop early once a pass changes no contact velocity by more than 0.01 mm/s
+            ch = _solve_blocks(v, w, inv_m, cf, scratch, start, lst, h, v_rest, bA, brn, biwrn, brhs, blo, bp)
+            if max(ch, _solve_velocities(v, w, inv_m, ci, cf, nc, scratch, h, v_rest)) < 1e-5:
                 break
     return 0
 
@@ -646,7 +765,7 @@ def step(x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, force, torque,
 def run(nsteps, x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, force, torque, group, self_collision, excluded,
         planes, plane_mat, spheres, sphere_mat, boxes, box_mat, pairs, radius,
         ji, jf, gravity, dt, substeps, iterations, vel_iterations, lin_damp, ang_damp, margin,
-        depenetration_speed, ci, cf, scratch, jl, buf, poly, tmp, pts, stats):
+        depenetration_speed, contact_passes, ci, cf, scratch, jl, buf, poly, tmp, pts, stats):
     """``nsteps`` steps, each with its own broad phase. Returns the steps done: fewer when the
     pair or contact buffers must grow first (``stats[2]`` = pairs wanted, ``stats[3]`` = contacts
     bound); the caller grows them and calls again for the rest."""
@@ -667,6 +786,6 @@ def run(nsteps, x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, force, torque
         step(x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, force, torque,
              planes, plane_mat, spheres, sphere_mat, boxes, box_mat, pairs, npairs,
              ji, jf, gravity, dt, substeps, iterations, vel_iterations, lin_damp, ang_damp, margin,
-             depenetration_speed, ci, cf, scratch, jl, buf, poly, tmp, pts, stats)
+             depenetration_speed, contact_passes, ci, cf, scratch, jl, buf, poly, tmp, pts, stats)
         stats[4] = npairs
     return nsteps
