@@ -114,3 +114,11 @@ def test_window_needs_a_display(monkeypatch, capsys):
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
     assert main(["demo", "walk"]) == 2
     assert "--headless" in capsys.readouterr().err
+
+
+def test_view_needs_a_display(monkeypatch, capsys):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    assert main(["view", "builtin:character"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "kinema render builtin:character -o OUT.mp4" in err

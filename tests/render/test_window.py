@@ -38,7 +38,10 @@ def xvfb(gl_context):  # no Mesa, no window either: skip with the EGL reason
 def run(display, *args, timeout=120):
     env = {**os.environ, "DISPLAY": display}
     env.pop("WAYLAND_DISPLAY", None)
-    return subprocess.run([sys.executable, *args], capture_output=True, text=True, env=env, timeout=timeout)
+    r = subprocess.run([sys.executable, *args], capture_output=True, text=True, env=env, timeout=timeout)
+    if r.returncode == 2 and "cannot open a window" in r.stderr:
+        pytest.skip(f"Xvfb runs but has no OpenGL 3.3 window (GLX): {r.stderr.strip()}")
+    return r
 
 
 def shot(path):

@@ -34,7 +34,8 @@ def run(args: argparse.Namespace) -> int:
 
     check_common(args)
     size = parse_size(args.size)
-    check_display()
+    hint = f"'kinema render {args.file} -o OUT.mp4'"
+    check_display(hint)
     script = Script.parse(args.frames, args.keys, args.screenshot) if args.frames is not None else None
     scene = load_scene(args.file)
     from ..render.camera import parse_camera
@@ -57,6 +58,6 @@ def run(args: argparse.Namespace) -> int:
     try:
         return run_window(app, size, f"{Path(args.file).name} - kinema view", samples=args.samples, script=script,
                           texture_dirs=dirs, shading=args.shading, lighting=not args.unlit, overlays=overlays,
-                          background_image=bg_image, specular=args.specular)
+                          background_image=bg_image, specular=args.specular, headless_hint=hint)
     except GLUnavailable as e:
         raise InputError(f"cannot render: {e}") from None

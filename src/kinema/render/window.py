@@ -103,12 +103,12 @@ def _symbol(name: str) -> int:
     return int(sym)
 
 
-def check_display() -> str:
-    """The X display to open, or an InputError saying how to run headless instead."""
+def check_display(headless_hint: str = "--headless -o OUT.mp4") -> str:
+    """The X display to open, or an InputError saying how to render to a file instead."""
     disp = os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
     if not disp:
         raise InputError("no display to open a window on (DISPLAY is not set)",
-                         expected="a desktop session, or xvfb-run, or --headless -o OUT.mp4 to render to a file")
+                         expected=f"a desktop session, or xvfb-run, or {headless_hint} to render to a file")
     return disp
 
 
@@ -317,9 +317,10 @@ class _Viewer:
 
 def run_window(app: App, size: tuple[int, int] = (800, 600), title: str = "kinema", *, samples: int = 4,
                script: Script | None = None, texture_dirs=(), shading: str = "vertex", lighting: bool = True,
-               overlays=None, background_image=None, specular: bool | None = None) -> int:
+               overlays=None, background_image=None, specular: bool | None = None,
+               headless_hint: str = "--headless -o OUT.mp4") -> int:
     """Open the window and play ``app`` until the user quits (or the script ends)."""
-    check_display()
+    check_display(headless_hint)
     try:
         viewer = _Viewer(app, size, title, samples=samples, script=script, texture_dirs=texture_dirs)
         viewer.renderer.shading = shading
@@ -332,7 +333,7 @@ def run_window(app: App, size: tuple[int, int] = (800, 600), title: str = "kinem
     except InputError:
         raise
     except Exception as e:
-        if type(e).__name__ in ("NoSuchDisplayException", "NoSuchConfigException", "ContextException"):
-            raise InputError(f"cannot open a window ({e})", expected="a display with OpenGL 3.3, or --headless -o OUT.mp4") from None
+        if type(e).__module__.split(".")[0] in ("pyglet", "moderngl", "glcontext", "_moderngl"):
+            raise InputError(f"cannot open a window ({e})", expected=f"a display with OpenGL 3.3, or {headless_hint}") from None
         raise
     return viewer.run()
