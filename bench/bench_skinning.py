@@ -2,18 +2,22 @@
 
 Synthetic mesh as in peer-baselines §5: 64 bones, 4 influences per vertex, float32 positions and
 weights, uint8 palette indices (kinema's packed layout), rigid bone matrices. Timed through
-``kinema.anim.skinning.lbs_numba`` (palette packing included), best of several calls.
+``kinema.anim.skinning.lbs_numba`` (palette packing and inverse-transposes included, the index
+check off as in ``SkinBinding.skin``), best of several calls.
 
 The limit is ``memory_bandwidth / bytes moved per vertex-influence`` where the bytes are what
 this layout really moves: positions 12 + indices K + weights 4K + output 12 bytes per vertex
 (+ 12 in and 12 out for normals). 1M vertices (44 MB) keep the working set out of cache.
+The bandwidth copy (NumPy ``copyto`` of 512 MB float32) and the skinning calls alternate, so both
+see the same machine load; each figure is the best over the repetitions.
 """
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 
-from .bench_bandwidth import measure_copy_gbs
 from .common import Result, timeit
 
 NAME = "skinning"
@@ -40,18 +44,36 @@ def run(quick: bool = False) -> list[Result]:
     nv = 250_000 if quick else 1_000_000
     k, bones = 4, 64
     reps = 5 if quick else 15
-    gbs = measure_copy_gbs(128 if quick else 512, 3 if quick else 7)
+    mb = 128 if quick else 512
+    src = np.ones(mb * 2**20 // 4, np.float32)
+    dst = np.zeros_like(src)
     pos, nrm, idx, w, pal = _mesh(nv, k, bones)
     out = np.empty((nv, 3), np.float32)
     out_n = np.empty((nv, 3), np.float32)
-    results = [Result("memory_bandwidth", gbs, "GB/s", notes="numpy copyto, read+write, same run")]
     # correctness on a slice before timing
     ref, ref_n = lbs_numpy(pos[:1000], nrm[:1000], idx[:1000], w[:1000], pal)
     got, got_n = lbs_numba(pos[:1000], nrm[:1000], idx[:1000], w[:1000], pal)
     assert np.abs(got - ref).max() < 1e-4 and np.abs(got_n - ref_n).max() < 1e-4
+    # check=False: the per-call index check is a full pass over the indices; SkinBinding (what
+    # SceneAnimator.skin uses) validates them once when packing and skips it the same way
+    calls = {False: lambda: lbs_numba(pos, None, idx, w, pal, out=out, check=False),
+             True: lambda: lbs_numba(pos, nrm, idx, w, pal, out=out, out_normals=out_n, check=False)}
+    for f in calls.values():
+        f()
+    copy_t: list[float] = []
+    skin_t: dict[bool, list[float]] = {False: [], True: []}
+    for _ in range(reps):
+        t0 = time.perf_counter()
+        np.copyto(dst, src)
+        copy_t.append(time.perf_counter() - t0)
+        for normals, f in calls.items():
+            t0 = time.perf_counter()
+            f()
+            skin_t[normals].append(time.perf_counter() - t0)
+    gbs = 2 * src.nbytes / min(copy_t) / 1e9
+    results = [Result("memory_bandwidth", gbs, "GB/s", notes=f"numpy copyto {mb} MB float32, read+write, best of {reps}, interleaved with the skinning calls")]
     for normals in (False, True):
-        n_in = nrm if normals else None
-        best, med = timeit(lambda: lbs_numba(pos, n_in, idx, w, pal, out=out, out_normals=out_n), reps=reps, warmup=2)
+        best, med = min(skin_t[normals]), float(np.median(skin_t[normals]))
         bytes_per_vertex = 12 + k + 4 * k + 12 + (24 if normals else 0)
         vi = nv * k / best
         limit = gbs * 1e9 / (bytes_per_vertex / k)

@@ -60,17 +60,48 @@ def _typecheck(P, idx, w, src, dst) -> bool:  # type: ignore[no-untyped-def]
     return isinstance(idx.dtype, types.Integer)
 
 
-def _make(use_t: bool, normalize: bool = False, wide: bool = False):  # type: ignore[no-untyped-def]
+def _accumulate(builder, kk, ioff, term, v16):  # type: ignore[no-untyped-def]
+    """Σ term(ioff + k) for k < kk: a predictable switch to straight-line code for kk <= UNROLL, else a loop."""
+    # K = 1..UNROLL: straight-line code (a predictable switch per vertex); otherwise a loop.
+    accp = cgutils.alloca_once_value(builder, ir.Constant(v16, [0.0] * 16))
+    done = builder.append_basic_block("acc.done")
+    loop_bb = builder.append_basic_block("acc.loop")
+    sw = builder.switch(kk, loop_bb)
+    incoming = []
+    for n in range(1, UNROLL + 1):
+        bb = builder.append_basic_block(f"acc.k{n}")
+        sw.add_case(ir.Constant(_I64, n), bb)
+        builder.position_at_end(bb)
+        acc = term(ioff)
+        for k in range(1, n):
+            acc = builder.fadd(acc, term(builder.add(ioff, ir.Constant(_I64, k))), flags=_FAST)
+        incoming.append((acc, builder.block))
+        builder.branch(done)
+    builder.position_at_end(loop_bb)
+    builder.store(ir.Constant(v16, [0.0] * 16), accp)
+    with cgutils.for_range(builder, kk) as loop:
+        j = builder.add(ioff, loop.index)
+        builder.store(builder.fadd(builder.load(accp), term(j), flags=_FAST), accp)
+    incoming.append((builder.load(accp), builder.block))
+    builder.branch(done)
+    builder.position_at_end(done)
+    acc = builder.phi(v16)
+    for val, blk in incoming:
+        acc.add_incoming(val, blk)
+    return acc
+
+
+def _make(use_t: bool, normalize: bool = False, wide: bool = False, fixed_k: int = 0):  # type: ignore[no-untyped-def]
     @intrinsic
     def kernel(typingctx, P, p_off, idx, w, i_off, K, src, s_off, dst, d_off):  # type: ignore[no-untyped-def]
         if not _typecheck(P, idx, w, src, dst):
             return None
-        return types.void(P, p_off, idx, w, i_off, K, src, s_off, dst, d_off), _codegen(use_t, idx.dtype.signed, normalize, wide)
+        return types.void(P, p_off, idx, w, i_off, K, src, s_off, dst, d_off), _codegen(use_t, idx.dtype.signed, normalize, wide, fixed_k)
 
     return kernel
 
 
-def _codegen(use_t: bool, signed: bool, normalize: bool = False, wide: bool = False):  # type: ignore[no-untyped-def]
+def _codegen(use_t: bool, signed: bool, normalize: bool = False, wide: bool = False, fixed_k: int = 0):  # type: ignore[no-untyped-def]
     def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
         Pa, poff, ia, wa, ioff, kk, sa, soff, da, doff = args
         at = signature.args
@@ -99,32 +130,12 @@ def _codegen(use_t: bool, signed: bool, normalize: bool = False, wide: bool = Fa
             row = builder.load(builder.bitcast(row_ptr, v16.as_pointer()), align=align)
             return builder.fmul(_splat(builder, wk, 16), row, flags=_FAST)
 
-        # K = 1..UNROLL: straight-line code (a predictable switch per vertex); otherwise a loop.
-        accp = cgutils.alloca_once_value(builder, ir.Constant(v16, [0.0] * 16))
-        done = builder.append_basic_block("acc.done")
-        loop_bb = builder.append_basic_block("acc.loop")
-        sw = builder.switch(kk, loop_bb)
-        incoming = []
-        for n in range(1, UNROLL + 1):
-            bb = builder.append_basic_block(f"acc.k{n}")
-            sw.add_case(ir.Constant(_I64, n), bb)
-            builder.position_at_end(bb)
+        if fixed_k:  # K known when compiling: straight-line code, no dispatch
             acc = term(ioff)
-            for k in range(1, n):
+            for k in range(1, fixed_k):
                 acc = builder.fadd(acc, term(builder.add(ioff, ir.Constant(_I64, k))), flags=_FAST)
-            incoming.append((acc, builder.block))
-            builder.branch(done)
-        builder.position_at_end(loop_bb)
-        builder.store(ir.Constant(v16, [0.0] * 16), accp)
-        with cgutils.for_range(builder, kk) as loop:
-            j = builder.add(ioff, loop.index)
-            builder.store(builder.fadd(builder.load(accp), term(j), flags=_FAST), accp)
-        incoming.append((builder.load(accp), builder.block))
-        builder.branch(done)
-        builder.position_at_end(done)
-        acc = builder.phi(v16)
-        for val, blk in incoming:
-            acc.add_incoming(val, blk)
+        else:
+            acc = _accumulate(builder, kk, ioff, term, v16)
         x = builder.load(builder.gep(sd, [soff]))
         y = builder.load(builder.gep(sd, [builder.add(soff, ir.Constant(_I64, 1))]))
         z = builder.load(builder.gep(sd, [builder.add(soff, ir.Constant(_I64, 2))]))
@@ -163,6 +174,9 @@ blend_transform_normal = _make(False, normalize=True)
 #: followed by another one written afterwards, never for the last 3 floats of ``dst``.
 blend_transform_point_w = _make(True, wide=True)
 blend_transform_normal_w = _make(False, normalize=True, wide=True)
+#: Wide-store forms for a fixed influence count (the ``K`` argument is ignored).
+_point_w1, _point_w2, _point_w3, _point_w4 = (_make(True, wide=True, fixed_k=k) for k in (1, 2, 3, 4))
+_normal_w1, _normal_w2, _normal_w3, _normal_w4 = (_make(False, normalize=True, wide=True, fixed_k=k) for k in (1, 2, 3, 4))
 
 
 _njit = numba.njit(cache=True, boundscheck=False, nogil=True)
@@ -170,18 +184,52 @@ _njit = numba.njit(cache=True, boundscheck=False, nogil=True)
 
 @_njit
 def _skin_one(P, NP, po, idx, w, K, src_p, src_n, dst_p, dst_n, do, n_verts, do_normals):  # type: ignore[no-untyped-def]
-    """Skin ``n_verts`` vertices with the palette at ``P[po:]`` into ``dst[do:]`` (one fused pass)."""
+    """Skin ``n_verts`` vertices with the palette at ``P[po:]`` into ``dst[do:]`` (one fused pass).
+
+    Influence counts 1-4 run code compiled for that count; others go through the generic form.
+    All but the last vertex use the wide (4-float) stores.
+    """
     last = n_verts - 1
     if do_normals:
-        for v in range(last):
-            blend_transform_point_w(P, po, idx, w, v * K, K, src_p, 3 * v, dst_p, do + 3 * v)
-            blend_transform_normal_w(NP, po, idx, w, v * K, K, src_n, 3 * v, dst_n, do + 3 * v)
+        if K == 1:
+            for v in range(last):
+                _point_w1(P, po, idx, w, v * K, K, src_p, 3 * v, dst_p, do + 3 * v)
+                _normal_w1(NP, po, idx, w, v * K, K, src_n, 3 * v, dst_n, do + 3 * v)
+        elif K == 2:
+            for v in range(last):
+                _point_w2(P, po, idx, w, v * K, K, src_p, 3 * v, dst_p, do + 3 * v)
+                _normal_w2(NP, po, idx, w, v * K, K, src_n, 3 * v, dst_n, do + 3 * v)
+        elif K == 3:
+            for v in range(last):
+                _point_w3(P, po, idx, w, v * K, K, src_p, 3 * v, dst_p, do + 3 * v)
+                _normal_w3(NP, po, idx, w, v * K, K, src_n, 3 * v, dst_n, do + 3 * v)
+        elif K == 4:
+            for v in range(last):
+                _point_w4(P, po, idx, w, v * K, K, src_p, 3 * v, dst_p, do + 3 * v)
+                _normal_w4(NP, po, idx, w, v * K, K, src_n, 3 * v, dst_n, do + 3 * v)
+        else:
+            for v in range(last):
+                blend_transform_point_w(P, po, idx, w, v * K, K, src_p, 3 * v, dst_p, do + 3 * v)
+                blend_transform_normal_w(NP, po, idx, w, v * K, K, src_n, 3 * v, dst_n, do + 3 * v)
         if last >= 0:
             blend_transform_point(P, po, idx, w, last * K, K, src_p, 3 * last, dst_p, do + 3 * last)
             blend_transform_normal(NP, po, idx, w, last * K, K, src_n, 3 * last, dst_n, do + 3 * last)
     else:
-        for v in range(last):
-            blend_transform_point_w(P, po, idx, w, v * K, K, src_p, 3 * v, dst_p, do + 3 * v)
+        if K == 1:
+            for v in range(last):
+                _point_w1(P, po, idx, w, v * K, K, src_p, 3 * v, dst_p, do + 3 * v)
+        elif K == 2:
+            for v in range(last):
+                _point_w2(P, po, idx, w, v * K, K, src_p, 3 * v, dst_p, do + 3 * v)
+        elif K == 3:
+            for v in range(last):
+                _point_w3(P, po, idx, w, v * K, K, src_p, 3 * v, dst_p, do + 3 * v)
+        elif K == 4:
+            for v in range(last):
+                _point_w4(P, po, idx, w, v * K, K, src_p, 3 * v, dst_p, do + 3 * v)
+        else:
+            for v in range(last):
+                blend_transform_point_w(P, po, idx, w, v * K, K, src_p, 3 * v, dst_p, do + 3 * v)
         if last >= 0:
             blend_transform_point(P, po, idx, w, last * K, K, src_p, 3 * last, dst_p, do + 3 * last)
 

@@ -212,7 +212,8 @@ class SkinBinding:
             return dqs(self.positions, nrm, self.indices, self.weights, pal)
         if method != "lbs":
             raise ValueError(f"unknown skinning method {method!r} (expected 'lbs' or 'dq')")
-        return lbs(self.positions, nrm, self.indices, self.weights, pal, backend=backend)
+        # indices were built below n_bones + 1 = len(pal): no per-call check
+        return lbs(self.positions, nrm, self.indices, self.weights, pal, backend=backend, check=False)
 
 
 def bone_palette(offsets: ArrayLike, model: ArrayLike, bone_frames: ArrayLike) -> F64:
@@ -272,10 +273,13 @@ def lbs_numba(
     *,
     out: NDArray | None = None,
     out_normals: NDArray | None = None,
+    check: bool = True,
 ) -> tuple[NDArray, NDArray | None]:
     """Fused single-pass LBS in numba. ``palette`` is ``(P, 4, 4)`` or ``(N, P, 4, 4)`` (N characters).
 
     Works in the dtype of ``positions`` (float32 or float64); results are ``(V, 3)`` or ``(N, V, 3)``.
+    ``check`` verifies every index is below ``P`` (one pass over the indices; a
+    :class:`SkinBinding` validated them when it was built and skips this).
     """
     dtype = np.dtype(positions.dtype)
     if dtype not in (np.float32, np.float64):
@@ -285,7 +289,7 @@ def lbs_numba(
     n_chars = int(np.prod(lead)) if lead else 1
     n_pal = pal.shape[-3]
     V, K = indices.shape
-    if indices.size and int(indices.max()) >= n_pal:
+    if check and indices.size and int(indices.max()) >= n_pal:
         raise ValueError(f"lbs_numba: palette index {int(indices.max())} but only {n_pal} entries")
     P = pack_palette(pal, dtype)
     do_n = normals is not None
@@ -311,6 +315,7 @@ def lbs(
     palette: ArrayLike,
     *,
     backend: Backend = "auto",
+    check: bool = True,
 ) -> tuple[NDArray, NDArray | None]:
     """Linear blend skinning with the numba kernel (``"auto"``/``"numba"``) or NumPy (``"numpy"``)."""
     if backend == "numpy":
@@ -318,7 +323,7 @@ def lbs(
     if backend not in ("auto", "numba"):
         raise ValueError(f"unknown skinning backend {backend!r}")
     try:
-        return lbs_numba(positions, normals, indices, weights, palette)
+        return lbs_numba(positions, normals, indices, weights, palette, check=check)
     except ImportError:  # pragma: no cover - numba is a dependency
         if backend == "numba":
             raise
