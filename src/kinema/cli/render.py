@@ -1,9 +1,9 @@
-"""``kinema render FILE -o OUT``: draw a model offscreen to a PNG (one moment), an MP4 or a GIF.
+"""kinema render FILE -o OUT: draw a model offscreen to a PNG (one moment), an MP4 or a GIF.
 
-A .png shows one moment (``--time``, default 0) or, with ``--sheet``, a contact sheet of moments
-over ``--duration``; a video (.mp4 H.264, .gif) plays ``--duration`` seconds (default: one loop
-of the set) at ``--fps``. ``--sheet`` with a video also writes OUT-sheet.png. FILE may be
-``builtin:character``, ``builtin:stage``, ``builtin:ground`` or ``builtin:crate``.
+A .png shows one moment (--time, default 0) or, with --sheet, a contact sheet of moments over
+--duration; a video (.mp4 H.264, .gif) plays --duration seconds (default: one loop of the set)
+at --fps. --sheet with a video also writes OUT-sheet.png. FILE may be builtin:character,
+builtin:stage, builtin:ground or builtin:crate.
 """
 
 from __future__ import annotations

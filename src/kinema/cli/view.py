@@ -1,8 +1,9 @@
-"""``kinema view FILE``: play a model's animation in a window (pyglet + OpenGL).
+"""kinema view FILE: play a model's animation in a window (pyglet + OpenGL).
 
 Keys: [space] play/pause, [,]/[.] speed, [tab] next set, [1]-[9] blend sets in/out, [ and ]
 weight of the last one, [g] CPU/GPU skinning, [k] skeleton, [b] bounds, [w] wireframe,
-[n] normals, [l] lighting, [c] camera reset, [h] help, [F12] screenshot, [Esc] quit.
+[n] normals, [l] lighting, [s] specular, [c] camera reset, [h] all keys, [F12] screenshot,
+[Esc] quit.
 Mouse: drag to orbit, right-drag to pan, wheel to zoom.
 """
 
