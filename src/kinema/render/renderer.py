@@ -29,7 +29,7 @@ from ..math import mat4
 from ..scene import Drawable, Material, Mesh, Snapshot
 from .context import headless_context
 from .meshgpu import MeshGPU, palette_texels, world_normal_matrix
-from .shaders import build_program
+from .glsl import build_program
 from .textures import TextureCache
 
 __all__ = ["Renderer", "Overlays", "LIGHT_COLOR", "SHADING"]

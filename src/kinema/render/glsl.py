@@ -1,4 +1,4 @@
-"""GLSL sources under ``kinema/render/shaders/*.glsl`` (GLSL 330 core), with ``#include`` and defines."""
+"""GLSL sources under ``kinema/render/shaders/*.glsl`` (GLSL 330 core): loading, ``#include``, defines."""
 
 from __future__ import annotations
 
