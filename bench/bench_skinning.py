@@ -5,9 +5,13 @@ weights, uint8 palette indices (kinema's packed layout), rigid bone matrices. Ti
 ``kinema.anim.skinning.lbs_numba`` (palette packing and inverse-transposes included, the index
 check off as in ``SkinBinding.skin``), best of several calls.
 
-The limit is ``memory_bandwidth / bytes moved per vertex-influence`` where the bytes are what
-this layout really moves: positions 12 + indices K + weights 4K + output 12 bytes per vertex
-(+ 12 in and 12 out for normals). 1M vertices (44 MB) keep the working set out of cache.
+The limit is ``memory_bandwidth / bytes per vertex-influence`` of the reference layout that
+peer-baselines §1 uses to define the skinning floor: float32 positions 12 + int32 indices 4K +
+float32 weights 4K + output 12 bytes per vertex (56 B for K = 4; +24 B with normals). kinema's
+packed layout moves less (uint8 indices: 44 B), which is how it gets closer to that limit; the
+``*_own_bytes`` figures divide by what kinema's layout really moves instead (a plain streaming
+numba loop, which like this kernel pays the write-allocate, reaches about half of the NumPy copy
+figure). 1M vertices (44 MB) and a 512 MB copy between calls keep it out of the (480 MB) L3.
 The bandwidth copy (NumPy ``copyto`` of 512 MB float32) and the skinning calls alternate, so both
 see the same machine load; each figure is the best over the repetitions.
 """
@@ -74,16 +78,23 @@ def run(quick: bool = False) -> list[Result]:
     results = [Result("memory_bandwidth", gbs, "GB/s", notes=f"numpy copyto {mb} MB float32, read+write, best of {reps}, interleaved with the skinning calls")]
     for normals in (False, True):
         best, med = min(skin_t[normals]), float(np.median(skin_t[normals]))
-        bytes_per_vertex = 12 + k + 4 * k + 12 + (24 if normals else 0)
+        own = 12 + k + 4 * k + 12 + (24 if normals else 0)  # what kinema's layout moves per vertex
+        ref_bytes = 12 + 4 * k + 4 * k + 12 + (24 if normals else 0)  # peer-baselines §1 reference layout
         vi = nv * k / best
-        limit = gbs * 1e9 / (bytes_per_vertex / k)
-        label = "positions+normals" if normals else "positions"
+        label = "positions_normals" if normals else "positions"
         results.append(
             Result(
-                f"skinning_lbs_{label.replace('+', '_')}", vi / 1e6, "M vertex-influences/s",
-                peer=f"memory-bandwidth limit ({gbs:.1f} GB/s / {bytes_per_vertex / k:.1f} B per influence)", peer_value=limit / 1e6,
+                f"skinning_lbs_{label}", vi / 1e6, "M vertex-influences/s",
+                peer=f"memory-bandwidth limit ({gbs:.1f} GB/s / {ref_bytes / k:.0f} B per influence, reference layout)",
+                peer_value=gbs * 1e9 / (ref_bytes / k) / 1e6,
                 notes=f"{nv} vertices x {k} influences, {bones} bones, float32/uint8, one core; {nv / best / 1e6:.0f} M vertices/s, "
-                f"{bytes_per_vertex * nv / best / 1e9:.1f} GB/s moved, median {nv * k / med / 1e6:.0f} M vi/s",
+                f"median {nv * k / med / 1e6:.0f} M vi/s",
+            )
+        )
+        results.append(
+            Result(
+                f"skinning_lbs_{label}_own_bytes", own * nv / best / 1e9, "GB/s moved",
+                peer=f"memory bandwidth ({own / k:.2f} B per influence in kinema's layout)", peer_value=gbs,
             )
         )
     # the NumPy fallback on a smaller slice (it is ~10-30x slower)
