@@ -6,7 +6,7 @@ Both sides produce posed positions and normals of all 4432 vertices of every cha
 
 * kinema: :class:`kinema.anim.crowd.Crowd` -- one numba call per frame for all characters
   (key search, rigid matrix-key interpolation, normalised blend, hierarchy, palettes, LBS).
-* Panda3D 1.10 (peer), in a subprocess: ``Actor(tiny.x)`` via Panda's own DirectX loader
+* Panda3D 1.10 (peer), in a subprocess kept alive, its repetitions alternating with kinema's: ``Actor(tiny.x)`` via Panda's own DirectX loader
   (``load-file-type p3ptloader`` first), ``hardware-animated-vertices false``, blending by binding
   the animation twice with ``setAnimBlendFlag``/``setControlEffect(0.5)``; per frame
   ``clock.tick()``, ``pose()`` both controls, ``Character.update()``,
@@ -72,14 +72,13 @@ PANDA = textwrap.dedent(
         return out
     frame(0); a = verts(geoms[0]); frame(1); b = verts(geoms[0])
     moved = sum(1 for p, q in zip(a, b) if max(abs(p[k] - q[k]) for k in range(3)) > 1e-6) / len(a)
-    times = []
-    for r in range(reps):
+    print(json.dumps({"create": create, "moved": moved, "verts": len(a), "chars": len(chars), "geoms": len(geoms)}), flush=True)
+    for r in range(reps):  # one repetition per line read, so the caller can alternate with kinema
+        sys.stdin.readline()
         t = time.perf_counter()
         for f in range(frames):
             frame(2 + r * frames + f)
-        times.append((time.perf_counter() - t) / frames)
-    print(json.dumps({"create": create, "best": min(times), "median": sorted(times)[len(times) // 2], "moved": moved,
-                      "verts": len(a), "chars": len(chars), "geoms": len(geoms)}))
+        print(json.dumps({"rep": (time.perf_counter() - t) / frames}), flush=True)
     """
 )
 
@@ -119,17 +118,27 @@ def run(quick: bool = False) -> list[Result]:
     p0 = crowd.positions[0].copy()
     crowd.update_ticks(ticks_at(1), weights)
     moved = float((np.abs(crowd.positions[0] - p0).max(axis=1) > 1e-6).mean())
-    times = []
-    for r in range(reps):
-        t = time.perf_counter()
-        for f in range(frames):
-            crowd.update_ticks(ticks_at(2 + r * frames + f), weights)
-        times.append((time.perf_counter() - t) / frames)
+    proc = subprocess.Popen([sys.executable, "-c", PANDA, str(tiny), str(n), str(frames), str(reps)],
+                            stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        line = proc.stdout.readline()  # type: ignore[union-attr]
+        if not line:
+            raise RuntimeError(f"Panda3D run failed: {proc.stderr.read().strip().splitlines()[-1:]}")  # type: ignore[union-attr]
+        panda = json.loads(line)
+        times, ptimes = [], []
+        for r in range(reps):  # alternate kinema and Panda repetitions so both see the same load
+            t = time.perf_counter()
+            for f in range(frames):
+                crowd.update_ticks(ticks_at(2 + r * frames + f), weights)
+            times.append((time.perf_counter() - t) / frames)
+            proc.stdin.write("go\n")  # type: ignore[union-attr]
+            proc.stdin.flush()  # type: ignore[union-attr]
+            ptimes.append(json.loads(proc.stdout.readline())["rep"])  # type: ignore[union-attr]
+    finally:
+        proc.kill()
+        proc.wait()
     k_best, k_med = min(times), float(np.median(times))
-    out = subprocess.run([sys.executable, "-c", PANDA, str(tiny), str(n), str(frames), str(reps)], capture_output=True, text=True, timeout=1800)
-    if out.returncode != 0:
-        raise RuntimeError(f"Panda3D run failed: {out.stderr.strip().splitlines()[-1] if out.stderr.strip() else out.returncode}")
-    panda = json.loads(out.stdout.strip().splitlines()[-1])
+    panda["best"], panda["median"] = min(ptimes), float(np.median(ptimes))
     V = crowd.binding.n_vertices
     return [
         Result(
