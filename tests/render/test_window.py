@@ -51,8 +51,8 @@ def shot(path):
 
 
 def model_pixels(img):
-    """Pixels of the 3-D view that are not background (below the one-line help box at the top)."""
-    view = img[24:]
+    """Pixels of the 3-D view that are not background (above the one-line help box at the bottom)."""
+    view = img[:-24]
     return (np.abs(view - BG).sum(axis=2) > 40) & ~((view.max(axis=2) - view.min(axis=2) < 8) & (view.max(axis=2) < 8))
 
 
@@ -68,8 +68,8 @@ def test_view_builtin_character_in_a_window(xvfb, tmp_path):
     assert mask.sum() > 400, "the character is not visible in the window"
     ys, xs = np.nonzero(mask)
     assert 80 < xs.mean() < 240  # roughly centred by the automatic camera
-    # The help line is drawn at the top left (text box over the background).
-    assert (np.abs(img[2:20, 2:200] - BG).sum(axis=2) > 40).mean() > 0.05
+    # The help line is drawn at the bottom left (text box over the background).
+    assert (np.abs(img[-20:-2, 2:200] - BG).sum(axis=2) > 40).mean() > 0.05
 
 
 @pytest.mark.shared
@@ -113,5 +113,5 @@ def test_window_passes_keys_to_any_demo(xvfb, tmp_path):
     img = shot(out)
     centre = img[110, 100]
     assert centre[0] > 100 and centre[1] < 30 and centre[2] < 30  # the square turned red
-    # The demo's help line is on screen: text pixels in the top-left box.
-    assert (np.abs(img[2:20, 2:150] - BG).sum(axis=2) > 40).mean() > 0.05
+    # The demo's help line is on screen: text pixels in the bottom-left box.
+    assert (np.abs(img[-20:-2, 2:150] - BG).sum(axis=2) > 40).mean() > 0.05

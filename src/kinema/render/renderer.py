@@ -129,7 +129,7 @@ class Renderer:
         self._quad_vao = ctx.vertex_array(self.prog_quad, [(self._quad_vbo, "2f", "in_corner")])
         self._line_vbo: moderngl.Buffer | None = None
         self._line_vao: moderngl.VertexArray | None = None
-        self._text_cache: tuple[str, int, moderngl.Texture, tuple[int, int]] | None = None
+        self._text_cache: dict[str, tuple[tuple, moderngl.Texture, tuple[int, int]]] = {}
         self._bg_tex: moderngl.Texture | None = None
         self.set_background_image(background_image)
         self.size = (0, 0)
@@ -362,9 +362,10 @@ class Renderer:
             lc = ov.skeleton_color or snapshot.line_color
             lines = np.asarray(snapshot.lines, dtype=np.float32).reshape(-1, 2, 3)
             self._draw_lines(lines, np.tile([*lc[:3], 1.0], (len(lines), 1)), vp_bytes)
-        text = "\n".join(t for t in (snapshot.text if ov.text else "", extra_text) if t)
-        if text:
-            self._draw_text(text, wrap_text)
+        if ov.text and snapshot.text:
+            self._draw_text(snapshot.text, True, "top")
+        if extra_text:
+            self._draw_text(extra_text, wrap_text, "bottom")
         ctx.disable(moderngl.DEPTH_TEST | moderngl.CULL_FACE | moderngl.BLEND)
         if self.samples:
             ctx.copy_framebuffer(self._resolve, self._fbo)
@@ -461,20 +462,24 @@ class Renderer:
         self.prog_quad["u_rect"].value = rect
         self._quad_vao.render(moderngl.TRIANGLE_STRIP)
 
-    def _draw_text(self, text: str, wrap: bool = True) -> None:
+    def _draw_text(self, text: str, wrap: bool = True, anchor: str = "top") -> None:
+        """Text in a translucent box at the top left (the snapshot's) or bottom left (the window's)."""
         from .text import text_image
 
         scale = 2 if self.size[1] >= 900 else 1
-        if self._text_cache is None or self._text_cache[:2] != (text, scale):
-            if self._text_cache is not None:
-                self._text_cache[2].release()
+        key = (text, scale, wrap, self.size[0])
+        cached = self._text_cache.get(anchor)
+        if cached is None or cached[0] != key:
+            if cached is not None:
+                cached[1].release()
             img = text_image(text, max_width=self.size[0] - 8, scale=scale, wrap=wrap)
             tex = self.textures.upload(img, mipmaps=False)
             tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
-            self._text_cache = (text, scale, tex, (img.shape[1], img.shape[0]))
-        _, _, tex, (w, h) = self._text_cache
+            cached = self._text_cache[anchor] = (key, tex, (img.shape[1], img.shape[0]))
+        _, tex, (w, h) = cached
         W, H = self.size
-        x0, y0 = 4, 4
+        x0 = 4
+        y0 = 4 if anchor == "top" else max(0, H - 4 - h)
         rect = (-1 + 2 * x0 / W, 1 - 2 * y0 / H, -1 + 2 * (x0 + w) / W, 1 - 2 * (y0 + h) / H)
         self.ctx.disable(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
         self.ctx.enable(moderngl.BLEND)
