@@ -329,8 +329,10 @@ class _Builder:
                 raise self.xf.error(f"{label}: MeshMaterialList has {len(idx)} face indexes for {nf} faces", obj, expected=f"{nf} (or 1)")
         mats = [self.material(_target(c), label) for c in obj.children if _is(_target(c), "material")]
         if len(mats) < nmat:
-            self.warn(f"{label}: MeshMaterialList declares {nmat} materials but holds {len(mats)}; white ones added", obj)
-            mats += [Material(name=f"missing{i}") for i in range(nmat - len(mats))]
+            needed = int(idx.max()) + 1 if len(idx) else 0
+            pad = min(nmat, max(needed, len(mats))) - len(mats)
+            self.warn(f"{label}: MeshMaterialList declares {nmat} materials but holds {len(mats)}" + (f"; {pad} white ones added" if pad > 0 else ""), obj)
+            mats += [Material(name=f"missing{i}") for i in range(max(pad, 0))]
         nmats = max(len(mats), 1)
         if len(idx) and (idx.min() < 0 or idx.max() >= nmats):
             raise self.xf.error(f"{label}: face material index {int(idx.max())} out of range", obj, expected=f"indices below {nmats}")
@@ -582,6 +584,52 @@ def _matrix_member(v: Any) -> np.ndarray:
     return np.eye(4)
 
 
+#: templates the builder reads members of; a file may redefine them only compatibly
+_CONSUMED = {
+    n.lower()
+    for n in (
+        "Frame FrameTransformMatrix Matrix4x4 Mesh Vector MeshFace MeshNormals MeshTextureCoords Coords2d MeshVertexColors "
+        "IndexedColor ColorRGBA ColorRGB MeshMaterialList Material TextureFilename XSkinMeshHeader SkinWeights "
+        "VertexDuplicationIndices DeclData VertexElement FVFData AnimationSet Animation AnimationKey TimedFloatKeys "
+        "FloatKeys AnimationOptions AnimTicksPerSecond"
+    ).split()
+}
+
+
+def _check_templates(xf: XFile) -> None:
+    """A file may redefine standard templates (the book's Header does), but not the layout of one the builder reads."""
+    from ..io.x.templates import PRIMITIVES, TemplateRegistry as _TR
+
+    std = _TR.standard()
+    for name in xf.templates.names():
+        if name.lower() not in _CONSUMED:
+            continue
+        mine, ref = xf.templates.exact(name), std.by_name_nocase(name)
+        if mine is None or ref is None or mine is ref:
+            continue
+
+        def cat(m: Any) -> Any:
+            return PRIMITIVES[m.type][1] if m.primitive else m.type.lower()
+
+        same = len(mine.members) == len(ref.members) and all(
+            a.name == b.name and a.dims == b.dims and cat(a) == cat(b) for a, b in zip(mine.members, ref.members)
+        )
+        if not same:
+            raise xf.error(
+                f"the file redefines the standard template {name} with different members",
+                expected="; ".join(m.declaration() for m in ref.members) or "no members",
+                found="; ".join(m.declaration() for m in mine.members) or "no members",
+            )
+
+
 def scene_from_xfile(xf: XFile, *, rotation_keys: str = "conjugate", ticks_per_second: float | None = None) -> Scene:
     """The scene an already parsed :class:`XFile` describes (see the module docstring)."""
-    return _Builder(xf, rotation_keys, ticks_per_second).build()
+    from ..errors import InputError
+
+    _check_templates(xf)
+    try:
+        return _Builder(xf, rotation_keys, ticks_per_second).build()
+    except InputError:
+        raise
+    except (ValueError, TypeError, KeyError, IndexError, AttributeError) as e:  # data of an unexpected shape
+        raise xf.error(f"cannot build a scene from this file ({type(e).__name__}: {e})") from e

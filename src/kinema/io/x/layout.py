@@ -74,6 +74,8 @@ def compile_layout(template: Template, registry: TemplateRegistry, _depth: int =
                 for d in m.dims:
                     if isinstance(d, int):
                         fixed *= d
+                        if fixed > 1 << 31:
+                            return None
                     else:
                         if d not in slot_of:
                             return None
@@ -118,13 +120,19 @@ def walk(kind, sep, num, t0, n, op_type, op_cat, op_count, op_ref1, op_ref2):  #
                 v1 = num[pos[e, op_ref1[j]]]
                 if v1 < 0:
                     return pos, cnt, t, 4, pos[e, op_ref1[j]], e, j
+                if v1 > 4294967295.0:
+                    return pos, cnt, t, 3, t, e, j
                 c = c * np.int64(v1)
+                if c > ntok:
+                    return pos, cnt, t, 3, t, e, j
                 if op_ref2[j] >= 0:
                     v2 = num[pos[e, op_ref2[j]]]
                     if v2 < 0:
                         return pos, cnt, t, 4, pos[e, op_ref2[j]], e, j
+                    if v2 > 4294967295.0:
+                        return pos, cnt, t, 3, t, e, j
                     c = c * np.int64(v2)
-            if c > ntok - t:
+            if c < 0 or c > ntok - t:
                 return pos, cnt, t, 3, t, e, j
             pos[e, j] = t
             cnt[e, j] = c

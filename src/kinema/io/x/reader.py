@@ -95,6 +95,11 @@ def read(
 
 
 def parse_bytes(data: bytes, *, path: Path | None = None, templates: TemplateRegistry | None = None, skip_unknown: bool = False, strict: bool = False) -> XFile:
+    with np.errstate(over="ignore", invalid="ignore"):  # a FLOAT beyond float32 reads as inf, as in D3DX
+        return _parse_bytes(data, path, templates, skip_unknown, strict)
+
+
+def _parse_bytes(data: bytes, path: Path | None, templates: TemplateRegistry | None, skip_unknown: bool, strict: bool) -> XFile:
     header = parse_header(data, path)
     if header.compressed:
         data = mszip.decompress(data, path)
@@ -349,6 +354,15 @@ class _Parser:
                 # D3DX-written files do this (e.g. a Material without its last colours)
                 missing = [mm.name for mm in tmpl.members[mi:]]
                 for mm in tmpl.members[mi:]:
+                    if mm.dims:
+                        n_missing = 1
+                        for d in mm.dims:
+                            n_missing *= d if isinstance(d, int) else int(values.get(d, 0))
+                        if n_missing and (any(isinstance(d, str) for d in mm.dims) or n_missing > 1 << 16):
+                            raise self.err(
+                                f"{what}: {mm.name} should hold {n_missing} values but the member list ends", t,
+                                expected=f"{n_missing} values",
+                            )
                     values[mm.name] = self.default_value(mm, values)
                 self.warn(f"{what}: members {', '.join(missing)} are missing; zeros used", t if t < self.n else None)
                 break

@@ -451,10 +451,10 @@ def parse_template(tk: Tokens, t: int, registry: TemplateRegistry) -> tuple[Temp
             while t < n and kind[t] == OBRACKET and msep == SEP_NONE:
                 t += 1
                 if t < n and kind[t] == INT:
-                    d = int(tk.num[t])
-                    if d < 0:
-                        raise tk.error(f"template {name}: negative array size", t)
-                    dims.append(d)
+                    v = float(tk.num[t])
+                    if not 0 <= v <= 0xFFFFFFFF:
+                        raise tk.error(f"template {name}: array size out of range", t, expected="0..4294967295")
+                    dims.append(int(v))
                 elif t < n and kind[t] == NAME:
                     ref = tk.text(t)
                     rm = seen_names.get(ref)

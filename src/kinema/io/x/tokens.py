@@ -137,8 +137,10 @@ class Tokens:
         if k == STRING:
             return f'string "{self.text(t)[:40]}"'
         if k in (INT, FLOAT, FLOAT_SLOW):
-            v = self.num[t]
-            return f"number {int(v) if k == INT else float(v):g}" if k != INT else f"integer {int(v)}"
+            v = float(self.num[t])
+            if k == INT and v == v and abs(v) != float("inf"):
+                return f"integer {int(v)}"
+            return f"number {self.text(t)[:40] if not self.binary else repr(v)}"
         if k == KEYWORD:
             return f"keyword '{self.word(t)}'"
         return describe_kind(k)

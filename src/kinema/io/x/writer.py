@@ -43,7 +43,7 @@ RM_TEMPLATES = frozenset(
     "Url ProgressiveMesh Guid StringProperty PropertyBag ExternalVisual RightHanded".split()
 )
 
-_BAD_NAME = set(b' \t\r\n{}[]();,"<>#')
+_BAD_NAME = set(range(33)) | set(b'{}[]();,"<>#')
 
 # separator codes: bits 0-5 = number of ';', bit 6 = a ',' ends the run, bit 7 = newline after
 _SEMI1 = 1
@@ -481,8 +481,19 @@ def _check_name(name: str, what: str) -> str:
     return name
 
 
+def _check_template(t: Template) -> Template:
+    _check_name(t.name, "template")
+    for m in t.members:
+        _check_name(m.name, "member")
+        if not m.primitive:
+            _check_name(m.type, "member type")
+    for n, _ in t.allowed:
+        _check_name(n, "restriction")
+    return t
+
+
 def _text_templates(templates: list[Template]) -> str:
-    return "".join(t.text() + "\n\n" for t in templates)
+    return "".join(_check_template(t).text() + "\n\n" for t in templates)
 
 
 def _text_chunks(chunks: list[Any], float_size: int) -> Iterable[str]:
@@ -515,7 +526,7 @@ def _text_chunks(chunks: list[Any], float_size: int) -> Iterable[str]:
 
 def _write_text_object(obj: XObject, fl: _Flattener, parts: list[str], depth: int) -> None:
     ind = " " * depth
-    head = obj.template.name + (" " + _check_name(obj.name, "object") if obj.name else "")
+    head = _check_name(obj.template.name, "template") + (" " + _check_name(obj.name, "object") if obj.name else "")
     parts.append(f"{ind}{head} {{\n")
     if obj.instance_guid is not None:
         parts.append(f"{ind} <{guid_to_text(obj.instance_guid)}>\n")
