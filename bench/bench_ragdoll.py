@@ -173,15 +173,19 @@ def _time_chunks(step_chunk, steps: int) -> float:
     return time.perf_counter() - t0
 
 
+KINEMA_VARIANTS = {"default": {}, "iterations=4": {"iterations": 4}}
+
+
 def measure(n: int, substeps: int, steps: int, reps: int) -> dict:
     import pybullet
 
     cid = pybullet.connect(pybullet.DIRECT)
+    out: dict = {"kinema": {}}
     try:
-        pb_rates, kin_rates = [], []
-        pb_check = kin_check = None
-        # warm the numba kernels (compiled once, cached on disk)
-        build_kinema(1, substeps).step(2)
+        pb_rates = []
+        kin_rates: dict[str, list[float]] = {k: [] for k in KINEMA_VARIANTS}
+        for cfg in KINEMA_VARIANTS.values():  # warm the numba kernels (compiled once, cached on disk)
+            build_kinema(1, substeps, **cfg).step(2)
         for _ in range(reps):
             dolls = build_pybullet(pybullet, n, substeps)
 
@@ -190,20 +194,23 @@ def measure(n: int, substeps: int, steps: int, reps: int) -> dict:
                     pybullet.stepSimulation()
 
             pb_rates.append(steps / _time_chunks(pb_chunk, steps))
-            pb_check = pybullet_checks(pybullet, dolls)
-            world = build_kinema(n, substeps)
-            kin_rates.append(steps / _time_chunks(world.step, steps))
-            low = world.bodies.x[:, 1].min()
-            kin_check = (float(low), float(world.bodies.x[:, 1].mean()), float(world.joints.gaps(world.bodies).max()))
-            kin_cfg = world.config
+            out["pybullet_check"] = pybullet_checks(pybullet, dolls)
+            for name, cfg in KINEMA_VARIANTS.items():
+                world = build_kinema(n, substeps, **cfg)
+                kin_rates[name].append(steps / _time_chunks(world.step, steps))
+                b = world.bodies
+                out["kinema"][name] = {
+                    "check": (float(b.x[:, 1].min()), float(b.x[:, 1].mean()), float(world.joints.gaps(b).max())),
+                    "config": f"iterations={world.config.iterations}, velocity_iterations<={world.config.velocity_iterations}",
+                }
     finally:
         pybullet.disconnect(cid)
-    return {
-        "kinema_best": max(kin_rates), "kinema_median": statistics.median(kin_rates),
-        "pybullet_best": max(pb_rates), "pybullet_median": statistics.median(pb_rates),
-        "kinema_check": kin_check, "pybullet_check": pb_check,
-        "kinema_config": f"iterations={kin_cfg.iterations}, velocity_iterations<={kin_cfg.velocity_iterations}",
-    }
+    out["pybullet_best"] = max(pb_rates)
+    out["pybullet_median"] = statistics.median(pb_rates)
+    for name, rates in kin_rates.items():
+        out["kinema"][name]["best"] = max(rates)
+        out["kinema"][name]["median"] = statistics.median(rates)
+    return out
 
 
 def run(quick: bool = False) -> list[Result]:
@@ -215,14 +222,17 @@ def run(quick: bool = False) -> list[Result]:
                 continue
             reps = 1 if quick else (5 if n == 1 else 3 if n == 10 else 2)
             m = measure(n, substeps, steps, reps)
-            kc, pc = m["kinema_check"], m["pybullet_check"]
-            notes = (
-                f"median {m['kinema_median']:.4g} vs {m['pybullet_median']:.4g}; {steps} steps, best of {reps}; "
-                f"end: lowest body centre {kc[0]:.3f}/{pc[0]:.3f} m, mean {kc[1]:.3f}/{pc[1]:.3f} m, "
-                f"worst joint gap {kc[2] * 1000:.2f}/{pc[2] * 1000:.2f} mm (kinema/pybullet); kinema {m['kinema_config']}"
-            )
-            results.append(Result(f"ragdoll_steps_per_s_N{n}_sub{substeps}", m["kinema_best"], "steps/s",
-                                  peer="pybullet rigid", peer_value=m["pybullet_best"], notes=notes))
+            pc = m["pybullet_check"]
+            for name, k in m["kinema"].items():
+                kc = k["check"]
+                notes = (
+                    f"kinema {name} ({k['config']}); median {k['median']:.4g} vs {m['pybullet_median']:.4g}; "
+                    f"{steps} steps, best of {reps}; end: lowest body centre {kc[0]:.3f}/{pc[0]:.3f} m, "
+                    f"mean {kc[1]:.3f}/{pc[1]:.3f} m, worst joint gap {kc[2] * 1000:.2f}/{pc[2] * 1000:.2f} mm (kinema/pybullet)"
+                )
+                suffix = "" if name == "default" else "_" + name.replace("=", "")
+                results.append(Result(f"ragdoll_steps_per_s_N{n}_sub{substeps}{suffix}", k["best"], "steps/s",
+                                      peer="pybullet rigid", peer_value=m["pybullet_best"], notes=notes))
     return results
 
 

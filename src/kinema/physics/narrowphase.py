@@ -343,19 +343,21 @@ def _reduce4(pts, m):
 
 
 @njit(**_J)
+def _absdots(a, B):
+    return (abs(dot(a, B[0])) + 1e-9, abs(dot(a, B[1])) + 1e-9, abs(dot(a, B[2])) + 1e-9)
+
+
+@njit(**_J)
 def box_box(xa, qa, ha, xb, qb, hb, margin, out, k, poly, tmp, pts):
     """Separating-axis test of two boxes and a contact manifold of up to four points."""
     A = _axes(qa)
     B = _axes(qb)
     T = sub(xb, xa)
-    C = np.empty((3, 3))
-    for i in range(3):
-        for j in range(3):
-            C[i, j] = abs(dot(A[i], B[j])) + 1e-9
+    C = (_absdots(A[0], B), _absdots(A[1], B), _absdots(A[2], B))  # |A_i · B_j| (no allocation)
     best_face = -1e300
     face_code = 0
     for i in range(3):
-        rb = hb[0] * C[i, 0] + hb[1] * C[i, 1] + hb[2] * C[i, 2]
+        rb = hb[0] * C[i][0] + hb[1] * C[i][1] + hb[2] * C[i][2]
         sep = abs(dot(T, A[i])) - (ha[i] + rb)
         if sep > margin:
             return k
@@ -363,7 +365,7 @@ def box_box(xa, qa, ha, xb, qb, hb, margin, out, k, poly, tmp, pts):
             best_face = sep
             face_code = i
     for j in range(3):
-        ra = ha[0] * C[0, j] + ha[1] * C[1, j] + ha[2] * C[2, j]
+        ra = ha[0] * C[0][j] + ha[1] * C[1][j] + ha[2] * C[2][j]
         sep = abs(dot(T, B[j])) - (ra + hb[j])
         if sep > margin:
             return k

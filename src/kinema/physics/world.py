@@ -45,7 +45,7 @@ class WorldConfig:
 
     dt: float = 1.0 / 240.0
     substeps: int = 4
-    iterations: int = 1
+    iterations: int = 2
     velocity_iterations: int = 4
     gravity: tuple[float, float, float] = (0.0, -9.81, 0.0)
     linear_damping: float = 0.0
