@@ -47,9 +47,10 @@ def test_restitution_gives_the_bounce_ratio(e):
 @pytest.mark.parametrize("e", [0.4, 0.8])
 def test_flat_landing_box_bounces_with_e_and_no_spin(e):
     # spec test 11: a 2×1×1 box landing flat (the book's averaging gives 0.0566 instead of 0.4)
-    ratio, w = _bounce_ratio(box((2, 1, 1)), e, velocity_iterations=16)
+    ratio, w = _bounce_ratio(box((2, 1, 1)), e)
     assert ratio == pytest.approx(e, rel=0.02)
-    assert np.abs(w.bodies.w[0]).max() < 1e-3 * 4.4
+    assert np.abs(w.bodies.w[0, [0, 2]]).max() < 1e-6  # no tumbling: the block solve keeps the symmetry
+    assert np.abs(w.bodies.w[0]).max() < 5e-3
 
 
 def test_coulomb_friction_stopping_distance():

@@ -41,10 +41,10 @@ def test_demo_scene_settles_spec_test_24():
         lowest = min(lowest, float(world.bodies.x[doll.bodies, 1].min()))
     assert np.isfinite(world.bodies.state()).all()
     assert lowest > -0.05
-    # joints stretch during the hardest impacts (limbs wedged between spheres and the ground:
-    # the ground wins), then close: measured worst 4.4 cm transient, about 1 mm at rest
-    assert worst_gap < 0.06
-    assert doll.joint_gaps().max() < 2e-3
+    # joints stretch a little during the hardest impacts (limbs wedged between spheres and the
+    # ground: the ground wins), then close (measured: 4-6 mm worst, seeds 0-2)
+    assert worst_gap < 0.015
+    assert doll.joint_gaps().max() < 1e-3
     assert np.linalg.norm(world.bodies.v[doll.bodies[0]]) < 0.05
 
 

@@ -37,7 +37,7 @@ DOLL_HEIGHT = 1.8
 #: Metres per book-scene unit, so the book's scene keeps its proportions to the doll.
 BOOK_UNIT = DOLL_HEIGHT / BOOK_DOLL_HEIGHT
 #: The demo's physics settings (the fixed step and its substeps; see WorldConfig).
-DEMO_CONFIG = dict(dt=1.0 / 60.0, substeps=8, iterations=2, velocity_iterations=4,
+DEMO_CONFIG = dict(dt=1.0 / 60.0, substeps=16, iterations=2, velocity_iterations=4,
                    linear_damping=0.05, angular_damping=0.3)
 SPIN = 3.0  # rad/s about the doll's X axis at the drop (the book: L = (1, 0, 0) with its inertia)
 

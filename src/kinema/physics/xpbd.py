@@ -9,12 +9,14 @@ One call advances every body of every doll by ``dt`` in ``substeps`` substeps. E
 2. **narrow phase** on the predicted poses (planes, static spheres and boxes, body pairs found by
    the broad phase for this step);
 3. ``iterations`` Gauss-Seidel passes over joints (angular drive, swing and twist limits, ball
-   joint) and contacts (non-penetration and static friction), all positional and solved together;
+   joint) and contacts (non-penetration and static friction), all positional and solved together,
+   then ``contact_passes`` more over the contacts alone (ground contacts last in every pass);
 4. **velocities** from the corrections: ``v = (x - x_prev) / h`` and ``ω = ω_pred + 2 log(q q_pred⁻¹) / h``
    (the free rotation keeps its exact velocity; only what the constraints changed is differenced);
 5. ``vel_iterations`` passes of the contact velocity solve: restitution (target ``-e vₙ`` of the
-   pre-substep approach speed, none below ``2|g|h``), Coulomb dynamic friction bounded by the
-   contact's normal impulse, and no net pulling impulse (contacts never stick).
+   pre-substep approach speed, none below ``2|g|h``; each body's contacts with static geometry
+   solved together as a block), Coulomb dynamic friction bounded by the contact's normal
+   impulse, and no net pulling impulse (contacts never stick).
 
 Array layout (all float64 unless said): ``x (N,3)``, ``q (N,4)`` xyzw, ``v, w (N,3)`` world linear and
 angular velocity, ``inv_m (N,)``, ``inv_i (N,3)`` body-space principal inverse inertia, ``shape (N,)``
