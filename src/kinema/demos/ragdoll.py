@@ -147,6 +147,7 @@ class RagdollDemo(Demo):
         self.seed = seed
         self.solver = solver
         self.show_boxes = False
+        self._cam_yaw = 0.0
         self._animator = None
         try:
             from ..anim import SceneAnimator
@@ -195,15 +196,22 @@ class RagdollDemo(Demo):
         self._t = at
 
     def _advance_to(self, t: float) -> None:
+        """Simulate up to demo time ``t``: whole fixed steps since the throw, so the state at ``t``
+        does not depend on how often ``snapshot`` is called (a video and a contact sheet agree)."""
         if t < self._t - 1e-9:  # time went back: start the same throw again
             self._throw(min(t, self._t0))
-        dt = t - self._t
-        if dt <= 0:
+        if t <= self._t:
             return
         if self.book is not None:
-            self.book.resolve(min(dt, 0.25), colliders=self.world.colliders)  # the book takes any elapsed time
+            frame = 1.0 / 60.0  # the book steps once per rendered frame; emulate 60 fps
+            n = int((t - self._t0) / frame + 1e-9) - int((self._t - self._t0) / frame + 1e-9)
+            for _ in range(n):
+                self.book.resolve(frame, colliders=self.world.colliders)
         else:
-            self.world.advance(dt)
+            dt = self.world.config.dt
+            n = int((t - self._t0) / dt + 1e-9) - int((self._t - self._t0) / dt + 1e-9)
+            if n > 0:
+                self.world.step(n)
         self._t = t
 
     def local(self) -> F64:
@@ -214,9 +222,23 @@ class RagdollDemo(Demo):
 
     # -- Demo API --------------------------------------------------------------------------------
     def camera(self) -> Camera:
+        """The book's follow camera, ``root + (0, 10, -20)`` units, turned about the root when a
+        sphere hides the doll (kept while the view stays clear, so it does not flicker)."""
         root = self.body_matrices()[0, 3, :3]
-        eye = root + np.array([0.0, 10.0, -20.0]) * BOOK_UNIT
+        offset = np.array([0.0, 10.0, -20.0]) * BOOK_UNIT
+        for yaw in [self._cam_yaw] + [math.radians(a) for a in (0, 45, -45, 90, -90, 135, -135, 180)]:
+            eye = root + mat4.transform_coords(offset[None], mat4.rotation_y(yaw))[0]
+            if self._clear(eye, root):
+                self._cam_yaw = yaw
+                break
+        eye = root + mat4.transform_coords(offset[None], mat4.rotation_y(self._cam_yaw))[0]
         return Camera(eye=eye, target=root, near=0.1, far=200.0)
+
+    def _clear(self, eye: F64, target: F64) -> bool:
+        d = target - eye
+        t = np.clip(((self.spheres[:, :3] - eye) @ d) / (d @ d), 0.0, 1.0)
+        closest = eye + t[:, None] * d
+        return bool(np.all(np.linalg.norm(self.spheres[:, :3] - closest, axis=1) > self.spheres[:, 3] + 0.1))
 
     def snapshot(self, t: float) -> Snapshot:
         self._advance_to(t)
