@@ -114,9 +114,15 @@ class _Builder:
     # ----- hierarchy ------------------------------------------------------------------------
     def build(self) -> Scene:
         # meshes referenced from frames are instanced there, not at top level
-        for obj, parent, _, is_ref in self.xf.walk():
-            if is_ref and _is(obj, "mesh") and parent is not None and _is(parent, "frame"):
-                self.referenced_meshes.add(id(obj))
+        stack = [o for o in self.xf.objects if _is(o, "frame")]
+        while stack:
+            fr = stack.pop()
+            for c in fr.children:
+                if isinstance(c, XReference):
+                    if c.target is not None and _is(c.target, "mesh"):
+                        self.referenced_meshes.add(id(c.target))
+                elif _is(c, "frame"):
+                    stack.append(c)
         for obj in self.xf.objects:
             self.top_level(obj)
         frames = FrameHierarchy(self.names, np.asarray(self.parents, np.int32), np.asarray(self.locals).reshape(-1, 4, 4) if self.locals else np.zeros((0, 4, 4)))

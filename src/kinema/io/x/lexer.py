@@ -44,12 +44,19 @@ __all__ = ["tokenize_text"]
 
 _POW10 = np.array([10.0**i for i in range(23)])
 
+# byte classes inside words: 1 word byte, 2 '/', 0 ends a word
+_LUT = np.ones(256, np.uint8)
+_LUT[:33] = 0
+for _c in b";,{}[]()\"<>#":
+    _LUT[_c] = 0
+_LUT[ord("/")] = 2
+
 # error codes returned by the scanner
 _E_STRING, _E_GUID, _E_CHAR = 1, 2, 3
 
 
 @njit(cache=True, nogil=True)
-def _scan(buf, pos0, pow10):  # pragma: no cover - compiled
+def _scan(buf, pos0, pow10, lut):  # pragma: no cover - compiled
     n = buf.shape[0]
     cap = n - pos0 + 2
     kind = np.empty(cap, np.uint8)
@@ -143,16 +150,8 @@ def _scan(buf, pos0, pow10):  # pragma: no cover - compiled
             err = _E_CHAR
             err_pos = i
             break
-        # a word
-        j = i
-        while j < n:
-            d = buf[j]
-            if d <= 32 or d == 59 or d == 44 or d == 123 or d == 125 or d == 91 or d == 93 or d == 40 or d == 41 or d == 34 or d == 60 or d == 62 or d == 35:
-                break
-            if d == 47 and j + 1 < n and buf[j + 1] == 47:
-                break
-            j += 1
-        # classify: number?
+        # a word: a number is parsed while scanning; the word runs on (as a name) if a byte
+        # that cannot be part of a number comes before the end of the word
         p = i
         neg = False
         if buf[p] == 45 or buf[p] == 43:
@@ -162,7 +161,7 @@ def _scan(buf, pos0, pow10):  # pragma: no cover - compiled
         sig = 0  # significant digits accumulated
         drop = 0  # integer digits beyond what the mantissa holds
         nd = 0
-        while p < j and 48 <= buf[p] <= 57:
+        while p < n and 48 <= buf[p] <= 57:
             dg = buf[p] - 48
             if sig < 18:
                 if mant != 0 or dg != 0:
@@ -175,10 +174,10 @@ def _scan(buf, pos0, pow10):  # pragma: no cover - compiled
         isfloat = False
         frac = 0
         nf = 0
-        if p < j and buf[p] == 46:  # '.'
+        if p < n and buf[p] == 46:  # '.'
             isfloat = True
             p += 1
-            while p < j and 48 <= buf[p] <= 57:
+            while p < n and 48 <= buf[p] <= 57:
                 dg = buf[p] - 48
                 if sig < 18:
                     if mant != 0 or dg != 0:
@@ -189,15 +188,15 @@ def _scan(buf, pos0, pow10):  # pragma: no cover - compiled
                 p += 1
         exp = 0
         expok = True
-        if (nd + nf) > 0 and p < j and (buf[p] == 101 or buf[p] == 69):  # e/E
+        if (nd + nf) > 0 and p < n and (buf[p] == 101 or buf[p] == 69):  # e/E
             isfloat = True
             q = p + 1
             eneg = False
-            if q < j and (buf[q] == 45 or buf[q] == 43):
+            if q < n and (buf[q] == 45 or buf[q] == 43):
                 eneg = buf[q] == 45
                 q += 1
             ne = 0
-            while q < j and 48 <= buf[q] <= 57:
+            while q < n and 48 <= buf[q] <= 57:
                 if exp < 100000:
                     exp = exp * 10 + (buf[q] - 48)
                 ne += 1
@@ -207,6 +206,16 @@ def _scan(buf, pos0, pow10):  # pragma: no cover - compiled
             if eneg:
                 exp = -exp
             p = q
+        # the word ends at the next byte of another class (whitespace, punctuation, '#', '//')
+        j = p if p > i else i + 1
+        while j < n:
+            cl = lut[buf[j]]
+            if cl == 1:
+                j += 1
+            elif cl == 2 and not (j + 1 < n and buf[j + 1] == 47):
+                j += 1
+            else:
+                break
         special = 0
         if (nd + nf) > 0 and expok and p == j and j < n and buf[j] == 35 and buf[j - 1] == 46:
             # MSVC's 1.#QNAN0 / -1.#IND00 / 1.#INF00
@@ -265,7 +274,7 @@ def _scan(buf, pos0, pow10):  # pragma: no cover - compiled
 def tokenize_text(data: bytes, path: str | PathLike[str] | None = None, *, start: int = 16, compressed: bool = False) -> Tokens:
     """Tokens of a text .X payload (``data`` is the whole file; scanning starts after the header)."""
     buf = np.frombuffer(data, dtype=np.uint8)
-    kind, sep, st, ln, num, err, err_pos = _scan(buf, start, _POW10)
+    kind, sep, st, ln, num, err, err_pos = _scan(buf, start, _POW10, _LUT)
     if err:
         msg, exp = {
             _E_STRING: ("unterminated string", "a closing '\"'"),

@@ -193,16 +193,20 @@ class XFile:
         reported but not descended into again. ``references=False`` skips references.
         """
         stack: list[tuple[XObject, XObject | None, int, bool]] = [(o, None, 0, False) for o in reversed(self.objects)]
-        # a chain of active objects per branch to guard reference cycles
-        active: list[tuple[int, XObject]] = []
+        # the chain of objects above the current one (ids), to guard reference cycles
+        active: list[tuple[int, int]] = []
+        on_path: set[int] = set()
         while stack:
             obj, parent, depth, ref = stack.pop()
             while active and active[-1][0] >= depth:
-                active.pop()
+                on_path.discard(active.pop()[1])
             yield obj, parent, depth, ref
-            if any(a is obj for _, a in active):
+            oid = id(obj)
+            if oid in on_path:
                 continue
-            active.append((depth, obj))
+            if obj.children:
+                active.append((depth, oid))
+                on_path.add(oid)
             for c in reversed(obj.children):
                 if isinstance(c, XReference):
                     if not references or c.target is None:

@@ -1,0 +1,67 @@
+""".X loading: kinema.load vs Assimp's own reported import time, same files, same run.
+
+Three files: the book's ``Chap04/Data/tiny.x`` (1.5 MB text), a binary corpus file
+(``fromtruespace_bin32.x``) and an MSZIP-compressed one (``wall_with_pillars.x``). kinema's
+figure is the best wall time of ``kinema.load`` (parse + scene building: frames, meshes with
+normals/uvs/materials/skin, animation sets) after one warm-up call (the warm-up includes the
+numba tokenisers' cached-compilation load). Assimp's figure is the best "import took approx.
+X seconds" that ``assimp info`` prints (CPU time of ``ReadFile``) over the same number of runs,
+in its default mode (post-processing preset TargetRealtime_MaxQuality) and with ``-r`` (raw
+import, no post-processing) -- the closest thing to what kinema.load does. ``ratio`` > 1 means
+kinema is faster. ``read`` is ``kinema.io.x.read`` alone (tokenise + object tree).
+"""
+
+from __future__ import annotations
+
+import re
+import shutil
+import subprocess
+from pathlib import Path
+
+from .common import Result, timeit
+
+NAME = "xload"
+
+SHARED = Path(__file__).resolve().parents[1].parent / "shared"
+FILES = [
+    ("tiny_txt", SHARED / "book" / "cd" / "Chap04" / "Data" / "tiny.x"),
+    ("fromtruespace_bin", SHARED / "corpus" / "x" / "assimp" / "models" / "fromtruespace_bin32.x"),
+    ("wall_with_pillars_bzip", SHARED / "corpus" / "x" / "dxsdk" / "Media" / "PRT Demo" / "wall_with_pillars.x"),
+]
+
+_TOOK = re.compile(r"import took approx\. ([0-9.eE+-]+) seconds")
+
+
+def assimp_import_seconds(path: Path, raw: bool, runs: int) -> float | None:
+    exe = shutil.which("assimp")
+    if exe is None:
+        return None
+    best = None
+    for _ in range(runs + 1):  # first run warms the page cache
+        r = subprocess.run([exe, "info", str(path), *(["-r"] if raw else [])], capture_output=True, text=True, timeout=300)
+        m = _TOOK.search(r.stdout + r.stderr)
+        if m is None:
+            return None
+        v = float(m.group(1))
+        best = v if best is None else min(best, v)
+    return best
+
+
+def run(quick: bool = False) -> list[Result]:
+    import kinema
+    from kinema.io import x
+
+    reps = 5 if quick else 15
+    out: list[Result] = []
+    for label, path in FILES:
+        if not path.exists():
+            continue
+        load_best, load_med = timeit(lambda: kinema.load(path), reps=reps, warmup=2)
+        read_best, _ = timeit(lambda: x.read(path), reps=reps, warmup=1)
+        pp = assimp_import_seconds(path, raw=False, runs=reps)
+        raw = assimp_import_seconds(path, raw=True, runs=reps)
+        size = path.stat().st_size
+        note = f"{size / 1e6:.2f} MB {x.read(path).format}, best of {reps}, median {load_med * 1e3:.1f} ms; read alone {read_best * 1e3:.1f} ms"
+        out.append(Result(f"xload_{label}", load_best * 1e3, "ms", peer="assimp -r (raw import)", peer_value=None if raw is None else raw * 1e3, higher_is_better=False, notes=note))
+        out.append(Result(f"xload_{label}_vs_assimp_default", load_best * 1e3, "ms", peer="assimp (default post-processing)", peer_value=None if pp is None else pp * 1e3, higher_is_better=False))
+    return out
