@@ -238,7 +238,7 @@ class TimedAnimDemo(Demo):
             f"{self.title}\nt = {t * 1000.0 % self.anim_keys.duration_ms:6.1f} ms  keys {int(k)}->{int(k2)}  s = {float(s):.3f}  "
             f"{'rigid (slerp)' if self.rigid else 'element-wise lerp (book)'}  det = {np.linalg.det(w[:3, :3]):.4f}   [r] toggle"
         )
-        return Snapshot(self.stage.robot_drawables(w), self.camera, BACKGROUND, lines=lines, text=text)
+        return Snapshot(self.stage.robot_drawables(w), self.camera, BACKGROUND, guides=lines, text=text)
 
 
 @register
@@ -301,7 +301,7 @@ class TimedMovementDemo(Demo):
             f"{self.title}\n{'arc length: constant speed' if self.mapping == 'arc' else 'book: s = distance / approximate length'}, "
             f"{'there and back' if self.bounce else 'book 1 s wrap'}   [m] [l]"
         )
-        return Snapshot(drawables, self.camera, BACKGROUND, lines=lines, text=text)
+        return Snapshot(drawables, self.camera, BACKGROUND, guides=lines, text=text)
 
 
 class _RouteScene(Demo):
@@ -360,7 +360,7 @@ class RouteDemo(_RouteScene):
 
     def snapshot(self, t: float) -> Snapshot:
         drawables = self.stage.ground_drawables() + self.stage.robot_drawables(self.robot_world(t))
-        return Snapshot(drawables, self.camera, BACKGROUND, lines=self.robot_route.polyline(48), text=self._hud())
+        return Snapshot(drawables, self.camera, BACKGROUND, guides=self.robot_route.polyline(48), text=self._hud())
 
 
 @register

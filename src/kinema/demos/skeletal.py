@@ -23,7 +23,7 @@ import numpy as np
 
 from ..anim import Pose, SceneAnimator
 from ..assets.character import character
-from ..scene import AnimationSet, Camera, Scene, Snapshot
+from ..scene import AnimationSet, Camera, Scene, Snapshot, Sprite
 from . import Demo, book_file, register
 
 __all__ = ["Skeletal", "SkeletalAnim", "SkeletalAnimBlend", "split_sets", "BLEND_SETS"]
@@ -149,6 +149,23 @@ class SkeletalAnimBlend(_SkeletalDemo):
         super().__init__(data_dir)
         self.enabled = {name: True for name in BLEND_SETS}
         self._names = {n: n for n in BLEND_SETS if any((c.name or "").lower() == n for c in self.animator.clips)}
+        self.guide = self._guide_sprite()
+
+    def _guide_sprite(self) -> Sprite | None:
+        """The CD's ``Guide.bmp`` help card, drawn at (0, 0) with black colour-keyed out (as the book)."""
+        p = book_file(self.data_dir, self.book_chapter, "Guide.bmp")
+        if p is None:
+            return None
+        from PIL import Image
+
+        with Image.open(p) as im:
+            return Sprite.from_color_key(np.asarray(im.convert("RGB")), (0, 0, 0), y=40)  # below the help text
+
+    def snapshot(self, t: float) -> Snapshot:
+        snap = super().snapshot(t)
+        if self.guide is not None:
+            snap.sprites.append(self.guide)
+        return snap
 
     def _scene(self) -> tuple[Scene, str]:
         scene, source = _load(self.data_dir, self.book_chapter)

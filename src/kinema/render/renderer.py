@@ -26,7 +26,7 @@ from numpy.typing import NDArray
 
 from ..conventions import FRONT_FACE, gl_matrix_bytes, gl_projection
 from ..math import mat4
-from ..scene import Drawable, Material, Mesh, Snapshot
+from ..scene import Drawable, Material, Mesh, Snapshot, Sprite
 from .context import headless_context
 from .meshgpu import MeshGPU, palette_texels, world_normal_matrix
 from .glsl import build_program
@@ -130,6 +130,7 @@ class Renderer:
         self._line_vbo: moderngl.Buffer | None = None
         self._line_vao: moderngl.VertexArray | None = None
         self._text_cache: dict[str, tuple[tuple, moderngl.Texture, tuple[int, int]]] = {}
+        self._sprite_cache: dict[int, tuple[np.ndarray, moderngl.Texture]] = {}
         self._bg_tex: moderngl.Texture | None = None
         self.set_background_image(background_image)
         self.size = (0, 0)
@@ -144,6 +145,9 @@ class Renderer:
         size = (int(size[0]), int(size[1]))
         if size == self.size:
             return
+        for _, tex in self._sprite_cache.values():
+            tex.release()
+        self._sprite_cache = {}
         for a in self._attachments:
             a.release()
         ctx = self.ctx
@@ -354,6 +358,10 @@ class Renderer:
                     b = a + nw[::step] * (0.04 * diag)
                     segments.append(np.stack([a, b], axis=1))
                     colors.append(np.tile([1.0, 0.3, 1.0, 1.0], (len(a), 1)))
+        if snapshot.guides is not None and len(snapshot.guides):
+            g = np.asarray(snapshot.guides, dtype=np.float32).reshape(-1, 2, 3)
+            segments.append(g)
+            colors.append(np.tile([*snapshot.guide_color[:3], 1.0], (len(g), 1)))
         if segments:
             ctx.enable(moderngl.DEPTH_TEST)
             self._draw_lines(np.concatenate(segments), np.concatenate(colors), vp_bytes)
@@ -362,6 +370,8 @@ class Renderer:
             lc = ov.skeleton_color or snapshot.line_color
             lines = np.asarray(snapshot.lines, dtype=np.float32).reshape(-1, 2, 3)
             self._draw_lines(lines, np.tile([*lc[:3], 1.0], (len(lines), 1)), vp_bytes)
+        for sprite in snapshot.sprites:
+            self._draw_sprite(sprite)
         if ov.text and snapshot.text:
             self._draw_text(snapshot.text, True, "top")
         if extra_text:
@@ -462,6 +472,29 @@ class Renderer:
         self.prog_quad["u_rect"].value = rect
         self._quad_vao.render(moderngl.TRIANGLE_STRIP)
 
+    def _draw_sprite(self, sprite: Sprite) -> None:
+        """A 2-D image at pixel ``(x, y)`` from the top left, alpha-blended (cached per image)."""
+        key = id(sprite.image)
+        cached = self._sprite_cache.get(key)
+        if cached is None or cached[0] is not sprite.image:
+            tex = self.textures.upload(np.asarray(sprite.image), mipmaps=False)
+            tex.repeat_x = tex.repeat_y = False
+            cached = self._sprite_cache[key] = (sprite.image, tex)
+            if len(self._sprite_cache) > 16:  # forget the oldest
+                old = next(iter(self._sprite_cache))
+                self._sprite_cache.pop(old)[1].release()
+        tex = cached[1]
+        h, w = sprite.image.shape[:2]
+        W, H = self.size
+        x0, y0 = float(sprite.x), float(sprite.y)
+        x1, y1 = x0 + w * sprite.scale, y0 + h * sprite.scale
+        rect = (-1 + 2 * x0 / W, 1 - 2 * y0 / H, -1 + 2 * x1 / W, 1 - 2 * y1 / H)
+        self.ctx.disable(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
+        self.ctx.enable(moderngl.BLEND)
+        self.ctx.blend_func = moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA
+        self._draw_quad(tex, rect)
+        self.ctx.disable(moderngl.BLEND)
+
     def _draw_text(self, text: str, wrap: bool = True, anchor: str = "top") -> None:
         """Text in a translucent box at the top left (the snapshot's) or bottom left (the window's)."""
         from .text import text_image
@@ -510,6 +543,9 @@ class Renderer:
         for g in list(self._meshes.values()):
             g.release()
         self._meshes = weakref.WeakKeyDictionary()
+        for _, tex in self._sprite_cache.values():
+            tex.release()
+        self._sprite_cache = {}
         for a in self._attachments:
             a.release()
         self._attachments = []

@@ -8,7 +8,7 @@ from .animation import KEY_TYPES, Animation, AnimationSet, KeyTrack
 from .frames import FrameHierarchy, depth_levels, local_to_model
 from .mesh import Material, Mesh, RenderArrays, Skin, SkinReport, triangulate, vertex_normals
 from .scene import Scene
-from .view import Camera, Drawable, Snapshot
+from .view import Camera, Drawable, Snapshot, Sprite
 
 __all__ = [
     "Animation",
@@ -25,6 +25,7 @@ __all__ = [
     "Skin",
     "SkinReport",
     "Snapshot",
+    "Sprite",
     "depth_levels",
     "local_to_model",
     "triangulate",

@@ -15,7 +15,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..math import mat4
 from .mesh import Mesh
 
-__all__ = ["Camera", "Drawable", "Snapshot"]
+__all__ = ["Camera", "Drawable", "Snapshot", "Sprite"]
 
 F64 = NDArray[np.float64]
 
@@ -82,8 +82,39 @@ class Drawable:
 
 
 @dataclass(eq=False)
+class Sprite:
+    """A 2-D image drawn over the picture (the book's ``ID3DXSprite``), e.g. a help card.
+
+    ``image`` is ``(H, W, 4)`` uint8 RGBA, top row first; ``x, y`` the pixel position of its
+    top-left corner measured from the picture's top-left; ``scale`` multiplies its size.
+    Transparent pixels (alpha 0) show the scene: use :meth:`from_color_key` for the book's
+    colour-keyed bitmaps.
+    """
+
+    image: NDArray[np.uint8]
+    x: int = 0
+    y: int = 0
+    scale: float = 1.0
+
+    @classmethod
+    def from_color_key(cls, rgb: ArrayLike, key: tuple[int, int, int] = (0, 0, 0), **kw: float) -> "Sprite":
+        """An RGB(A) image whose pixels equal ``key`` become transparent (D3DX colour keying)."""
+        img = np.asarray(rgb, dtype=np.uint8)
+        if img.ndim != 3 or img.shape[2] not in (3, 4):
+            raise ValueError(f"sprite image must be (H, W, 3|4) uint8, got {img.shape}")
+        rgba = np.concatenate([img[..., :3], np.full(img.shape[:2] + (1,), 255, np.uint8)], axis=2)
+        rgba[np.all(img[..., :3] == np.asarray(key, np.uint8), axis=2), 3] = 0
+        return cls(rgba, **kw)  # type: ignore[arg-type]
+
+
+@dataclass(eq=False)
 class Snapshot:
-    """Everything for one picture. ``lines`` are ``(L, 2, 3)`` world-space segments (skeletons)."""
+    """Everything for one picture.
+
+    ``lines`` are ``(L, 2, 3)`` world-space segments of the *skeleton overlay* (shown when the
+    viewer turns it on); ``guides`` are world-space segments that are always drawn, depth-tested
+    (paths, routes, trajectories); ``sprites`` are 2-D images drawn last.
+    """
 
     drawables: list[Drawable] = field(default_factory=list)
     camera: Camera = field(default_factory=Camera)
@@ -92,4 +123,7 @@ class Snapshot:
     ambient: tuple[float, float, float] = (0.3, 0.3, 0.3)
     lines: F64 | None = None
     line_color: tuple[float, float, float] = (1.0, 1.0, 0.0)
+    guides: F64 | None = None
+    guide_color: tuple[float, float, float] = (1.0, 0.6, 0.1)
+    sprites: list[Sprite] = field(default_factory=list)
     text: str = ""
