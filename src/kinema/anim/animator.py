@@ -89,6 +89,7 @@ class SceneAnimator:
         ]
         self._static_normals: dict[int, F64] = {}
         self._render_skins: dict[int, SkinBinding] = {}
+        self._split_cache: dict[int, bool] = {}
         if warn:
             for c in self.clips:
                 if c.unmatched:
@@ -276,6 +277,13 @@ class SceneAnimator:
         nrm = mat4.transform_normals(self._static_vertex_normals(mesh_index), m) if normals else None
         return pos, nrm
 
+    def _splits(self, mesh_index: int) -> bool:
+        """Whether the mesh's render vertices differ in number from its file vertices."""
+        if mesh_index not in self._split_cache:
+            mesh = self.scene.meshes[mesh_index]
+            self._split_cache[mesh_index] = len(mesh.render_arrays().source) != mesh.n_vertices
+        return self._split_cache[mesh_index]
+
     def skin_render(self, pose: Pose, mesh_index: int) -> tuple[NDArray, NDArray]:
         """Posed positions and normals per ``mesh.render_arrays()`` vertex (split where normals differ).
 
@@ -302,7 +310,10 @@ class SceneAnimator:
         """One :class:`~kinema.scene.Drawable` per mesh for a single pose.
 
         Static meshes get ``world = combined[frame] @ world``. Skinned meshes get ``world`` and
-        either CPU-skinned ``positions``/``normals`` (file vertex order) or, for ``"gpu"``, ``bones``:
+        either CPU-skinned ``positions``/``normals`` or, for ``"gpu"``, ``bones``. CPU data is in
+        file vertex order, except for meshes whose normals split vertices (per-corner normals, hard
+        edges): those get one entry per ``mesh.render_arrays()`` vertex (:meth:`skin_render`), so the
+        CPU and GPU paths shade alike. The GPU palette is
         the palette ``offset @ combined`` with one extra last entry, the mesh frame's combined
         matrix (what vertices without influences follow).
         """
@@ -316,7 +327,10 @@ class SceneAnimator:
             elif skinning == "gpu":
                 out.append(Drawable(mesh, world=w.copy(), bones=b.full_palette(pose.model)))
             elif skinning == "cpu":
-                p, n = b.skin(pose.model, backend=self.backend)
+                if self._splits(i):
+                    p, n = self.skin_render(pose, i)
+                else:
+                    p, n = b.skin(pose.model, backend=self.backend)
                 out.append(Drawable(mesh, world=w.copy(), positions=p, normals=n))
             else:
                 raise ValueError(f"unknown skinning {skinning!r} (expected 'cpu' or 'gpu')")
