@@ -1,6 +1,7 @@
 """The ragdoll demo's scene: long runs at the largest step, determinism, the demo itself."""
 
 import numpy as np
+import pytest
 
 from kinema import demos
 from kinema.assets import character
@@ -76,3 +77,20 @@ def test_demo_uses_the_cd_doll(shared):
     assert d.source.endswith("ragdoll.x")
     d.snapshot(0.5)
     assert np.isfinite(d.body_matrices()).all()
+
+
+def test_demo_walks_then_goes_limp_keeping_its_motion(tmp_path):
+    d = RagdollDemo(tmp_path)
+    d.on_key("a")
+    d.snapshot(0.0)
+    d.snapshot(d.walk_time - 0.1)
+    assert d._walking
+    hips_walk = d.body_matrices()[0, 3, :3].copy()
+    d.snapshot(d.walk_time + 1 / 60)  # switched to rag doll one frame ago
+    assert not d._walking
+    v = d.world.bodies.v[d.doll.bodies[0]]
+    assert v[2] == pytest.approx(-d.walk_speed, abs=0.3)  # still walking forward (-Z) at the switch
+    assert np.linalg.norm(d.body_matrices()[0, 3, :3] - hips_walk) < 0.3
+    d.snapshot(4.0)
+    assert d.world.bodies.x[d.doll.bodies[0], 1] < 0.5  # it fell
+    assert np.isfinite(d.world.bodies.state()).all()

@@ -5,7 +5,9 @@ present, else the built-in character. The book's scene -- drop from 20 units, sp
 centres in [-10, 9] × [0, 19] × [-10, 9] and radii 1-5, camera at ``root + (0, 10, -20)`` -- is kept
 in proportion to the doll (one book unit = 1.8 / 6.7 m). Key ``r`` re-throws with new spheres,
 ``b`` switches to the book's solver (12× inertia, backwards world inertia, position snapping:
-watch limbs sink into the floor) and back, ``k`` shows the physics boxes instead of the skin.
+watch limbs sink into the floor) and back, ``k`` shows the physics boxes instead of the skin,
+``a`` (characters with an animation set, such as the built-in one) lets the character walk and
+go limp mid-stride: the rag doll starts from the animated pose with its velocities.
 GL-free: it builds :class:`~kinema.scene.Snapshot` objects; ``poses(t)`` gives the body and frame
 matrices for headless runs.
 """
@@ -131,6 +133,14 @@ def _unit_cube() -> Mesh:
     return Mesh("UnitCube", np.array(pos), np.full(6, 4), np.concatenate(faces), None, [mat], normals=np.array(nrm))
 
 
+def _local_of(scene: Scene, model: F64) -> F64:
+    out = model.copy()
+    for f, p in enumerate(scene.frames.parents):
+        if p >= 0:
+            out[f] = model[f] @ mat4.inverse(model[p])
+    return out
+
+
 @register
 class RagdollDemo(Demo):
     name = "ragdoll"
@@ -138,7 +148,10 @@ class RagdollDemo(Demo):
     chapter = 7
     description = "A skinned character dropped with a spin through 15 random spheres onto the ground; kinema's XPBD rag doll (key b: the book's solver)."
     duration = 10.0
-    keys = {"r": "re-throw (new spheres)", "b": "book's solver / kinema's", "k": "physics boxes / skinned mesh"}
+    keys = {"r": "re-throw (new spheres)", "b": "book's solver / kinema's", "k": "physics boxes / skinned mesh",
+            "a": "drop / walk, then go limp (animation to rag doll)"}
+    walk_time = 1.2   # seconds of walking before the switch to rag doll (key a)
+    walk_speed = 1.25  # m/s, the built-in walk cycle's pace
 
     def __init__(self, data_dir: Path | None = None, *, seed: int = 0, solver: str = "kinema", shape: str = "box") -> None:
         super().__init__(data_dir)
@@ -160,6 +173,11 @@ class RagdollDemo(Demo):
         g = ground(size=40.0, tiles=20)
         self._ground = [Drawable(m, world=g.mesh_world(m)) for m in g.meshes]
         self._t = 0.0
+        self.start = "drop"
+        self._walk_set = None
+        if self._animator is not None and self.scene.animation_sets:
+            names = [a.name for a in self.scene.animation_sets]
+            self._walk_set = "walk" if "walk" in names else names[0]
         self._throw()
 
     def _load_sphere_mesh(self) -> Mesh:
@@ -194,6 +212,26 @@ class RagdollDemo(Demo):
                 self.book.L[i] = iw @ self.book.w[i]
         self._t0 = at  # demo time of the throw
         self._t = at
+        self._walking = self.start == "walk" and self._walk_set is not None and self.book is None
+
+    # -- walking, then the switch to rag doll (key a) ----------------------------------------------
+    def _walk_placement(self, s: float) -> F64:
+        """Where the walking character is ``s`` seconds into the walk: from z = +4 m towards -Z (it faces -Z)."""
+        return mat4.translation([0.0, 0.0, 4.0 - self.walk_speed * s])
+
+    def _walk_model(self, s: float) -> F64:
+        from ..physics.ragdoll import rigid
+
+        pose = self._animator.evaluate(s, self._walk_set)
+        return self.scene.frames.model(rigid(pose.local))
+
+    def _go_limp(self) -> None:
+        """Switch from the walk to the rag doll at ``walk_time``: same pose, velocities from the last two poses."""
+        dt = self.world.config.dt
+        s1 = self.walk_time
+        self.doll.set_pose(self._walk_model(s1), self._walk_placement(s1), previous=self._walk_model(s1 - dt),
+                           previous_placement=self._walk_placement(s1 - dt), dt=dt)
+        self._walking = False
 
     def _advance_to(self, t: float) -> None:
         """Simulate up to demo time ``t``: whole fixed steps since the throw, so the state at ``t``
@@ -209,15 +247,32 @@ class RagdollDemo(Demo):
                 self.book.resolve(frame, colliders=self.world.colliders)
         else:
             dt = self.world.config.dt
-            n = int((t - self._t0) / dt + 1e-9) - int((self._t - self._t0) / dt + 1e-9)
+            start = self._t0
+            if self._walking:
+                if t - self._t0 < self.walk_time:
+                    self._t = t
+                    return
+                self._go_limp()
+                start = self._t0 + self.walk_time
+                self._t = max(self._t, start)
+            n = int((t - start) / dt + 1e-9) - int((self._t - start) / dt + 1e-9)
             if n > 0:
                 self.world.step(n)
         self._t = t
 
     def local(self) -> F64:
+        if self._walking:
+            return _local_of(self.scene, self._walk_model(self._t - self._t0))
         return self.book.local() if self.book is not None else self.doll.local()
 
+    def placement(self) -> F64:
+        if self._walking:
+            return self._walk_placement(self._t - self._t0)
+        return self.doll.placement
+
     def body_matrices(self) -> F64:
+        if self._walking:
+            return self.template.body_world(self._walk_model(self._t - self._t0), self._walk_placement(self._t - self._t0))
         return self.book.body_matrices() if self.book is not None else self.doll.body_matrices()
 
     # -- Demo API --------------------------------------------------------------------------------
@@ -252,7 +307,7 @@ class RagdollDemo(Demo):
                 drawables.append(Drawable(self._cube, world=mat4.scaling(size) @ bodies[k]))
         else:
             pose = self._animator.pose(self.local())
-            world = mat4.scaling(np.full(3, self.scale)) @ self.doll.placement  # model units -> metres, placed
+            world = mat4.scaling(np.full(3, self.scale)) @ self.placement()  # model units -> metres, placed
             drawables += list(self._animator.drawables(pose, world=world, skinning="cpu"))
         gaps = self.book.joint_gaps() if self.book is not None else self.doll.joint_gaps()
         text = f"{'book' if self.book is not None else 'kinema'} solver  t={t - self._t0:5.2f}s  worst joint gap {1000 * float(gaps.max(initial=0)):.2f} mm"
@@ -271,3 +326,7 @@ class RagdollDemo(Demo):
             self._throw(self._t)
         elif key == "k":
             self.show_boxes = not self.show_boxes
+        elif key == "a" and self._walk_set is not None:
+            self.start = "walk" if self.start == "drop" else "drop"
+            self.solver = "kinema"
+            self._throw(self._t)
