@@ -35,11 +35,9 @@ def _u32(buf, i):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
-def _scan(buf, pos0, fsize):  # pragma: no cover - compiled
+def _scan(buf, pos0, fsize, u0, u1, u2, u3, f0, f1, f2, f3, d0, d1, d2, d3, d4, d5, d6, d7):  # pragma: no cover - compiled
+    """``u*``/``f*``/``d*``: uint32/float32/float64 views of ``buf`` starting at byte offsets 0..7."""
     n = buf.shape[0]
-    tmp = np.zeros(8, np.uint8)
-    t32 = tmp.view(np.float32)
-    t64 = tmp.view(np.float64)
     cap = (n - pos0) // 2 + 2
     kind = np.empty(cap, np.uint8)
     sep = np.empty(cap, np.uint8)
@@ -108,20 +106,47 @@ def _scan(buf, pos0, fsize):  # pragma: no cover - compiled
                 err = _E_TRUNC
                 err_pos = tok
                 break
-            for e in range(cnt):
-                p = i + e * es
-                if code == 6:
-                    kind[nt] = INT
-                    num[nt] = float(_u32(buf, p))
+            if code == 6:
+                r = i % 4
+                a = u0 if r == 0 else (u1 if r == 1 else (u2 if r == 2 else u3))
+                k0 = i // 4
+                for e in range(cnt):
+                    num[nt + e] = float(a[k0 + e])
+                    kind[nt + e] = INT
+            elif es == 4:
+                r = i % 4
+                fa = f0 if r == 0 else (f1 if r == 1 else (f2 if r == 2 else f3))
+                k0 = i // 4
+                for e in range(cnt):
+                    num[nt + e] = fa[k0 + e]
+                    kind[nt + e] = FLOAT
+            else:
+                r = i % 8
+                if r == 0:
+                    da = d0
+                elif r == 1:
+                    da = d1
+                elif r == 2:
+                    da = d2
+                elif r == 3:
+                    da = d3
+                elif r == 4:
+                    da = d4
+                elif r == 5:
+                    da = d5
+                elif r == 6:
+                    da = d6
                 else:
-                    kind[nt] = FLOAT
-                    for b in range(es):
-                        tmp[b] = buf[p + b]
-                    num[nt] = t32[0] if es == 4 else t64[0]
-                sep[nt] = 2  # virtual comma
-                start[nt] = p
-                length[nt] = es
-                nt += 1
+                    da = d7
+                k0 = i // 8
+                for e in range(cnt):
+                    num[nt + e] = da[k0 + e]
+                    kind[nt + e] = FLOAT
+            for e in range(cnt):
+                sep[nt + e] = 2  # virtual comma
+                start[nt + e] = i + e * es
+                length[nt + e] = es
+            nt += cnt
             i += cnt * es
         elif code == 19 or code == 20:  # ',' ';'
             if nt == 0:
@@ -175,10 +200,19 @@ def _scan(buf, pos0, fsize):  # pragma: no cover - compiled
     return kind[:nt], sep[:nt], start[:nt], length[:nt], num[:nt], err, err_pos
 
 
+def _view(data: bytes, offset: int, dtype: str) -> np.ndarray:
+    size = np.dtype(dtype).itemsize
+    count = (len(data) - offset) // size
+    if count <= 0:
+        return np.zeros(0, dtype)
+    return np.frombuffer(data, dtype=dtype, count=count, offset=offset)
+
+
 def tokenize_binary(data: bytes, float_size: int, path: str | PathLike[str] | None = None, *, start: int = 16, compressed: bool = False) -> Tokens:
     """Tokens of a binary .X payload (``data`` is the whole file; scanning starts after the header)."""
     buf = np.frombuffer(data, dtype=np.uint8)
-    kind, sep, st, ln, num, err, err_pos = _scan(buf, start, 4 if float_size == 32 else 8)
+    views = [_view(data, k, "<u4") for k in range(4)] + [_view(data, k, "<f4") for k in range(4)] + [_view(data, k, "<f8") for k in range(8)]
+    kind, sep, st, ln, num, err, err_pos = _scan(buf, start, 4 if float_size == 32 else 8, *views)
     if err:
         msg = "truncated token (its count runs past the end of the data)" if err == _E_TRUNC else "unknown binary token code"
         found = None

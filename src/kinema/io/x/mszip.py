@@ -68,7 +68,7 @@ def decompress(data: bytes, path: str | PathLike[str] | None = None, max_size: i
         if len(chunk) != usize:
             raise fail(f"chunk {block} inflates to the wrong size", pos + 6, f"{usize} bytes", f"{len(chunk)}{'+' if len(chunk) > usize else ''} bytes")
         out += chunk
-        history = (history + chunk)[-CHUNK:]
+        history = bytes(out[-CHUNK:]) if len(out) - 16 >= CHUNK else bytes(out[16:])
         pos += 4 + csize
         block += 1
     return bytes(out)
