@@ -404,3 +404,31 @@ def test_unknown_templates():
         x.read(xtext("Frame F { Mystery { 1; } }"))
     xf = x.read(xtext("Frame F { Mystery { 1; { F } } Frame G { } }"), skip_unknown=True)
     assert [o.name for o, *_ in xf.walk()] == ["F", "G"] and "Mystery" in xf.warnings[0]
+
+
+def test_packed_data_layout():
+    """GetData sizes of spec T3.2/T3.4/T3.13 and the route layout of T2.9."""
+    xf = x.read(PYRAMID)
+    assert len(xf.objects[0].packed()) == 12  # the file's DWORD Header
+    std = x.read(xtext("Header { 1; 0; 1; }")).objects[0]
+    assert len(std.packed()) == 8 and std.packed() == bytes([1, 0, 0, 0, 1, 0, 0, 0])
+    assert len(xf.find("PyramidMesh").packed()) == 164
+    assert len(xf.find("PyramidMesh").first("MeshMaterialList").packed()) == 32
+    assert len(xf.find("Material0").packed()) == 44
+    assert len(xf.find_all("FrameTransformMatrix")[0].packed()) == 64
+    reg = x.TemplateRegistry.standard()
+    reg.register("template CustomTemplate { <4c944580-9e9a-11cf-ab43-0120af71e433> DWORD Length; array DWORD Values[Length]; }")
+    assert len(x.read(xtext("CustomTemplate { 3; 7,8,9; }"), templates=reg).objects[0].packed()) == 16
+    route = x.read(xtext(
+        "template Path { <F8569BED-53B6-4923-AF0B-59A09271D556> DWORD Type; Vector Start; Vector Point1; Vector Point2; Vector End; }\n"
+        "template Route { <18AA1C92-16AB-47A3-B002-6178F9D2D12F> DWORD NumPaths; array Path Paths[NumPaths]; }\n"
+        "Route MyRoute { 3; 0; -50.0;0.0;0.0;, 0.0;0.0;0.0;, 0.0;0.0;0.0;, -50.0;0.0;25.0;;,"
+        " 1; -50;0;25;, 0;0;50;, 50;0;0;, 25;0;-50;;, 0; 25;0;-50;, 0;0;0;, 0;0;0;, -50;0;0;;; }"
+    )).objects[0]
+    data = route.packed()
+    assert len(data) == 160 and np.frombuffer(data[:4], "<u4")[0] == 3
+    np.testing.assert_array_equal(np.frombuffer(data[8:20], "<f4"), [-50, 0, 0])
+    np.testing.assert_array_equal(np.frombuffer(data[44:56], "<f4"), [-50, 0, 25])
+    strings: list[str] = []
+    c = x.read((CONTACTS + 'ContactEntry J { "Jim Adams"; "(800) 555-1212"; 30; }').encode()).objects[0]
+    assert c.packed(strings) == bytes([0, 0, 0, 0, 1, 0, 0, 0, 30, 0, 0, 0]) and strings == ["Jim Adams", "(800) 555-1212"]

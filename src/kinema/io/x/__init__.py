@@ -19,7 +19,8 @@ The object tree (:mod:`.objects`):
   template's ``uuid.UUID``), ``.name`` (``str`` or ``None``), ``.instance_guid``, ``.values``
   (member name -> value), ``obj[member]``, ``.children`` (:class:`XObject` or
   :class:`XReference`, file order), ``.objects(template=None)`` (children with references
-  resolved), ``.first(template)``, ``.equals(other, rtol=, atol=)``.
+  resolved), ``.first(template)``, ``.equals(other, rtol=, atol=)``, ``.packed(strings)`` (the
+  member data in D3DX ``GetData`` layout, STRING as a 4-byte index into ``strings``).
 - :class:`XReference` -- ``.name``, ``.instance_guid``, ``.target`` (the resolved
   :class:`XObject`), ``.guid``/``.template_name`` of the target.
 

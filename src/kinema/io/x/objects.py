@@ -83,6 +83,17 @@ class XObject:
         found = self.objects(template)
         return found[0] if found else None
 
+    def packed(self, strings: list[str] | None = None, registry: "TemplateRegistry | None" = None) -> bytes:
+        """The member data as D3DX's ``GetData`` lays it out: little-endian, no padding, nested
+        templates inlined, arrays contiguous, FLOAT 4 bytes, DOUBLE 8. A STRING is a 4-byte index
+        into ``strings`` (appended to; pass a list to collect them) instead of a pointer (spec §6.11).
+        """
+        from .values import pack_values
+
+        out = bytearray()
+        pack_values(self.template, self.values, out, [] if strings is None else strings, registry or self.template._cache.get("registry") or TemplateRegistry.standard())
+        return bytes(out)
+
     def equals(self, other: object, rtol: float = 0.0, atol: float = 0.0) -> bool:
         """Same template name, object name, values (floats within tolerance) and children."""
         if not isinstance(other, XObject):

@@ -211,3 +211,31 @@ def values_equal(a: Any, b: Any, rtol: float = 0.0, atol: float = 0.0) -> bool:
             return True
         return abs(a - b) <= atol + rtol * abs(b) if (rtol or atol) else a == b
     return bool(a == b)
+
+
+_PACK = {"WORD": "<u2", "DWORD": "<u4", "FLOAT": "<f4", "DOUBLE": "<f8", "CHAR": "i1", "UCHAR": "u1", "BYTE": "u1", "SWORD": "<i2", "SDWORD": "<i4"}
+
+
+def pack_values(template: Any, values: Any, out: bytearray, strings: list[str], registry: Any) -> None:
+    """Append ``values`` of ``template`` to ``out`` in GetData layout (see :meth:`XObject.packed`)."""
+    from .templates import PRIMITIVES
+
+    for m in template.members:
+        v = values[m.name]
+        if m.primitive:
+            if PRIMITIVES[m.type][1] == 2:
+                items = [v] if not m.dims else list(np.asarray(v, dtype=object).reshape(-1))
+                for it in items:
+                    out += np.uint32(len(strings)).tobytes()
+                    strings.append(str(it))
+            else:
+                out += np.asarray(v).reshape(-1).astype(_PACK[m.type]).tobytes()
+            continue
+        sub = registry.member_type(m.type)
+        if sub is None:
+            raise KeyError(f"unknown member type {m.type}")
+        if not m.dims:
+            pack_values(sub, v, out, strings, registry)
+        else:
+            for item in v:
+                pack_values(sub, item, out, strings, registry)
