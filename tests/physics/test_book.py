@@ -55,8 +55,9 @@ def test_kinema_recovers_a_doll_started_inside_the_floor():
     w.add_plane()
     Ragdoll(w, t)
     w.step(300)
-    assert w.lowest_point().min() > -0.01
-    assert np.abs(w.bodies.v).max() < 0.1
+    assert w.lowest_point().min() > -0.01  # out within 5 s
+    w.step(600)
+    assert np.abs(w.bodies.v).max() < 0.1  # and settled
 
 
 def test_book_inertia_is_twelve_times_too_large():

@@ -112,3 +112,13 @@ def test_box_stack_rests_and_capsules_collide():
     assert w.bodies.x[c2, 1] == pytest.approx(0.15, abs=3e-3)  # crossed capsules: 2 radii
     assert w.bodies.x[c1, 1] == pytest.approx(0.05, abs=2e-3)
     assert np.abs(w.bodies.v[[lo, hi]]).max() < 1e-3
+
+
+def test_no_tunnelling_through_a_plate_at_demo_speeds():
+    # the demo's fastest bodies: a drop from its full height (about 5.4 m, 10 m/s); here 20 m/s
+    w = World(dt=1 / 60, substeps=16, iterations=2)
+    w.add_box((0, 0.0, 0), (1.0, 0.04, 1.0))  # a 4 cm plate
+    w.add_body(box((0.1, 0.05, 0.1)), (0, 3.0, 0), velocity=(0, -20.0, 0))
+    w.add_body(sphere(0.05), (0.3, 3.0, 0.2), velocity=(0, -20.0, 0))
+    w.step(60)
+    assert (w.bodies.x[:, 1] > 0.02).all()  # both still on top of the plate

@@ -7,9 +7,9 @@ from kinema.anim import SceneAnimator
 from kinema.assets import character
 from kinema.math import mat4, quat
 from kinema.physics import World
-from kinema.physics.ragdoll import Ragdoll, RagdollTemplate, body_velocities, rigid
+from kinema.physics.ragdoll import JointLimits, Ragdoll, RagdollTemplate, body_velocities, rigid
 
-from physics_scenes import two_bone_scene
+from .physics_scenes import two_bone_scene
 
 
 def test_fit_uses_only_vertices_the_bone_carries():
@@ -108,3 +108,25 @@ def test_ragdoll_x_template(shared):
     assert doll.joint_gaps().max() < 1e-9
     np.testing.assert_allclose(doll.model(), scene.frames.model(), atol=1e-5)  # the file's matrices are 6-digit
     assert 50 < t.mass < 200
+
+
+def test_drive_to_an_animated_pose():
+    # soft springs toward the animated pose: a floating doll kicked about settles into it
+    scene = character()
+    t = RagdollTemplate.from_scene(scene)
+    world = World(dt=1 / 240, substeps=4, gravity=(0, 0, 0), angular_damping=3.0, linear_damping=1.0)
+    doll = Ragdoll(world, t, limits=JointLimits(None, None))  # the walk's arms hang beyond the default swing limit
+    rng = np.random.default_rng(1)
+    world.bodies.w[doll.bodies] = rng.normal(0, 2.0, (len(t), 3))
+    anim = SceneAnimator(scene, warn=False)
+    target = anim.pose(rigid(anim.evaluate(0.25, "walk").local)).model
+    doll.drive_to(target, compliance=1e-4)
+    world.step(240 * 3)
+    q = world.bodies.q[doll.bodies]
+    qt = quat.from_matrix(t.body_world(target))
+    ks = np.flatnonzero(t.parent_body >= 0)
+    rel = quat.multiply(quat.conjugate(q[t.parent_body[ks]]), q[ks])
+    rel_t = quat.multiply(quat.conjugate(qt[t.parent_body[ks]]), qt[ks])
+    assert np.abs(np.abs(np.sum(rel * rel_t, axis=1)) - 1).max() < 1e-3  # every joint at its target
+    doll.drive_to(target, compliance=None)
+    assert (world.joints.params[doll.joints, 26] < 0).all()  # drives off

@@ -210,10 +210,13 @@ def _bone_basis(p: F64, w: F64, child_pts: F64) -> F64:
 
 @dataclass
 class JointLimits:
-    """Swing half-angle and twist range (rad) of a rag doll joint; ``None`` = free."""
+    """Swing half-angle and twist range (rad) of a rag doll joint, from the rest pose; ``None`` = free.
 
-    swing: float | None = 1.2
-    twist: tuple[float, float] | None = (-0.7, 0.7)
+    The defaults are one generic cone for every bone, wide enough for arms hanging from a T-pose
+    rest (pass a ``{bone name: JointLimits}`` dict to :class:`Ragdoll` for per-bone ranges)."""
+
+    swing: float | None = 1.8
+    twist: tuple[float, float] | None = (-0.8, 0.8)
 
 
 class Ragdoll:
