@@ -130,3 +130,19 @@ def test_drive_to_an_animated_pose():
     assert np.abs(np.abs(np.sum(rel * rel_t, axis=1)) - 1).max() < 1e-3  # every joint at its target
     doll.drive_to(target, compliance=None)
     assert (world.joints.params[doll.joints, 26] < 0).all()  # drives off
+
+
+def test_impulse_on_a_bone_moves_the_doll():
+    scene = character()
+    t = RagdollTemplate.from_scene(scene)
+    world = World(gravity=(0, 0, 0))
+    doll = Ragdoll(world, t)
+    assert all(t.parent_body[k] < k for k in range(len(t)))  # parents first (spec test 18)
+    head = doll.body("Head")
+    doll.apply_impulse("Head", (0.0, 0.0, 10.0))
+    assert world.bodies.v[head, 2] == pytest.approx(10.0 * world.bodies.inv_mass[head])
+    world.step(60)
+    # momentum is shared through the joints: the whole doll moves +Z with 10 N·s
+    p = (world.bodies.v[doll.bodies] / world.bodies.inv_mass[doll.bodies, None]).sum(axis=0)
+    np.testing.assert_allclose(p, [0, 0, 10.0], atol=1e-6)
+    assert p[2] / t.mass == pytest.approx(10.0 / t.mass)  # the centre of mass drifts at 10 N·s / M

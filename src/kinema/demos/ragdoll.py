@@ -149,7 +149,7 @@ class RagdollDemo(Demo):
     description = "A skinned character dropped with a spin through 15 random spheres onto the ground; kinema's XPBD rag doll (key b: the book's solver)."
     duration = 10.0
     keys = {"r": "re-throw (new spheres)", "b": "book's solver / kinema's", "k": "physics boxes / skinned mesh",
-            "a": "drop / walk, then go limp (animation to rag doll)"}
+            "a": "drop / walk, then go limp (animation to rag doll)", "s": "shoot: an impulse on a random bone"}
     walk_time = 1.2   # seconds of walking before the switch to rag doll (key a)
     walk_speed = 1.25  # m/s, the built-in walk cycle's pace
 
@@ -160,6 +160,7 @@ class RagdollDemo(Demo):
         self.seed = seed
         self.solver = solver
         self.show_boxes = False
+        self._shots = 0
         self._cam_yaw = 0.0
         self._animator = None
         try:
@@ -326,6 +327,16 @@ class RagdollDemo(Demo):
             self._throw(self._t)
         elif key == "k":
             self.show_boxes = not self.show_boxes
+        elif key == "s" and self.book is None and not self._walking:
+            rng = np.random.default_rng(self._shots)
+            self._shots += 1
+            k = int(rng.integers(len(self.template)))
+            x = self.world.bodies.x[self.doll.bodies[k]]
+            direction = rng.normal(size=3)
+            direction[1] = abs(direction[1])
+            direction /= np.linalg.norm(direction)
+            hit = x + rng.normal(0.0, 0.03, 3)
+            self.doll.apply_impulse(k, direction * 40.0, hit)  # 40 N·s: a hard kick
         elif key == "a" and self._walk_set is not None:
             self.start = "walk" if self.start == "drop" else "drop"
             self.solver = "kinema"

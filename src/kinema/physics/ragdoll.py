@@ -319,6 +319,20 @@ class Ragdoll:
         self.world.joints.set_drive_targets(rel, self.joints)
         self.world.joints.set_drive_compliance(compliance, self.joints)
 
+    # -- forces (the book leaves "applied forces" to the reader) -----------------------------------
+    def body(self, bone: str | int) -> int:
+        """World body index of a bone (by name or template index)."""
+        k = self.template.names.index(bone) if isinstance(bone, str) else int(bone)
+        return int(self.bodies[k])
+
+    def apply_impulse(self, bone: str | int, impulse: ArrayLike, point: ArrayLike | None = None) -> None:
+        """A hit (N·s) on a bone at a world point (default: its centre), e.g. a shot or a kick."""
+        self.world.apply_impulse(self.body(bone), impulse, point)
+
+    def apply_force(self, bone: str | int, force: ArrayLike, point: ArrayLike | None = None) -> None:
+        """A force (N) on a bone for the next ``world.step`` call (wind, a push)."""
+        self.world.apply_force(self.body(bone), force, point)
+
     # -- writing back ----------------------------------------------------------------------------
     def body_matrices(self) -> F64:
         """World matrices (metres) of this doll's bodies."""
