@@ -145,4 +145,3 @@ def test_impulse_on_a_bone_moves_the_doll():
     # momentum is shared through the joints: the whole doll moves +Z with 10 N·s
     p = (world.bodies.v[doll.bodies] / world.bodies.inv_mass[doll.bodies, None]).sum(axis=0)
     np.testing.assert_allclose(p, [0, 0, 10.0], atol=1e-6)
-    assert p[2] / t.mass == pytest.approx(10.0 / t.mass)  # the centre of mass drifts at 10 N·s / M
