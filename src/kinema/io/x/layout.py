@@ -41,6 +41,8 @@ class Layout:
     op_ref2: np.ndarray
     root: Node
     min_tokens: int  # tokens per element at least (fixed part)
+    op_offset: np.ndarray  # token offset of each op inside an element (fixed layouts)
+    uniform_cat: int  # >= 0: every op is fixed-size of this numeric category
 
 
 def compile_layout(template: Template, registry: TemplateRegistry, _depth: int = 0) -> Layout | None:
@@ -97,7 +99,10 @@ def compile_layout(template: Template, registry: TemplateRegistry, _depth: int =
         return None
     arr = np.array(ops, dtype=np.int64)
     min_tokens = int(sum(c for t, _, c, _, _ in ops if t != OP_COUNTED))
-    return Layout(arr[:, 0].copy(), arr[:, 1].copy(), arr[:, 2].copy(), arr[:, 3].copy(), arr[:, 4].copy(), root, max(min_tokens, 0))
+    offsets = np.concatenate([[0], np.cumsum(arr[:, 2])[:-1]]).astype(np.int64)
+    cats = {c for _, c, _, _, _ in ops}
+    uniform = next(iter(cats)) if len(cats) == 1 and all(t != OP_COUNTED for t, *_ in ops) and 2 not in cats and min_tokens > 0 else -1
+    return Layout(arr[:, 0].copy(), arr[:, 1].copy(), arr[:, 2].copy(), arr[:, 3].copy(), arr[:, 4].copy(), root, max(min_tokens, 0), offsets, int(uniform))
 
 
 @njit(cache=True, nogil=True)
@@ -156,3 +161,47 @@ def walk(kind, sep, num, t0, n, op_type, op_cat, op_count, op_ref1, op_ref2):  #
 
 def int_range(prim: str) -> tuple[int, int]:
     return INT_RANGES[prim]
+
+
+@njit(cache=True, nogil=True)
+def gather(num, pos, cnt, op_type, op_cat):  # pragma: no cover - compiled
+    """All numeric values of a walked struct array in one pass, op by op.
+
+    Returns ``(out, seg_start, offsets, vmin, vmax)``: op ``j``'s values for all elements are
+    ``out[seg_start[j]:seg_start[j+1]]`` (element-major), ``offsets[j]`` the per-element offsets
+    into that segment (``n + 1`` of them), ``vmin``/``vmax`` its range. String ops get no values.
+    """
+    n = pos.shape[0]
+    nops = op_type.shape[0]
+    seg_start = np.zeros(nops + 1, np.int64)
+    for j in range(nops):
+        tot = 0
+        if op_cat[j] != 2:
+            for e in range(n):
+                tot += cnt[e, j]
+        seg_start[j + 1] = seg_start[j] + tot
+    out = np.empty(seg_start[nops], np.float64)
+    offsets = np.zeros((nops, n + 1), np.int64)
+    vmin = np.full(nops, np.inf)
+    vmax = np.full(nops, -np.inf)
+    for j in range(nops):
+        if op_cat[j] == 2:
+            continue
+        w = seg_start[j]
+        lo = np.inf
+        hi = -np.inf
+        for e in range(n):
+            p = pos[e, j]
+            c = cnt[e, j]
+            for q in range(c):
+                v = num[p + q]
+                out[w] = v
+                if v < lo:
+                    lo = v
+                if v > hi:
+                    hi = v
+                w += 1
+            offsets[j, e + 1] = offsets[j, e] + c
+        vmin[j] = lo
+        vmax[j] = hi
+    return out, seg_start, offsets, vmin, vmax

@@ -21,7 +21,7 @@ from ...errors import XFileError
 from . import mszip
 from .binary import tokenize_binary
 from .header import Header, parse_header
-from .layout import OP_COUNTED, Layout, Node, compile_layout, walk
+from .layout import OP_COUNTED, Layout, Node, compile_layout, gather, walk
 from .lexer import tokenize_text
 from .objects import XFile, XObject, XReference
 from .templates import INT_RANGES, PRIMITIVES, Member, Template, TemplateRegistry, guid_from_token, np_dtype, parse_template
@@ -508,6 +508,14 @@ class _Parser:
                     f"{what}: {m.name} claims {count} {sub.name} elements but the file holds at most {left} more values", t,
                     expected=f"{count} elements", found="the end of the data",
                 )
+            if lay.uniform_cat >= 0:  # fixed-size struct of one numeric kind (Vector, Coords2d ...): in bulk
+                k = lay.min_tokens
+                self.check_run(t, count * k, lay.uniform_cat, what, f"{m.name} ({sub.name} x {count})")
+                block = self.num[t : t + count * k].reshape(count, k)
+                sa = self.assemble_flat(lay.root, block, lay, count, t, what, m.name)
+                if len(shape) > 1:
+                    return list(_reshape_list(list(sa), shape)), t + count * k
+                return sa, t + count * k
             pos, cnt, t_end, err, etok, ee, ej = walk(self.kind, self.sep, self.num, t, count, lay.op_type, lay.op_cat, lay.op_count, lay.op_ref1, lay.op_ref2)
             if err:
                 elem = f"{m.name}[{int(ee)}]"
@@ -520,7 +528,7 @@ class _Parser:
                 if err == 3:
                     raise self.err(f"{what}: {elem} ({sub.name}) claims more values than the file holds", int(etok), expected="a smaller count", found="the end of the data")
                 raise self.err(f"{what}: negative count in {elem} ({sub.name})", int(etok), expected="a count >= 0")
-            sa = self.assemble(lay.root, pos, cnt, count, t, what, m.name)
+            sa = self.assemble(lay.root, pos, cnt, count, t, what, m.name, lay)
             if len(shape) > 1:
                 return list(_reshape_list(list(sa), shape)), int(t_end)
             return sa, int(t_end)
@@ -535,54 +543,66 @@ class _Parser:
             return list(_reshape_list(items, shape)), t
         return StructArray.from_dicts(sub, items) if items and _flat_ok(sub) else items, t
 
-    def assemble(self, node: Node, pos: np.ndarray, cnt: np.ndarray, n: int, t0: int, what: str, member: str) -> StructArray:
+    def assemble_flat(self, node: Node, block: np.ndarray, lay: Layout, n: int, t0: int, what: str, member: str) -> StructArray:
         cols: dict[str, Any] = {}
-        num = self.num
         for f in node.fields:
             name, kind = f[0], f[1]
+            if kind == "struct":
+                cols[name] = self.assemble_flat(f[2], block, lay, n, t0, what, f"{member}[].{name}")
+                continue
+            j, prim = f[2], f[3]
+            o = int(lay.op_offset[j])
+            c = int(lay.op_count[j])
+            vals = block[:, o] if kind == "scalar" else block[:, o : o + c]
+            if PRIMITIVES[prim][1] == 0:
+                vals = self.cast_ints(vals.reshape(-1), prim, t0, what, f"{member}[].{name}").reshape(vals.shape)
+            else:
+                vals = vals.astype(self.float_dtype if prim == "FLOAT" else np.float64)
+            cols[name] = vals if kind == "scalar" else vals.reshape((n,) + tuple(f[4]))
+        return StructArray(node.template, cols, n)
+
+    def assemble(self, node: Node, pos: np.ndarray, cnt: np.ndarray, n: int, t0: int, what: str, member: str, lay: Layout | None = None, g: Any = None) -> StructArray:
+        if g is None:
+            assert lay is not None
+            g = gather(self.num, pos, cnt, lay.op_type, lay.op_cat)
+        out, seg, offsets, vmin, vmax = g
+        cols: dict[str, Any] = {}
+        for f in node.fields:
+            name, kind = f[0], f[1]
+            if kind == "struct":
+                cols[name] = self.assemble(f[2], pos, cnt, n, t0, what, f"{member}[].{name}", lay, g)
+                continue
+            j, prim = f[2], f[3]
+            cat = PRIMITIVES[prim][1]
+            if cat == 2:  # strings come from their tokens
+                if kind == "scalar":
+                    cols[name] = [self.tk.text(int(q)) for q in pos[:, j]]
+                else:
+                    rows = [[self.tk.text(int(pos[e, j] + q)) for q in range(int(cnt[e, j]))] for e in range(n)]
+                    cols[name] = rows
+                continue
+            vals = out[seg[j] : seg[j + 1]]
+            if cat == 0:
+                lo, hi = INT_RANGES[prim]
+                signed_fix = self.tk.binary and prim in _SIGNED and vmax[j] >= 2147483648.0
+                if signed_fix or vmin[j] < lo or vmax[j] > hi:
+                    vals = self.cast_ints(vals, prim, t0, what, f"{member}[].{name}")
+                else:
+                    vals = vals.astype(PRIMITIVES[prim][0])
+            else:
+                vals = vals.astype(self.float_dtype if prim == "FLOAT" else np.float64)
             if kind == "scalar":
-                j, prim = f[2], f[3]
-                idx = pos[:, j]
-                cat = PRIMITIVES[prim][1]
-                if cat == 2:
-                    cols[name] = [self.tk.text(int(q)) for q in idx]
-                elif cat == 0:
-                    cols[name] = self.cast_ints(num[idx], prim, int(idx[0]) if n else t0, what, f"{member}[].{name}")
-                else:
-                    cols[name] = num[idx].astype(self.float_dtype if prim == "FLOAT" else np.float64)
+                cols[name] = vals
             elif kind == "fixed":
-                j, prim, dims = f[2], f[3], f[4]
-                c = int(np.prod(dims))
-                idx = pos[:, j][:, None] + np.arange(c)
-                cat = PRIMITIVES[prim][1]
-                if cat == 2:
-                    cols[name] = [[self.tk.text(int(q)) for q in row] for row in idx]
-                else:
-                    vals = num[idx]
-                    arr = self.cast_ints(vals.reshape(-1), prim, t0, what, f"{member}[].{name}").reshape(vals.shape) if cat == 0 else vals.astype(self.float_dtype if prim == "FLOAT" else np.float64)
-                    cols[name] = arr.reshape((n,) + tuple(dims))
-            elif kind == "ragged":
-                j, prim, dims, slots = f[2], f[3], f[4], f[5]
-                counts = cnt[:, j]
-                offsets = np.zeros(n + 1, np.int64)
-                np.cumsum(counts, out=offsets[1:])
-                total = int(offsets[-1])
-                idx = np.repeat(pos[:, j] - offsets[:-1], counts) + np.arange(total, dtype=np.int64)
-                cat = PRIMITIVES[prim][1]
+                cols[name] = vals.reshape((n,) + tuple(f[4]))
+            else:  # ragged
+                dims, slots = f[4], f[5]
                 shapes = None
                 if len(dims) > 1:
                     shapes = np.empty((n, len(dims)), np.int64)
                     for di, d in enumerate(dims):
-                        shapes[:, di] = d if isinstance(d, int) else num[pos[:, slots[di]]].astype(np.int64)
-                if cat == 2:
-                    flat_s = [self.tk.text(int(q)) for q in idx]
-                    cols[name] = [flat_s[offsets[i] : offsets[i + 1]] for i in range(n)]
-                else:
-                    vals = num[idx]
-                    flat = self.cast_ints(vals, prim, t0, what, f"{member}[].{name}") if cat == 0 else vals.astype(self.float_dtype if prim == "FLOAT" else np.float64)
-                    cols[name] = Ragged(offsets, flat, shapes)
-            else:  # nested struct
-                cols[name] = self.assemble(f[2], pos, cnt, n, t0, what, f"{member}[].{name}")
+                        shapes[:, di] = d if isinstance(d, int) else self.num[pos[:, slots[di]]].astype(np.int64)
+                cols[name] = Ragged(offsets[j], vals, shapes)
         return StructArray(node.template, cols, n)
 
 
