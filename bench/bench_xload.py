@@ -61,7 +61,11 @@ def run(quick: bool = False) -> list[Result]:
         pp = assimp_import_seconds(path, raw=False, runs=reps)
         raw = assimp_import_seconds(path, raw=True, runs=reps)
         size = path.stat().st_size
-        note = f"{size / 1e6:.2f} MB {x.read(path).format}, best of {reps}, median {load_med * 1e3:.1f} ms; read alone {read_best * 1e3:.1f} ms"
+        fmt_ms = lambda v: "n/a" if v is None else f"{v * 1e3:.1f} ms"  # noqa: E731
+        note = (
+            f"{size / 1e6:.2f} MB {x.read(path).format}, best of {reps}, median {load_med * 1e3:.1f} ms; read alone {read_best * 1e3:.1f} ms;"
+            f" assimp raw {fmt_ms(raw)}, default {fmt_ms(pp)}"
+        )
         out.append(Result(f"xload_{label}", load_best * 1e3, "ms", peer="assimp -r (raw import)", peer_value=None if raw is None else raw * 1e3, higher_is_better=False, notes=note))
         out.append(Result(f"xload_{label}_vs_assimp_default", load_best * 1e3, "ms", peer="assimp (default post-processing)", peer_value=None if pp is None else pp * 1e3, higher_is_better=False))
     return out
