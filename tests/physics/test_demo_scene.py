@@ -17,14 +17,14 @@ def test_1e5_steps_at_the_largest_step_no_nan_no_sinking_deterministic():
     world, doll, _ = demo_world(t, seed=3, config=LARGEST)
     lowest = np.inf
     state_1e4 = None
-    for k in range(1, 10_001):
-        world.step(10)
+    for k in range(1, 100_001):
+        world.step(1)
         lowest = min(lowest, float(world.lowest_point().min()))
-        if k == 1000:
+        if k == 10_000:
             state_1e4 = world.bodies.state().copy()
     s = world.bodies.state()
     assert np.isfinite(s).all()
-    assert lowest > -0.01  # no body below the ground by more than 1 cm, checked every 10 steps
+    assert lowest > -0.01  # no body below the ground by more than 1 cm, after any step
     # same seed, same result: a second world replays the first 10^4 steps bit for bit
     again, _, _ = demo_world(t, seed=3, config=LARGEST)
     again.step(10_000)

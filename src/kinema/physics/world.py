@@ -97,6 +97,7 @@ class World:
         self.excluded_pairs: set[tuple[int, int]] = set()
         self._buffers: dict[str, np.ndarray] = {}
         self._stats = np.zeros(8, np.int64)
+        self._excluded_cache: tuple | None = None
 
     # -- building ------------------------------------------------------------------------------
     def add_body(self, shape, position, orientation=None, **kw) -> int:
@@ -168,6 +169,14 @@ class World:
         return a
 
     def _excluded_keys(self) -> NDArray[np.int64]:
+        key = (len(self.bodies), len(self.joints), len(self.excluded_pairs))
+        if self._excluded_cache is not None and self._excluded_cache[0] == key:
+            return self._excluded_cache[1]
+        keys = self._compute_excluded()
+        self._excluded_cache = (key, keys)
+        return keys
+
+    def _compute_excluded(self) -> NDArray[np.int64]:
         n = len(self.bodies)
         keys = [self.joints.pair_keys(n)] if len(self.joints) else []
         if self.excluded_pairs:
