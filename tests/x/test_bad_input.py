@@ -180,3 +180,20 @@ def test_memory_stays_bounded_for_huge_claims():
     e = err(data)
     assert "claims" in str(e)
     assert np.dtype(np.float64).itemsize * 4000000000 > 16 * len(data)  # what a naive allocation would cost
+
+
+def test_regressions_found_by_fuzzing():
+    # a MeshMaterialList claiming 2**32-1 materials must not create that many defaults
+    src = TXT + b"Mesh { 3; 0;0;0;, 1;0;0;, 0;1;0;; 1; 3;0,1,2;; MeshMaterialList { 4294967295; 1; 0;; } }"
+    sc = scene_from_xfile(x.read(src))
+    assert len(sc.meshes[0].materials) == 1 and "declares 4294967295 materials" in sc.extras["warnings"][0]
+    # counts multiplying past 64 bits inside an array of structs
+    tmpl = (TXT + b"template T { <11111111-1111-1111-1111-111111111111> DWORD n; array DWORD v[n][65536]; }\n"
+            b"template U { <11111111-1111-1111-1111-111111111112> DWORD m; array T ts[m]; }\n")
+    assert "claims more values" in str(err(tmpl + b"U { 1; 4294967295; 1; }"))
+    # a binary name with a NUL byte reads, but cannot be written as text (it would not read back)
+    xf = x.read(_bin(name("Frame"), struct.pack("<HI", 1, 3) + b"a\x00b", tok(10), tok(11)))
+    assert xf.objects[0].name == "a\x00b"
+    with pytest.raises(XFileError, match="cannot write object name"):
+        x.write(xf)
+    assert x.read(x.write(xf, format="bin")).objects[0].name == "a\x00b"
