@@ -150,3 +150,23 @@ def test_agrees_with_assimp(path, tmp_path):
         assert (s.name or "") == a["name"]
         if s.ticks_per_second:
             assert a["tickspersecond"] == s.ticks_per_second
+
+
+@pytest.mark.parametrize("fmt", ["txt", "bin", "bzip"])
+@pytest.mark.parametrize("rel", ["book/cd/Chap06/Data/tiny.x", "corpus/x/assimp/models/Testwuson.X", "corpus/x/dxsdk/Media/misc/Cube.x"])
+def test_assimp_reads_what_kinema_writes(rel, fmt, tmp_path):
+    """Files written by kinema.io.x (save_x) are read by a third-party parser to the same structure."""
+    from kinema.scene.to_x import save_x
+    from tests.conftest import shared_path
+
+    need_assimp()
+    scene = kinema.load(shared_path(*rel.split("/")))
+    out = tmp_path / f"out_{fmt}.x"
+    save_x(scene, out, fmt)
+    d = _assimp_json(out, tmp_path, jiv=False)
+    assert d is not None, "assimp could not read kinema's output"
+    back = kinema.load(out)
+    nodes = _kinema_nodes(back)
+    assert nodes == _assimp_nodes(d["rootnode"]) and nodes == _kinema_nodes(scene)
+    assert _kinema_bones(back) == {b["name"] for m in d.get("meshes", []) for b in m.get("bones", [])}
+    assert _kinema_keys(back, {n for n, _ in nodes}) == _assimp_keys(d) == _kinema_keys(scene, {n for n, _ in nodes})

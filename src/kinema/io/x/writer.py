@@ -310,8 +310,11 @@ class _Flattener:
         self.out.sep(_SEMI1)
 
     # ----- arrays of structs in bulk -----
-    def leaves(self, tmpl: Template, v: Any, n: int, out: list) -> bool:
-        """Leaf columns ``(cat, flat values, lengths (n,), is_array)`` of an element template."""
+    def leaves(self, tmpl: Template, v: Any, n: int, out: list, ends: list | None = None) -> bool:
+        """Leaf columns ``(cat, flat values, lengths (n,), is_array)`` of an element template.
+
+        ``ends`` collects the index of the last leaf of every nested template member (D3DX
+        closes a nested template with an extra ``;``: ``time; 16; values;;,``)."""
         if isinstance(v, np.ndarray) and v.dtype != object:
             cats = _flat_numeric(tmpl, self.reg)
             if cats is None:
@@ -319,8 +322,11 @@ class _Flattener:
             a = v.reshape(n, -1)
             if a.shape[1] != len(cats):
                 raise XFileError(f"cannot write {tmpl.name} elements from an array of {a.shape[1]} columns (the template holds {len(cats)} values)")
+            base = len(out)
             for j, c in enumerate(cats):
                 out.append((c, a[:, j].astype(np.float64), np.ones(n, np.int64), False))
+            if ends is not None:
+                ends.extend(base + e for e in _flat_ends(tmpl, self.reg))
             return True
         if not isinstance(v, StructArray):
             return False
@@ -347,13 +353,16 @@ class _Flattener:
             else:
                 if m.dims:
                     return False
-                if not self.leaves(self.member_template(m.type, tmpl), col, n, out):
+                if not self.leaves(self.member_template(m.type, tmpl), col, n, out, ends):
                     return False
+                if ends is not None and out:
+                    ends.append(len(out) - 1)
         return True
 
     def bulk(self, tmpl: Template, v: Any, n: int) -> bool:
         cols: list = []
-        if not self.leaves(tmpl, v, n, cols) or not cols:
+        ends: list[int] = []
+        if not self.leaves(tmpl, v, n, cols, ends) or not cols:
             return False
         lengths = np.stack([c[2] for c in cols], axis=1)  # (n, leaves)
         elem_len = lengths.sum(axis=1)
@@ -388,8 +397,12 @@ class _Flattener:
                 seps[pos] = _COMMA
                 nz = lens > 0
                 seps[(st + lens - 1)[nz]] = _SEMI1
+        for e in ends:  # nested templates end with an extra ';' on their last value
+            p = leaf_start[:, e] + lengths[:, e] - 1
+            p = p[p >= elem_start]
+            seps[p] = np.minimum(seps[p] + 1, 63)
         last = elem_start + elem_len - 1
-        seps[last[:-1]] = _SEMI1 | _COMMA | _NL
+        seps[last[:-1]] |= _COMMA | _NL
         self.out.mixed(vals, cats, seps, strings)
         return True
 
@@ -423,6 +436,25 @@ def _flat_numeric(tmpl: Template, reg: TemplateRegistry, depth: int = 0) -> list
                 return None
             out += inner
     return out
+
+
+def _flat_ends(tmpl: Template, reg: TemplateRegistry, start: int = 0, depth: int = 0) -> list[int]:
+    """Leaf indices (within a flat numeric template) where nested template members end."""
+    ends: list[int] = []
+    pos = start
+    for m in tmpl.members:
+        if m.primitive:
+            pos += int(np.prod(m.dims)) if m.dims else 1
+        elif depth < 16:
+            home = tmpl._cache.get("registry")
+            sub = (home.member_type(m.type) if home is not None else None) or reg.member_type(m.type)
+            cats = _flat_numeric(sub, reg) if sub is not None else None
+            if sub is None or cats is None:
+                return ends
+            ends += _flat_ends(sub, reg, pos, depth + 1)
+            pos += len(cats)
+            ends.append(pos - 1)
+    return ends
 
 
 # ----- templates to declare ------------------------------------------------------------------------
