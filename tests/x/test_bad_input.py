@@ -55,11 +55,9 @@ def test_text_errors_carry_line_and_column():
 
 
 def test_binary_errors_carry_offsets():
-    short = _bin(name("Header"), tok(10), ints(1, 2), tok(11))
-    e = err(short, strict=True)
-    assert e.offset == 16 + 12 + 2 + 14 and e.line is None and "flags" in str(e)
-    lenient = x.read(short)  # default: a member list that ends early is completed with zeros, with a warning
-    assert lenient.objects[0].values == {"major": 1, "minor": 2, "flags": 0} and "flags are missing" in lenient.warnings[0]
+    short = _bin(name("Header"), tok(10), ints(1, 2), tok(11))  # a member missing
+    e = err(short)
+    assert e.offset == 16 + 12 + 2 + 14 and e.line is None and "flags" in str(e) and e.found == "'}'"
     e = err(_bin(name("Header"), tok(10), tok(99)))
     assert "unknown binary token" in str(e) and e.offset == 16 + 12 + 2
 

@@ -5,6 +5,8 @@ import uuid
 import numpy as np
 import pytest
 
+import kinema
+
 from kinema.errors import XFileError
 from kinema.io import x
 from kinema.math import mat4
@@ -432,3 +434,62 @@ def test_packed_data_layout():
     strings: list[str] = []
     c = x.read((CONTACTS + 'ContactEntry J { "Jim Adams"; "(800) 555-1212"; 30; }').encode()).objects[0]
     assert c.packed(strings) == bytes([0, 0, 0, 0, 1, 0, 0, 0, 30, 0, 0, 0]) and strings == ["Jim Adams", "(800) 555-1212"]
+
+
+def test_polygons_materials_and_referenced_materials():
+    src = (
+        'Material Red { 1;0;0;1;; 10; 1;1;1;; 0;0;0;; TextureFilename { "red.bmp"; } }\n'
+        "Frame F { Mesh M { 6; 0;0;0;, 1;0;0;, 1;1;0;, 0;1;0;, 2;0;0;, 2;1;0;;"
+        " 2; 4;0,1,2,3;, 5;1,4,5,2,3;;"
+        " MeshMaterialList { 2; 2; 1, 0;; { Red } Material Blue { 0;0;1;1;; 0; 0;0;0;; 0;0;0;; } } } }"
+    )
+    (m,) = scene_from_xfile(x.read(xtext(src))).meshes
+    assert [mt.name for mt in m.materials] == ["Red", "Blue"] and m.materials[0].texture == "red.bmp"
+    np.testing.assert_array_equal(m.materials[0].diffuse, [1, 0, 0, 1])
+    assert m.n_faces == 2 and m.n_triangles == 2 + 3
+    np.testing.assert_array_equal(m.triangles, [[0, 1, 2], [0, 2, 3], [1, 4, 5], [1, 5, 2], [1, 2, 3]])
+    np.testing.assert_array_equal(m.triangle_materials, [1, 1, 0, 0, 0])
+
+
+def test_normals_with_own_indices_colors_and_duplication():
+    src = (
+        "Mesh M { 3; 0;0;0;, 1;0;0;, 0;1;0;; 1; 3;0,1,2;;"
+        " MeshNormals { 2; 0;0;1;, 0;0;-1;; 1; 3;1,0,1;; }"
+        " MeshTextureCoords { 3; 0;0;, 1;0;, 0;1;; }"
+        " MeshVertexColors { 2; 0;1;0;0;1;;, 2;0;0;1;0.5;;; }"
+        " VertexDuplicationIndices { 3; 2; 0, 1, 0; } }"
+    )
+    (m,) = scene_from_xfile(x.read(xtext(src))).meshes
+    np.testing.assert_array_equal(m.normals, [[0, 0, 1], [0, 0, -1]])
+    np.testing.assert_array_equal(m.face_normal_indices, [1, 0, 1])
+    np.testing.assert_array_equal(m.uvs, [[0, 0], [1, 0], [0, 1]])
+    np.testing.assert_array_equal(m.colors, [[1, 0, 0, 1], [1, 1, 1, 1], [0, 0, 1, 0.5]])
+    assert list(m.duplication_indices) == [0, 1, 0] and m.n_original_vertices == 2
+    ra = m.render_arrays()
+    np.testing.assert_array_equal(ra.normals, [[0, 0, -1], [0, 0, 1], [0, 0, -1]])
+
+
+def test_decldata_normals_and_uvs():
+    import struct
+
+    # FLOAT3 NORMAL at 0, FLOAT2 TEXCOORD0 at 12: 20 bytes per vertex
+    verts = [((0, 0, 1), (0.25, 0.5)), ((0, 1, 0), (1, 0)), ((1, 0, 0), (0, 1))]
+    words = np.frombuffer(b"".join(struct.pack("<3f2f", *n, *uv) for n, uv in verts), "<u4")
+    src = (
+        "Mesh M { 3; 0;0;0;, 1;0;0;, 0;1;0;; 1; 3;0,1,2;; DeclData { 2; 2;0;3;0;, 1;0;5;0;; "
+        f"{len(words)}; " + ", ".join(str(int(w)) for w in words) + "; } }"
+    )
+    (m,) = scene_from_xfile(x.read(xtext(src))).meshes
+    np.testing.assert_allclose(m.normals, [v[0] for v in verts])
+    np.testing.assert_allclose(m.uvs, [v[1] for v in verts])
+    np.testing.assert_array_equal(m.face_normal_indices, [0, 1, 2])
+
+
+def test_fvfdata_cube_map_coordinates_are_not_uvs():
+    from tests.conftest import shared_path
+
+    scene = kinema.load(shared_path("corpus", "x", "dxsdk", "Direct3D", "PostProcess", "alley_skybox.x"))
+    (m,) = scene.meshes
+    assert m.n_vertices == 24 and m.uvs is None  # FVF 0x10100: one 3-D texture coordinate set
+    assert m.materials[0].texture == "Light Probes\\\\uffizi_cross.dds"
+    np.testing.assert_array_equal(m.materials[0].specular, [1, 1, 1])

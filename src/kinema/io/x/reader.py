@@ -53,7 +53,6 @@ _OK_KIND[1, INT] = True
 _OK_KIND[1, FLOAT] = True
 _OK_KIND[2, STRING] = True
 _SIGNED = frozenset(('CHAR', 'SWORD', 'SDWORD'))
-_ENDS_MEMBERS = frozenset((NAME, OBRACE, CBRACE))
 _OK_SEP = np.array([False, True, True, False] + [False] * 252, dtype=bool)
 
 #: when a reference's name matches several objects: the template a reference inside a given
@@ -348,24 +347,7 @@ class _Parser:
             raise self.err(f"{what}: templates nested too deeply", t)
         values: dict[str, Any] = {}
         K = self.K
-        for mi, m in enumerate(tmpl.members):
-            if depth == 0 and (t >= self.n or K[t] in _ENDS_MEMBERS) and not self.strict:
-                # the object's member list ends early (a child, reference or '}' follows):
-                # D3DX-written files do this (e.g. a Material without its last colours)
-                missing = [mm.name for mm in tmpl.members[mi:]]
-                for mm in tmpl.members[mi:]:
-                    if mm.dims:
-                        n_missing = 1
-                        for d in mm.dims:
-                            n_missing *= d if isinstance(d, int) else int(values.get(d, 0))
-                        if n_missing and (any(isinstance(d, str) for d in mm.dims) or n_missing > 1 << 16):
-                            raise self.err(
-                                f"{what}: {mm.name} should hold {n_missing} values but the member list ends", t,
-                                expected=f"{n_missing} values",
-                            )
-                    values[mm.name] = self.default_value(mm, values)
-                self.warn(f"{what}: members {', '.join(missing)} are missing; zeros used", t if t < self.n else None)
-                break
+        for m in tmpl.members:
             if not m.dims:
                 if m.primitive:
                     values[m.name] = self.scalar(t, m.type, what, m.name)
@@ -387,34 +369,6 @@ class _Parser:
                     count *= v
                 values[m.name], t = self.parse_array(m, count, tuple(shape), t, what, depth)
         return values, t
-
-    def default_value(self, m: Member, values: dict[str, Any]) -> Any:
-        """Zero value of a member (for members a file leaves out)."""
-        if m.dims:
-            shape = tuple(d if isinstance(d, int) else int(values.get(d, 0)) for d in m.dims)
-            count = int(np.prod(shape)) if shape else 0
-            if m.primitive:
-                cat = PRIMITIVES[m.type][1]
-                if cat == 2:
-                    return [""] * count
-                dt = PRIMITIVES[m.type][0]
-                arr = np.zeros(count, dtype=self.float_dtype if m.type == "FLOAT" else (np.float64 if dt == "float" else dt))
-                return arr.reshape(shape) if len(shape) > 1 else arr
-            sub = self.reg.member_type(m.type)
-            return [] if count == 0 or sub is None else [self.default_struct(sub) for _ in range(min(count, 1 << 16))]
-        if m.primitive:
-            cat = PRIMITIVES[m.type][1]
-            return "" if cat == 2 else (0.0 if cat == 1 else 0)
-        sub = self.reg.member_type(m.type)
-        return self.default_struct(sub) if sub is not None else {}
-
-    def default_struct(self, tmpl: Template, depth: int = 0) -> dict[str, Any]:
-        out: dict[str, Any] = {}
-        if depth > 32:
-            return out
-        for m in tmpl.members:
-            out[m.name] = self.default_value(m, out)
-        return out
 
     def scalar(self, t: int, prim: str, what: str, member: str) -> Any:
         if t >= self.n:
