@@ -21,7 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..assets import character, ground
-from ..math import mat4, quat
+from ..math import mat4
 from ..physics import World, WorldConfig
 from ..physics.book import BookRagdoll
 from ..physics.ragdoll import Ragdoll, RagdollTemplate

@@ -19,12 +19,11 @@ negated ω/L cancel out (§0.1-0.3), so the behaviour is the book's.
 
 from __future__ import annotations
 
-import numpy as np
-from numpy.typing import ArrayLike, NDArray
-
 import math
 
+import numpy as np
 from numba import njit
+from numpy.typing import ArrayLike, NDArray
 
 from ..math import mat4, quat
 from ._vec import add, cross, dot, inv_inertia_mul, norm, qmul, qnormalize, qrot, qrot_inv, scale, sub
@@ -225,50 +224,6 @@ class BookRagdoll:
 
     def _corners(self, i: int) -> F64:
         return (_CORNERS * self.half[i]) @ _rot(self.q[i]).T + self.c[i]
-
-    def _collide(self, i: int, col: Colliders) -> None:
-        pts = self._corners(i)
-        inv_w = self._inv_world(i)
-        m = self.mass[i]
-        sum_j = np.zeros(3)
-        sum_l = np.zeros(3)
-        count = 0
-        for p in pts:
-            hits = []
-            for pl in col.planes:
-                dist = pl[:3] @ p + pl[3]
-                if dist < 0:
-                    hits.append((pl[:3], -dist))
-            for sp in col.spheres:
-                d = p - sp[:3]
-                if d @ d <= sp[3] ** 2:
-                    ln = np.linalg.norm(d)
-                    nrm = d / ln if ln > 0 else np.array([0.0, 1.0, 0.0])
-                    hits.append((nrm, sp[3] - ln))
-            for nrm, depth in hits:
-                self.c[i] = self.c[i] + nrm * depth  # push-out accumulates, the point is not moved
-                r = p - self.c[i]
-                vp = self.v[i] + np.cross(self.w[i], r)
-                vn = nrm @ vp  # no check that the point approaches
-                denom = 1.0 / m + nrm @ np.cross(inv_w @ np.cross(r, nrm), r)
-                j = -(1.0 + self.e) * vn / denom
-                sum_j += j * nrm
-                sum_l += np.cross(r, j * nrm)
-                count += 1
-        if count:
-            self.v[i] = self.v[i] + sum_j / (m * count)
-            self.L[i] = self.L[i] + sum_l / count
-            self._update_omega(i)
-
-    def _connect(self, i: int) -> None:
-        p = self.parent[i]
-        a = _rot(self.q[i]) @ self.joint[i] + self.c[i]
-        b = _rot(self.q[p]) @ self.poff[i] + self.c[p]
-        d = a - b
-        r = a - self.c[i]
-        self.c[i] = self.c[i] - d
-        self.L[i] = self.L[i] - np.cross(r, d)
-        self._update_omega(i)
 
     # -- output like :class:`~kinema.physics.ragdoll.Ragdoll` -------------------------------------
     def body_matrices(self) -> F64:

@@ -12,8 +12,6 @@ body's local Y axis.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numba import njit
 

@@ -22,7 +22,6 @@ ones), in model units, so the skinned mesh follows.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -31,7 +30,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..errors import InputError
 from ..math import mat4, quat
 from ..scene import Scene
-from .shapes import BOX, CAPSULE, DEFAULT_DENSITY, Shape, box, capsule
+from .shapes import DEFAULT_DENSITY, Shape, box, capsule
 from .world import World
 
 __all__ = ["RagdollTemplate", "Ragdoll", "JointLimits", "rigid", "body_velocities", "local_from_bodies"]

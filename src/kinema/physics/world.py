@@ -11,7 +11,7 @@ Units are metres, kilograms, seconds; gravity defaults to ``(0, -9.81, 0)`` (kin
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray

@@ -32,7 +32,7 @@ import numpy as np
 from numba import njit
 
 from ._vec import (
-    add, cross, dot, inv_inertia_mul, norm, qconj, qexp_axis, qfrom_rotvec, qlog, qmul, qnormalize,
+    add, cross, dot, inv_inertia_mul, norm, qconj, qexp_axis, qlog, qmul, qnormalize,
     qadd_rotvec, qrot, qrot_inv, scale, sub, unit,
 )
 from .broadphase import sweep_pairs
