@@ -8,7 +8,6 @@ import zlib
 import numpy as np
 import pytest
 
-import kinema
 from kinema.errors import XFileError
 from kinema.io import x
 from kinema.io.x import mszip

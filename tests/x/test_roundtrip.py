@@ -7,7 +7,7 @@ import kinema
 from kinema.io import x
 from kinema.io.x.writer import format_floats
 from kinema.scene.to_x import save_x
-from tests.x.test_corpus import CD, CORPUS, VALID, _id
+from tests.x.test_corpus import CD, VALID, _id
 
 FORMATS = ("txt", "bin", "tzip", "bzip")
 

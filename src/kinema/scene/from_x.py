@@ -41,7 +41,6 @@ from .scene import Scene
 
 __all__ = ["load_x", "scene_from_xfile"]
 
-_HANDLED_TOP = {"frame", "mesh", "animationset", "animticksPerSecond".lower(), "header", "material", "animation"}
 _STANDARD = {n.lower() for n in standard_names()}
 
 

@@ -13,8 +13,6 @@ from __future__ import annotations
 
 from os import PathLike
 from pathlib import Path
-from typing import Any
-
 import numpy as np
 
 from ..errors import XFileError

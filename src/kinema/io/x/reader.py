@@ -21,10 +21,10 @@ from ...errors import XFileError
 from . import mszip
 from .binary import tokenize_binary
 from .header import Header, parse_header
-from .layout import OP_COUNTED, Layout, Node, compile_layout, gather, walk
+from .layout import Layout, Node, compile_layout, gather, walk
 from .lexer import tokenize_text
 from .objects import XFile, XObject, XReference
-from .templates import INT_RANGES, PRIMITIVES, Member, Template, TemplateRegistry, guid_from_token, np_dtype, parse_template
+from .templates import INT_RANGES, PRIMITIVES, Member, Template, TemplateRegistry, guid_from_token, parse_template
 from .tokens import (
     CBRACE,
     FLOAT,
@@ -36,7 +36,6 @@ from .tokens import (
     SEP_NONE,
     STRING,
     Tokens,
-    describe_kind,
 )
 from .values import Ragged, StructArray
 
@@ -495,7 +494,7 @@ class _Parser:
             items.append(v)
         if len(shape) > 1:
             return list(_reshape_list(items, shape)), t
-        return StructArray.from_dicts(sub, items) if items and _flat_ok(sub) else items, t
+        return items, t
 
     def assemble_flat(self, node: Node, block: np.ndarray, lay: Layout, n: int, t0: int, what: str, member: str) -> StructArray:
         cols: dict[str, Any] = {}
@@ -558,10 +557,6 @@ class _Parser:
                         shapes[:, di] = d if isinstance(d, int) else self.num[pos[:, slots[di]]].astype(np.int64)
                 cols[name] = Ragged(offsets[j], vals, shapes)
         return StructArray(node.template, cols, n)
-
-
-def _flat_ok(t: Template) -> bool:
-    return False
 
 
 def _reshape_list(items: list, shape: tuple[int, ...]) -> list:

@@ -25,7 +25,7 @@ from __future__ import annotations
 import uuid
 from dataclasses import dataclass, field
 from functools import lru_cache
-from typing import TYPE_CHECKING, Iterator, Union
+from typing import Iterator, Union
 
 import numpy as np
 
@@ -45,9 +45,6 @@ from .tokens import (
     SEP_SEMI,
     Tokens,
 )
-
-if TYPE_CHECKING:  # pragma: no cover
-    pass
 
 __all__ = ["Member", "Template", "TemplateRegistry", "PRIMITIVES", "STANDARD_TEMPLATES", "parse_guid_text", "guid_from_token"]
 

@@ -86,25 +86,6 @@ class StructArray(Sequence):
         self.columns = columns
         self._n = n
 
-    @classmethod
-    def from_dicts(cls, template: Any, items: list[dict]) -> "StructArray":
-        """Build from a list of dicts (member name -> value) of one template."""
-        cols: dict[str, Any] = {}
-        for m in template.members:
-            vals = [it[m.name] for it in items]
-            if not m.dims:
-                if m.primitive:
-                    from .templates import PRIMITIVES
-
-                    cat = PRIMITIVES[m.type][1]
-                    cols[m.name] = vals if cat == 2 else np.array(vals, dtype=np.float64 if cat == 1 else np.int64)
-                else:
-                    sub = vals[0].template if vals and isinstance(vals[0], StructArray) else None
-                    cols[m.name] = vals if sub is not None else _dict_column(m.type, vals)
-            else:
-                cols[m.name] = vals if (vals and isinstance(vals[0], (list, StructArray))) else Ragged.from_list([np.asarray(v) for v in vals])
-        return cls(template, cols, len(items))
-
     def __len__(self) -> int:
         return self._n
 
@@ -157,10 +138,6 @@ class StructArray(Sequence):
 
     def __repr__(self) -> str:
         return f"StructArray({getattr(self.template, 'name', '?')}, {self._n} items, columns {list(self.columns)})"
-
-
-def _dict_column(type_name: str, vals: list[dict]) -> Any:
-    return vals
 
 
 def _plain(v: Any) -> Any:
