@@ -156,8 +156,6 @@ def test_ms3d_converted_to_x_reads_the_same_in_assimp(rel, tmp_path):
     out = tmp_path / "converted.x"
     assert main(["convert", str(shared_path(*rel.split("/"))), str(out)]) == 0
     probe = subprocess.run([need_assimp(), "info", str(out)], capture_output=True, text=True)
-    if probe.returncode != 0:
-        err = next((line for line in probe.stdout.splitlines() + probe.stderr.splitlines() if "ERROR" in line), "")
-        pytest.xfail(f"assimp cannot read the written .X ({err.strip()}); the writer's AnimationKey keys end "
-                     "'values;,' where FloatKeys needs 'values;;,'")
+    err = next((line for line in probe.stdout.splitlines() + probe.stderr.splitlines() if "ERROR" in line), "")
+    assert probe.returncode == 0, f"assimp cannot read the .X kinema wrote: {err.strip()}"
     _compare(rel, tmp_path, tick_shift=0.0, assimp_src=out)
