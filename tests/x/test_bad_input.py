@@ -194,3 +194,11 @@ def test_regressions_found_by_fuzzing():
     with pytest.raises(XFileError, match="cannot write object name"):
         x.write(xf)
     assert x.read(x.write(xf, format="bin")).objects[0].name == "a\x00b"
+
+
+def test_unusable_texture_names_are_warnings():
+    long_name = "x" * 5000 + ".bmp"
+    for tex in (long_name, "a\x00b.bmp", "../" * 50 + "c.bmp"):
+        src = TXT + b'Mesh { 3; 0;0;0;, 1;0;0;, 0;1;0;; 1; 3;0,1,2;; MeshMaterialList { 1; 1; 0;; Material { 1;1;1;1;; 0; 0;0;0;; 0;0;0;; TextureFilename { "' + tex.encode() + b'"; } } } }'
+        sc = scene_from_xfile(x.read(src))
+        assert sc.meshes[0].materials[0].texture_path is None and "not found" in sc.extras["warnings"][0]

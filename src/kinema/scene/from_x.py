@@ -377,7 +377,7 @@ class _Builder:
         candidates.append(Path(rel.name))
         for cand in candidates:
             p = self.base / cand
-            if p.is_file():
+            if _is_file(p):
                 return p
             found = self._nocase(cand)
             if found is not None:
@@ -403,7 +403,7 @@ class _Builder:
             if real is None:
                 return None
             cur = cur / real
-        return cur if cur.is_file() else None
+        return cur if _is_file(cur) else None
 
     def decl_data(self, obj: XObject, nv: int, label: str) -> tuple[np.ndarray | None, np.ndarray | None, np.ndarray | None]:
         elems = obj.values.get("Elements")
@@ -547,6 +547,13 @@ class _Builder:
                     self.warnings.append(f"animation set {s.name!r}: an Animation{' ' + repr(a.name) if a.name else ''} names no frame; it animates nothing")
                 elif frames.find(a.target) is None:
                     self.warnings.append(f"animation set {s.name!r}: no frame {a.target!r} for its Animation; it animates nothing")
+
+
+def _is_file(p: Path) -> bool:
+    try:
+        return p.is_file()
+    except (OSError, ValueError):  # a name too long for the file system, a NUL byte ...
+        return False
 
 
 def _numeric(v: Any, width: int) -> np.ndarray:
