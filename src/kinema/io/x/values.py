@@ -86,6 +86,25 @@ class StructArray(Sequence):
         self.columns = columns
         self._n = n
 
+    @classmethod
+    def from_dicts(cls, template: Any, items: list[dict]) -> "StructArray":
+        """Build from a list of dicts (member name -> value) of one template (public: used to
+        write hand-built objects, e.g. the book's Route paths)."""
+        from .templates import PRIMITIVES
+
+        cols: dict[str, Any] = {}
+        for m in template.members:
+            vals = [it[m.name] for it in items]
+            if not m.dims:
+                if m.primitive:
+                    cat = PRIMITIVES[m.type][1]
+                    cols[m.name] = vals if cat == 2 else np.array(vals, dtype=np.float64 if cat == 1 else np.int64)
+                else:
+                    cols[m.name] = vals  # nested template values (dicts or StructArrays) kept as given
+            else:
+                cols[m.name] = vals if (vals and isinstance(vals[0], (list, StructArray))) else Ragged.from_list([np.asarray(v) for v in vals])
+        return cls(template, cols, len(items))
+
     def __len__(self) -> int:
         return self._n
 
