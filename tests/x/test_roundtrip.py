@@ -145,3 +145,15 @@ def test_save_x_rotation_keys_and_builtin_character():
     np.testing.assert_allclose(q3[:, :3], -q[:, :3], atol=1e-12)
     np.testing.assert_allclose(q3[:, 3], q[:, 3], atol=1e-12)
     np.testing.assert_allclose(s2.meshes[0].positions, c.meshes[0].positions, atol=1e-12)
+
+
+def test_struct_array_from_dicts_writes_and_reads():
+    reg = x.TemplateRegistry.standard()
+    rows = [{"index": 0, "indexColor": {"red": 1.0, "green": 0.0, "blue": 0.0, "alpha": 1.0}},
+            {"index": 2, "indexColor": {"red": 0.0, "green": 0.5, "blue": 1.0, "alpha": 0.25}}]
+    sa = x.StructArray.from_dicts(reg["IndexedColor"], rows)
+    assert len(sa) == 2 and sa[1]["index"] == 2 and sa[1]["indexColor"]["green"] == 0.5
+    o = x.XObject(reg["MeshVertexColors"], None, {"nVertexColors": 2, "vertexColors": sa})
+    for fmt in FORMATS:
+        back = x.read(x.write([o], format=fmt)).objects[0]
+        assert back["vertexColors"].to_list() == rows
