@@ -23,6 +23,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..math import quat
+from ..math.vec import cross
 from ..scene import Mesh, SkinReport, vertex_normals
 from .skeleton import Skeleton
 
@@ -73,9 +74,9 @@ def mesh_vertex_normals(mesh: Mesh) -> F64:
 
 def _cofactor3(a: F64) -> tuple[F64, F64]:
     """Cofactor matrix (rows = crosses of the other rows) and determinant of ``(..., 3, 3)``."""
-    c0 = np.cross(a[..., 1, :], a[..., 2, :])
-    c1 = np.cross(a[..., 2, :], a[..., 0, :])
-    c2 = np.cross(a[..., 0, :], a[..., 1, :])
+    c0 = cross(a[..., 1, :], a[..., 2, :])
+    c1 = cross(a[..., 2, :], a[..., 0, :])
+    c2 = cross(a[..., 0, :], a[..., 1, :])
     cof = np.stack([c0, c1, c2], axis=-2)
     det = np.sum(a[..., 0, :] * c0, axis=-1)
     return cof, det

@@ -5,6 +5,6 @@ The convention used throughout kinema (row vectors, left-handed, translation in 
 mapping to OpenGL is documented in :mod:`kinema.conventions`.
 """
 
-from . import mat4, quat
+from . import mat4, quat, vec
 
-__all__ = ["mat4", "quat"]
+__all__ = ["mat4", "quat", "vec"]

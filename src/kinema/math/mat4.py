@@ -14,6 +14,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .vec import cross
+
 __all__ = [
     "identity",
     "translation",
@@ -197,12 +199,12 @@ def look_at_lh(eye: ArrayLike, at: ArrayLike, up: ArrayLike = (0.0, 1.0, 0.0)) -
     eye, at, up = _f(eye), _f(at), _f(up)
     zaxis = at - eye
     zaxis = zaxis / np.linalg.norm(zaxis, axis=-1, keepdims=True)
-    xaxis = np.cross(up, zaxis)
+    xaxis = cross(up, zaxis)
     n = np.linalg.norm(xaxis, axis=-1, keepdims=True)
     if np.any(n < 1e-12):
         raise ValueError("look_at_lh: up vector is parallel to the view direction")
     xaxis = xaxis / n
-    yaxis = np.cross(zaxis, xaxis)
+    yaxis = cross(zaxis, xaxis)
     m = identity(np.broadcast_shapes(eye.shape[:-1], at.shape[:-1], up.shape[:-1]))
     m[..., :3, 0] = xaxis
     m[..., :3, 1] = yaxis

@@ -15,6 +15,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .vec import cross
+
 __all__ = [
     "identity",
     "multiply",
@@ -163,8 +165,8 @@ def rotate(q: ArrayLike, v: ArrayLike) -> Array:
     q, v = _f(q), _f(v)
     u = q[..., :3]
     w = q[..., 3:4]
-    t = 2.0 * np.cross(u, v)
-    return v + w * t + np.cross(u, t)
+    t = 2.0 * cross(u, v)
+    return v + w * t + cross(u, t)
 
 
 def slerp(a: ArrayLike, b: ArrayLike, t: ArrayLike, *, normalize: bool = False) -> Array:

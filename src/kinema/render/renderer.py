@@ -524,10 +524,12 @@ class Renderer:
     def read(self, alpha: bool = False) -> U8:
         """The last rendered picture, ``(H, W, 3|4)`` uint8, top row first."""
         assert self._resolve is not None
-        # Reading RGBA is about twice as fast as RGB on llvmpipe (no repacking); drop alpha here.
-        data = self._resolve.read(components=4, alignment=1)
-        img = np.frombuffer(data, dtype=np.uint8).reshape(self.size[1], self.size[0], 4)
-        return np.ascontiguousarray(img[::-1] if alpha else img[::-1, :, :3])
+        # Let GL pack the components (dropping alpha in NumPy is a slow strided copy, ~2 ms at
+        # 640x480); flipping whole rows is a fast contiguous copy.
+        comps = 4 if alpha else 3
+        data = self._resolve.read(components=comps, alignment=1)
+        img = np.frombuffer(data, dtype=np.uint8).reshape(self.size[1], self.size[0], comps)
+        return img[::-1].copy()
 
     def render_image(self, snapshot: Snapshot, overlays: Overlays | None = None, *, alpha: bool = False) -> U8:
         """:meth:`render` then :meth:`read`."""
