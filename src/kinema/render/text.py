@@ -33,13 +33,14 @@ def _wrap(text: str, fnt, max_width: int, wrap: bool = True) -> list[str]:
         return [_fit(t, fnt, max_width) for t in text.split("\n")]
     lines: list[str] = []
     for para in text.split("\n"):
-        words = para.split(" ")
-        cur = ""
-        for w in words:
-            cand = w if not cur else cur + " " + w
-            if cur and fnt.getlength(cand) > max_width:
+        body = para.lstrip(" ")
+        indent = para[: len(para) - len(body)]  # leading spaces are kept (indented listings)
+        cur = indent
+        for w in body.split(" "):
+            cand = cur + w if cur == indent else cur + " " + w
+            if cur != indent and fnt.getlength(cand) > max_width:
                 lines.append(cur)
-                cur = w
+                cur = indent + w  # continuation lines keep the indent
             else:
                 cur = cand
         lines.append(cur)
