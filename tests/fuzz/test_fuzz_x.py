@@ -26,7 +26,9 @@ def test_fuzz_reader_only_raises_xfileerror():
     assert corpus
     outcomes = {"rejected": 0, "read": 0, "roundtrip": 0}
 
-    @settings(max_examples=150, deadline=None, database=None, phases=[Phase.generate, Phase.shrink], suppress_health_check=list(HealthCheck))
+    # derandomize=False: under CI=true Hypothesis loads its "ci" profile (derandomize=True), which
+    # would repeat the same examples every round instead of exploring for the whole budget.
+    @settings(max_examples=150, deadline=None, database=None, derandomize=False, phases=[Phase.generate, Phase.shrink], suppress_health_check=list(HealthCheck))
     @given(st.integers(0, len(corpus) - 1), st.lists(mutation, min_size=1, max_size=6))
     def one(i, muts):
         outcomes[check(mutate(corpus[i], muts))] += 1
