@@ -273,33 +273,24 @@ class TemplateRegistry:
                 t = None
         return t if t is not None else default
 
-    def exact(self, name: str) -> Template | None:
+    def _chain(self, table: str, key: object) -> Template | None:
+        """Look ``key`` up in this registry's ``table``, then in each parent's."""
         reg: TemplateRegistry | None = self
         while reg is not None:
-            t = reg._by_name.get(name)
+            t = getattr(reg, table).get(key)
             if t is not None:
                 return t
             reg = reg.parent
         return None
+
+    def exact(self, name: str) -> Template | None:
+        return self._chain("_by_name", name)
 
     def by_name_nocase(self, name: str) -> Template | None:
-        low = name.lower()
-        reg: TemplateRegistry | None = self
-        while reg is not None:
-            t = reg._by_lower.get(low)
-            if t is not None:
-                return t
-            reg = reg.parent
-        return None
+        return self._chain("_by_lower", name.lower())
 
     def by_guid(self, guid: uuid.UUID) -> Template | None:
-        reg: TemplateRegistry | None = self
-        while reg is not None:
-            t = reg._by_guid.get(guid)
-            if t is not None:
-                return t
-            reg = reg.parent
-        return None
+        return self._chain("_by_guid", guid)
 
     def member_type(self, name: str) -> Template | None:
         """The template a member type name refers to (exact name, Wine's ``indexColor`` alias)."""
