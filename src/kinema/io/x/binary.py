@@ -17,7 +17,7 @@ from os import PathLike
 import numpy as np
 from numba import njit
 
-from .tokens import CBRACE, CBRACKET, CPAREN, DOT, FLOAT, GUID, INT, KEYWORD, NAME, OBRACE, OBRACKET, OPAREN, STRING, Tokens, add_separator, located_error
+from .tokens import CBRACE, CBRACKET, CPAREN, DOT, FLOAT, GUID, INT, KEYWORD, NAME, OBRACE, OBRACKET, OPAREN, SEPARATOR, STRING, Tokens, located_error
 
 __all__ = ["tokenize_binary"]
 
@@ -148,8 +148,19 @@ def _scan(buf, pos0, fsize, u0, u1, u2, u3, f0, f1, f2, f3, d0, d1, d2, d3, d4, 
                 length[nt + e] = es
             nt += cnt
             i += cnt * es
-        elif code == 19 or code == 20:  # ',' ';'
-            nt = add_separator(kind, sep, start, length, num, nt, tok, 2, code == 20)
+        elif code == 19 or code == 20:  # ',' ';'  (same separator rule as lexer.py's text scan)
+            if nt == 0:
+                kind[0] = SEPARATOR
+                sep[0] = 0
+                start[0] = tok
+                length[0] = 2
+                num[0] = 0.0
+                nt = 1
+            s = sep[nt - 1]
+            if code == 20:
+                sep[nt - 1] = 3 if s >= 2 else 1
+            else:
+                sep[nt - 1] = 3 if s >= 2 else 2
         elif 10 <= code <= 18:
             if code == 10:
                 k = OBRACE

@@ -34,8 +34,8 @@ from .tokens import (
     OBRACE,
     OBRACKET,
     OPAREN,
+    SEPARATOR,
     STRING,
-    add_separator,
     Tokens,
     located_error,
 )
@@ -73,8 +73,20 @@ def _scan(buf, pos0, pow10, lut):  # pragma: no cover - compiled
         if c <= 32:
             i += 1
             continue
-        if c == 59 or c == 44:  # ';' ','
-            nt = add_separator(kind, sep, start, length, num, nt, i, 1, c == 59)
+        if c == 59 or c == 44:  # ';' ','  (same separator rule as binary.py's; kept inline: a helper
+            # call here makes the whole scan 4x slower, even with numba inline='always')
+            if nt == 0:
+                kind[0] = SEPARATOR
+                sep[0] = 0
+                start[0] = i
+                length[0] = 1
+                num[0] = 0.0
+                nt = 1
+            s = sep[nt - 1]
+            if c == 59:
+                sep[nt - 1] = 3 if s >= 2 else 1
+            else:
+                sep[nt - 1] = 3 if s >= 2 else 2
             i += 1
             continue
         if c == 35 or (c == 47 and i + 1 < n and buf[i + 1] == 47):  # '#' or '//'

@@ -20,7 +20,6 @@ from dataclasses import dataclass
 from os import PathLike
 
 import numpy as np
-from numba import njit
 
 from ...errors import XFileError
 
@@ -45,31 +44,6 @@ SEPARATOR = 20  # a separator run with no token before it (start of file)
 KEYWORD = 31  # binary keyword token; ``num`` holds its code (31 template, 40.. types, 52 array)
 
 SEP_NONE, SEP_SEMI, SEP_COMMA, SEP_BAD = 0, 1, 2, 3
-
-
-@njit(cache=True, nogil=True)
-def add_separator(kind, sep, start, length, num, nt, pos, width, semicolon):  # pragma: no cover - compiled
-    """Record a ``;`` (``semicolon``) or ``,`` in the separator state of the last token; returns ``nt``.
-
-    ``sep``: 1 = ';', 2 = ',', 3 = a run of two or more where a comma is involved (Wine's rule:
-    ``;;`` stays 1, anything with ``,`` after a separator becomes 3 and is rejected where a single
-    separator is required). A separator before any token becomes a ``SEPARATOR`` token. Shared by the
-    text and binary tokenisers, so both apply the same rule.
-    """
-    if nt == 0:
-        kind[0] = SEPARATOR
-        sep[0] = 0
-        start[0] = pos
-        length[0] = width
-        num[0] = 0.0
-        nt = 1
-    s = sep[nt - 1]
-    if semicolon:
-        sep[nt - 1] = 3 if s >= 2 else 1
-    else:
-        sep[nt - 1] = 3 if s >= 2 else 2
-    return nt
-
 
 KIND_NAMES = {
     NAME: "a name",
