@@ -55,6 +55,11 @@ class Demo:
     def on_key(self, key: str) -> None:
         """React to a key press (names as in ``keys``)."""
 
+    def audio_track(self) -> Path | None:
+        """A sound file the demo plays from t = 0 (window: its position drives the clock; video:
+        muxed into the output), or ``None`` for a silent demo."""
+        return None
+
     def help_line(self) -> str:
         keys = "  ".join(f"[{k}] {v}" for k, v in self.keys.items())
         return f"{self.title}  ({self.source})" + (f"   {keys}" if keys else "")

@@ -8,7 +8,7 @@ from .animation import KEY_TYPES, Animation, AnimationSet, KeyTrack
 from .frames import FrameHierarchy, depth_levels, local_to_model
 from .mesh import Material, Mesh, RenderArrays, Skin, SkinReport, triangulate, vertex_normals
 from .scene import Scene
-from .view import Camera, Drawable, Snapshot, Sprite
+from .view import Camera, Drawable, ParticleBatch, Snapshot, Sprite
 
 __all__ = [
     "Animation",
@@ -20,6 +20,7 @@ __all__ = [
     "KeyTrack",
     "Material",
     "Mesh",
+    "ParticleBatch",
     "RenderArrays",
     "Scene",
     "Skin",

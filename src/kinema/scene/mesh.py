@@ -227,6 +227,13 @@ class Mesh:
     skin: Skin | None = None
     duplication_indices: I32 | None = None
     n_original_vertices: int | None = None
+    #: Morph targets as glTF keeps them: position deltas from the base, ``(T, V, 3)`` float32 in
+    #: the base's vertex order (absolute targets become deltas on load), optional normal deltas
+    #: of the same shape, and one name per target. The weights of a moment are pose data
+    #: (:attr:`kinema.scene.Drawable.morph_weights`), never stored on the mesh.
+    morph_deltas: NDArray[np.float32] | None = None
+    morph_normal_deltas: NDArray[np.float32] | None = None
+    morph_names: list[str] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         self.positions = np.asarray(self.positions, dtype=np.float64).reshape(-1, 3)
@@ -267,6 +274,20 @@ class Mesh:
                 raise InputError(f"mesh {self.name!r}: {len(self.colors)} vertex colours for {nv} vertices")
         if self.face_materials.size and self.materials and self.face_materials.max() >= len(self.materials):
             raise InputError(f"mesh {self.name!r}: material id {int(self.face_materials.max())} but {len(self.materials)} materials")
+        for what in ("morph_deltas", "morph_normal_deltas"):
+            d = getattr(self, what)
+            if d is None:
+                continue
+            d = np.ascontiguousarray(d, dtype=np.float32)
+            if d.ndim != 3 or d.shape[1:] != (nv, 3):
+                raise InputError(f"mesh {self.name!r}: {what} must be (targets, {nv}, 3), got {d.shape}")
+            setattr(self, what, d)
+        if self.morph_deltas is not None and self.morph_normal_deltas is not None and len(self.morph_normal_deltas) != len(self.morph_deltas):
+            raise InputError(f"mesh {self.name!r}: {len(self.morph_normal_deltas)} normal targets for {len(self.morph_deltas)} position targets")
+
+    @property
+    def n_morph_targets(self) -> int:
+        return 0 if self.morph_deltas is None else int(self.morph_deltas.shape[0])
 
     @property
     def n_vertices(self) -> int:

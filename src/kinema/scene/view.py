@@ -15,7 +15,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..math import mat4
 from .mesh import Mesh
 
-__all__ = ["Camera", "Drawable", "Snapshot", "Sprite"]
+__all__ = ["Camera", "Drawable", "ParticleBatch", "Snapshot", "Sprite"]
 
 F64 = NDArray[np.float64]
 
@@ -69,8 +69,13 @@ class Camera:
 class Drawable:
     """One mesh to draw: its ``world`` matrix and, for animated meshes, posed vertex data.
 
-    Either ``positions`` (CPU-skinned, in the mesh's model space, file vertex order) or
-    ``bones`` (the ``(B, 4, 4)`` palette ``offset @ combined`` for GPU skinning) may be set.
+    Either ``positions`` (CPU-skinned or simulated -- cloth, soft bodies -- in the mesh's model
+    space, file vertex order) or ``bones`` (the ``(B, 4, 4)`` palette ``offset @ combined`` for GPU
+    skinning) may be set. ``morph_weights`` ``(T,)`` weighs the mesh's morph targets (applied
+    before skinning; ignored when ``positions`` is given, which are then final).
+    ``texture_matrices`` maps a material index to a 3x3 D3D texture matrix (row-vector,
+    ``[u v 1] @ M``); ``texture_images`` maps a material index to an ``(H, W, 3|4)`` uint8 image
+    that replaces its texture for this frame (video textures).
     """
 
     mesh: Mesh
@@ -79,6 +84,32 @@ class Drawable:
     normals: F64 | None = None
     bones: F64 | None = None
     wireframe: bool = False
+    morph_weights: NDArray[np.float32] | None = None
+    texture_matrices: dict[int, F64] | None = None
+    texture_images: dict[int, NDArray[np.uint8]] | None = None
+
+
+@dataclass(eq=False)
+class ParticleBatch:
+    """Particles to draw as camera-facing squares, SoA: ``positions (N, 3)`` world space,
+    ``sizes (N,)`` world-space edge length, ``colors (N, 4)`` float RGBA in 0..1, optional
+    ``rotations (N,)`` radians about the view axis.
+
+    ``image`` is the RGBA texture (``None``: a plain square); ``blend`` is ``"alpha"`` (sorted back
+    to front) or ``"additive"``; ``color_key`` makes black texels transparent (the book's alpha
+    test); ``method`` picks the drawing path: ``"instanced"`` (quads built in the vertex shader),
+    ``"points"`` (point sprites) or ``"cpu"`` (quads built on the CPU from the view matrix).
+    """
+
+    positions: F64
+    sizes: F64
+    colors: F64
+    rotations: F64 | None = None
+    image: NDArray[np.uint8] | None = None
+    blend: str = "alpha"
+    color_key: bool = False
+    method: str = "instanced"
+    soft_depth: float = 0.0
 
 
 @dataclass(eq=False)
@@ -113,7 +144,8 @@ class Snapshot:
 
     ``lines`` are ``(L, 2, 3)`` world-space segments of the *skeleton overlay* (shown when the
     viewer turns it on); ``guides`` are world-space segments that are always drawn, depth-tested
-    (paths, routes, trajectories); ``sprites`` are 2-D images drawn last.
+    (paths, routes, trajectories); ``particles`` are drawn after the meshes; ``sprites`` are 2-D
+    images drawn last.
     """
 
     drawables: list[Drawable] = field(default_factory=list)
@@ -126,4 +158,5 @@ class Snapshot:
     guides: F64 | None = None
     guide_color: tuple[float, float, float] = (1.0, 0.6, 0.1)
     sprites: list[Sprite] = field(default_factory=list)
+    particles: list[ParticleBatch] = field(default_factory=list)
     text: str = ""

@@ -202,8 +202,13 @@ class TemplateRegistry:
     # ----- construction --------------------------------------------------------------------
     @classmethod
     def standard(cls) -> "TemplateRegistry":
-        """A new registry holding every standard template (yours to extend)."""
-        reg = cls(parent=_standard_base())
+        """A new registry holding every standard template and the book's own (yours to extend).
+
+        The book's templates (:data:`BOOK_TEMPLATES`) sit in a layer of their own above the
+        SDK's: they are known by name and GUID, but the writer still declares them in its output
+        (other readers do not know them) and a file may redefine them freely.
+        """
+        reg = cls(parent=_book_base())
         return reg
 
     def child(self) -> "TemplateRegistry":
@@ -552,6 +557,38 @@ template AnimTicksPerSecond { <9E415A43-7BA6-4A73-8743-B73D47E88476> DWORD AnimT
 template CompressedAnimationSet { <7F9B00B3-F125-4890-876E-1C42BF697C4D>
   DWORD CompressedBlockSize; FLOAT TicksPerSec; DWORD PlaybackType; DWORD BufferLength; array DWORD CompressedData[BufferLength]; }
 """
+
+
+#: The book's own templates (morphing ch. 9, phonemes ch. 11, cloth ch. 13), GUIDs exactly as the
+#: book's ``DEFINE_GUID``s give them. Files on the CD declare them (one ch. 9 tool adds a
+#: ``DWORD Loop`` to MorphAnimationSet under the same GUID); a file's own declaration wins.
+BOOK_TEMPLATES = """xof 0303txt 0032
+template MorphAnimationKey { <2746B58A-B375-4cc3-8D23-7D094D3C7C67> DWORD Time; STRING MeshName; }
+template MorphAnimationSet { <0892DE81-915A-4f34-B503-F7C397CB9E06> DWORD NumKeys; array MorphAnimationKey Keys[NumKeys]; }
+template Phoneme { <12B0FB22-4F25-4adb-BA00-E5B9C18A839D> DWORD PhonemeIndex; DWORD StartTime; DWORD EndTime; }
+template PhonemeSequence { <918DEE50-657C-48b0-94A5-15EC23E63BC9> DWORD NumPhonemes; array Phoneme Phonemes[NumPhonemes]; }
+template ClothMasses { <F5AD0F93-9BF2-4bcf-B7CF-D68CD6B54156> DWORD NumPoints; array FLOAT Mass[NumPoints]; }
+template ClothSprings { <8C08B088-728E-46c8-BE87-72672B81DB11> DWORD NumSprings; DWORD NumVertices; array DWORD Vertex[NumVertices]; }
+"""
+
+
+@lru_cache(maxsize=1)
+def _book_base() -> TemplateRegistry:
+    from .lexer import tokenize_text
+
+    reg = TemplateRegistry(parent=_standard_base())
+    tk = tokenize_text(BOOK_TEMPLATES.encode("ascii"), "<book templates>")
+    t = 0
+    while t < len(tk):
+        tmpl, t = parse_template(tk, t, reg)
+        reg.add(tmpl)
+    reg.version = 0
+    return reg
+
+
+def book_names() -> list[str]:
+    """Names of the book's own templates (morphing, phonemes, cloth)."""
+    return [n for n in _book_base()._order]
 
 
 @lru_cache(maxsize=1)
