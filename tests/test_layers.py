@@ -8,13 +8,18 @@ from pathlib import Path
 SRC = Path(__file__).resolve().parents[1] / "src" / "kinema"
 GL_MODULES = {"moderngl", "moderngl_window", "pyglet", "glcontext", "OpenGL"}
 # package -> packages it must not import (downward-only layering)
+TECHNIQUES = {"anim", "physics", "paths", "morph", "face", "particles"}
 FORBIDDEN = {
-    "math": {"io", "scene", "anim", "physics", "paths", "render", "cli", "demos", "assets"},
-    "io": {"scene", "anim", "physics", "paths", "render", "cli", "demos", "assets"},
-    "scene": {"anim", "physics", "paths", "render", "cli", "demos"},
-    "anim": {"render", "cli", "demos"},
-    "physics": {"render", "cli", "demos"},
-    "paths": {"render", "cli", "demos"},
+    "math": {"io", "scene", "render", "cli", "demos", "assets"} | TECHNIQUES,
+    "io": {"scene", "render", "cli", "demos", "assets"} | TECHNIQUES,
+    "scene": {"render", "cli", "demos"} | TECHNIQUES,
+    # techniques side by side: none imports another, except face, which drives morph
+    "anim": {"render", "cli", "demos"} | (TECHNIQUES - {"anim"}),
+    "physics": {"render", "cli", "demos"} | (TECHNIQUES - {"physics", "anim"}),
+    "paths": {"render", "cli", "demos"} | (TECHNIQUES - {"paths"}),
+    "morph": {"render", "cli", "demos"} | (TECHNIQUES - {"morph"}),
+    "face": {"render", "cli", "demos"} | (TECHNIQUES - {"face", "morph"}),
+    "particles": {"render", "cli", "demos"} | (TECHNIQUES - {"particles"}),
     "assets": {"render", "cli", "demos"},
     "demos": {"render", "cli"},
 }
