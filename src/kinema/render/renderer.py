@@ -322,6 +322,14 @@ class Renderer:
                 self._draw_subset(item, mat, first, count, stats)
             ctx.disable(moderngl.BLEND)
 
+        # Particles (kinema.render.particles, ch. 12): after the meshes, depth-tested against them.
+        if snapshot.particles:
+            if getattr(self, "_particles", None) is None:
+                from .particles import ParticleRenderer
+                self._particles = ParticleRenderer(ctx)
+            stats.draw_calls += self._particles.draw(snapshot.particles, view, cam.projection(self.aspect), view_proj, self.size, (cam.near, cam.far), self._fbo)
+            ctx.enable(moderngl.DEPTH_TEST)
+
         # Overlays
         wire_items = [it for it in prepared if it is not None and (ov.wireframe or it.d.wireframe)]
         if wire_items:

@@ -1,0 +1,121 @@
+"""The particle pool: structure-of-arrays storage with a fixed capacity.
+
+Live particles are the first ``count`` rows of every column (dense, in creation order); new ones
+are appended, dead ones removed by a stable compaction inside the update kernel, so nothing is
+ever a Python object per particle and iteration is a plain loop over contiguous memory. The
+book's doubly linked list of ``cParticle`` objects becomes index arithmetic.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ._kernels import compact_kernel, proximity_kernel, step_kernel
+from .kinds import Kind, KindTable
+
+__all__ = ["ParticlePool"]
+
+F32 = NDArray[np.float32]
+
+
+class ParticlePool:
+    """At most ``capacity`` particles: ``pos, vel (C, 3)``, ``color (C, 4)`` RGBA 0..1,
+    ``size, age, life (C,)`` float32 (``life`` 0 = immortal), ``kind (C,)`` int32.
+
+    ``add`` never grows the pool: particles beyond the capacity are refused (and counted in
+    ``dropped``), so the count can never exceed it.
+    """
+
+    def __init__(self, capacity: int, kinds: KindTable | list[Kind] | None = None) -> None:
+        if capacity < 1:
+            raise ValueError(f"pool capacity must be >= 1, got {capacity}")
+        self.capacity = int(capacity)
+        self.kinds = kinds if isinstance(kinds, KindTable) else KindTable(list(kinds or []))
+        c = self.capacity
+        self.pos = np.zeros((c, 3), np.float32)
+        self.vel = np.zeros((c, 3), np.float32)
+        self.color = np.ones((c, 4), np.float32)
+        self.size = np.ones(c, np.float32)
+        self.age = np.zeros(c, np.float32)
+        self.life = np.zeros(c, np.float32)
+        self.kind = np.zeros(c, np.int32)
+        self.count = 0
+        self.dropped = 0
+
+    def __len__(self) -> int:
+        return self.count
+
+    @property
+    def free(self) -> int:
+        return self.capacity - self.count
+
+    def add(
+        self, kind: int | ArrayLike, pos: ArrayLike, *, vel: ArrayLike = (0.0, 0.0, 0.0), size: float | ArrayLike = 1.0,
+        color: ArrayLike = (1.0, 1.0, 1.0, 1.0), life: float | ArrayLike = 0.0,
+    ) -> slice:
+        """Append particles (``pos`` ``(3,)`` or ``(N, 3)``; the other values broadcast), life in
+        seconds (0 = immortal). Returns the slice of rows they went to (shorter when the pool is full)."""
+        p = np.asarray(pos, np.float32).reshape(-1, 3)
+        n = min(len(p), self.free)
+        self.dropped += len(p) - n
+        s = slice(self.count, self.count + n)
+        if n == 0:
+            return s
+        k = np.asarray(kind)
+        if k.size and (k.min() < 0 or k.max() >= max(len(self.kinds), 1)):
+            raise ValueError(f"particle type {k.max() if k.max() >= len(self.kinds) else k.min()} is not defined (pool has {len(self.kinds)})")
+        self.pos[s] = p[:n]
+        self.vel[s] = _rows(vel, len(p), 3)[:n]
+        self.color[s] = _rows(color, len(p), 4)[:n]
+        self.size[s] = np.broadcast_to(np.asarray(size, np.float32), (len(p),))[:n]
+        self.life[s] = np.broadcast_to(np.asarray(life, np.float32), (len(p),))[:n]
+        self.kind[s] = np.broadcast_to(k.astype(np.int32), (len(p),))[:n]
+        self.age[s] = 0.0
+        self.count += n
+        return s
+
+    def clear(self) -> None:
+        """Remove every particle (the book's ``ClearAll``)."""
+        self.count = 0
+
+    def step(self, dt: float) -> int:
+        """Advance every particle by ``dt`` seconds (forces, drag, ground, life, ramps, removal);
+        returns how many were removed."""
+        before = self.count
+        self.count = int(step_kernel(
+            self.pos, self.vel, self.color, self.size, self.age, self.life, self.kind, self.count,
+            np.float32(dt), *self.kinds.arrays(),
+        ))
+        return before - self.count
+
+    def remove(self, mask: ArrayLike) -> int:
+        """Remove the live particles where ``mask`` (``(count,)`` bool) is True; returns how many."""
+        m = np.asarray(mask, np.bool_)
+        if m.shape != (self.count,):
+            raise ValueError(f"mask must have shape ({self.count},), got {m.shape}")
+        before = self.count
+        self.count = int(compact_kernel(~m, self.pos, self.vel, self.color, self.size, self.age, self.life, self.kind, self.count))
+        return before - self.count
+
+    def switch_near(self, point: ArrayLike, radius: float, away: int, near: int) -> int:
+        """Particles of type ``away``/``near`` become ``near`` within xz ``radius`` of ``point``,
+        ``away`` outside (the book's ``HandleDucking``); returns how many are near."""
+        pt = np.asarray(point, np.float64).reshape(3)
+        return int(proximity_kernel(self.pos, self.kind, self.count, pt, float(radius) ** 2, int(away), int(near)))
+
+    # -- views of the live particles ----------------------------------------------------
+    def live(self, name: str) -> NDArray:
+        """The first ``count`` rows of column ``name`` (a view)."""
+        return getattr(self, name)[: self.count]
+
+    def select(self, kind: int) -> NDArray[np.intp]:
+        """Indices of the live particles of type ``kind``."""
+        return np.flatnonzero(self.kind[: self.count] == kind)
+
+
+def _rows(v: ArrayLike, n: int, width: int) -> F32:
+    a = np.asarray(v, np.float32)
+    if a.ndim == 1:
+        a = a.reshape(1, width)
+    return np.broadcast_to(a, (n, width))
