@@ -27,6 +27,7 @@ def step_kernel(
     put on the ground and bounces with ``restitution[k]``, sliding with ``friction[k]``; types with
     ``curve[k]`` take colour and size from their start→end ramp at ``age / life``.
     """
+    h = np.float32(dt)  # motion in float32 (the columns' type); ages in float64
     j = 0
     for i in range(n):
         a = age[i] + dt
@@ -34,15 +35,15 @@ def step_kernel(
         if lf > 0.0 and a >= lf:
             continue
         k = kind[i]
-        damp = 1.0 - drag[k] * dt
+        damp = np.float32(1.0) - drag[k] * h
         if damp < 0.0:
-            damp = 0.0
-        vx = (vel[i, 0] + accel[k, 0] * dt) * damp
-        vy = (vel[i, 1] + accel[k, 1] * dt) * damp
-        vz = (vel[i, 2] + accel[k, 2] * dt) * damp
-        px = pos[i, 0] + vx * dt
-        py = pos[i, 1] + vy * dt
-        pz = pos[i, 2] + vz * dt
+            damp = np.float32(0.0)
+        vx = (vel[i, 0] + accel[k, 0] * h) * damp
+        vy = (vel[i, 1] + accel[k, 1] * h) * damp
+        vz = (vel[i, 2] + accel[k, 2] * h) * damp
+        px = pos[i, 0] + vx * h
+        py = pos[i, 1] + vy * h
+        pz = pos[i, 2] + vz * h
         g = ground[k]
         if py < g:
             py = g
@@ -62,7 +63,7 @@ def step_kernel(
             life[j] = lf
             kind[j] = k
         if curve[k] and lf > 0.0:
-            s = a / lf
+            s = np.float32(a / lf)
             for c in range(4):
                 color[j, c] = color0[k, c] + (color1[k, c] - color0[k, c]) * s
             size[j] = size0[k] + (size1[k] - size0[k]) * s
@@ -113,3 +114,14 @@ def compact_kernel(keep, pos, vel, color, size, age, life, kind, n):  # pragma: 
             kind[j] = kind[i]
         j += 1
     return j
+
+
+@numba.njit(cache=True, nogil=True)
+def steps_kernel(
+    steps, pos, vel, color, size, age, life, kind, n, dt,
+    accel, drag, ground, restitution, friction, curve, color0, color1, size0, size1,
+):  # pragma: no cover - compiled
+    """:func:`step_kernel` ``steps`` times (sub-stepping without a Python call per step)."""
+    for _ in range(steps):
+        n = step_kernel(pos, vel, color, size, age, life, kind, n, dt, accel, drag, ground, restitution, friction, curve, color0, color1, size0, size1)
+    return n

@@ -48,6 +48,9 @@ class KindTable:
 
     def __post_init__(self) -> None:
         self._arrays: tuple[NDArray, ...] | None = None
+        names = [k.name for k in self.kinds]
+        if len(set(names)) != len(names):
+            raise ValueError(f"particle type names must be unique, got {names}")
 
     def add(self, kind: Kind) -> int:
         """Register ``kind``; returns its index (the particle's ``kind`` value)."""

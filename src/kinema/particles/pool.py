@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ._kernels import compact_kernel, proximity_kernel, step_kernel
+from ._kernels import compact_kernel, proximity_kernel, step_kernel, steps_kernel
 from .kinds import Kind, KindTable
 
 __all__ = ["ParticlePool"]
@@ -21,7 +21,8 @@ F32 = NDArray[np.float32]
 
 class ParticlePool:
     """At most ``capacity`` particles: ``pos, vel (C, 3)``, ``color (C, 4)`` RGBA 0..1,
-    ``size, age, life (C,)`` float32 (``life`` 0 = immortal), ``kind (C,)`` int32.
+    ``size, life (C,)`` float32 (``life`` 0 = immortal), ``age (C,)`` float64 (a float32 sum of
+    steps would drift: 100 steps of 10 ms add up to 0.9999993 s), ``kind (C,)`` int32.
 
     ``add`` never grows the pool: particles beyond the capacity are refused (and counted in
     ``dropped``), so the count can never exceed it.
@@ -37,7 +38,7 @@ class ParticlePool:
         self.vel = np.zeros((c, 3), np.float32)
         self.color = np.ones((c, 4), np.float32)
         self.size = np.ones(c, np.float32)
-        self.age = np.zeros(c, np.float32)
+        self.age = np.zeros(c, np.float64)
         self.life = np.zeros(c, np.float32)
         self.kind = np.zeros(c, np.int32)
         self.count = 0
@@ -79,13 +80,19 @@ class ParticlePool:
         """Remove every particle (the book's ``ClearAll``)."""
         self.count = 0
 
-    def step(self, dt: float) -> int:
-        """Advance every particle by ``dt`` seconds (forces, drag, ground, life, ramps, removal);
-        returns how many were removed."""
+    def step(self, dt: float, steps: int = 1) -> int:
+        """Advance every particle by ``dt`` seconds, ``steps`` times (forces, drag, ground, life,
+        ramps, removal); returns how many were removed."""
         before = self.count
+        if steps != 1:
+            self.count = int(steps_kernel(
+                int(steps), self.pos, self.vel, self.color, self.size, self.age, self.life, self.kind, self.count,
+                float(dt), *self.kinds.arrays(),
+            ))
+            return before - self.count
         self.count = int(step_kernel(
             self.pos, self.vel, self.color, self.size, self.age, self.life, self.kind, self.count,
-            np.float32(dt), *self.kinds.arrays(),
+            float(dt), *self.kinds.arrays(),
         ))
         return before - self.count
 
