@@ -12,12 +12,12 @@ book's "intelligent" behaviours, drawn through :class:`kinema.scene.ParticleBatc
 """
 
 from . import book
-from .emitter import BoxShape, Emitter, MeshSurfaceShape, PointShape, Shape, SphereShape
+from .emitter import BoxShape, Emitter, MeshSurfaceShape, PointShape, RingShape, Shape, SphereShape
 from .kinds import Kind, KindTable
 from .pool import ParticlePool
 from .system import Look, ParticleSystem, Proximity
 
 __all__ = [
     "BoxShape", "Emitter", "Kind", "KindTable", "Look", "MeshSurfaceShape", "ParticlePool", "ParticleSystem",
-    "PointShape", "Proximity", "Shape", "SphereShape", "book",
+    "PointShape", "Proximity", "RingShape", "Shape", "SphereShape", "book",
 ]

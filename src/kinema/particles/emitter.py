@@ -21,7 +21,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .pool import ParticlePool
 
-__all__ = ["Shape", "PointShape", "SphereShape", "BoxShape", "MeshSurfaceShape", "Emitter"]
+__all__ = ["Shape", "PointShape", "SphereShape", "BoxShape", "RingShape", "MeshSurfaceShape", "Emitter", "cone"]
 
 F64 = NDArray[np.float64]
 
@@ -65,6 +65,20 @@ class BoxShape(Shape):
 
     def sample(self, rng: np.random.Generator, n: int) -> tuple[F64, F64 | None]:
         return np.asarray(self.center) + (rng.random((n, 3)) * 2 - 1) * np.asarray(self.half), None
+
+
+@dataclass
+class RingShape(Shape):
+    """Uniform on the circle of ``radius`` in the xz plane around ``center``; the normals point
+    outward in that plane (with ``direction=None`` particles fly out radially: rotor wash)."""
+
+    radius: float = 1.0
+    center: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    def sample(self, rng: np.random.Generator, n: int) -> tuple[F64, F64 | None]:
+        a = rng.random(n) * 2 * math.pi
+        d = np.stack([np.cos(a), np.zeros(n), np.sin(a)], axis=1)
+        return np.asarray(self.center) + d * self.radius, d
 
 
 @dataclass
