@@ -166,6 +166,7 @@ class _ChopperDemo(Demo):
                             speed=(20.0, 20.0), life=(1.0, 1.0), size=(10.0, 10.0), seed=self.seed + 1)
         ps.emitters.append(self.wash)
         ps.behaviours.append(Proximity(PEOPLE1, PEOPLE2, DUCK_RADIUS, point=self.chopper_position))
+        ps.apply_behaviours()
         self.system = ps
 
     @staticmethod

@@ -75,6 +75,10 @@ class ParticleSystem:
             e.update(self.pool, self.dt)
         self.pool.step(self.dt)
         self.time += self.dt
+        self.apply_behaviours()
+
+    def apply_behaviours(self) -> None:
+        """Run the behaviours at the current time (each step does; call it once after setting up)."""
         for b in self.behaviours:
             b.apply(self.pool, self.time)
 
