@@ -199,7 +199,7 @@ class _ChopperDemo(Demo):
         # Trees and people first, then the additive dust (the CD's order).
         batches = self.system.batches(self.method, order=[TREE1, TREE2, TREE3, PEOPLE1, PEOPLE2, SMOKE])
         ducking = int((self.system.pool.live("kind") == PEOPLE2).sum())
-        text = f"{self.name} ({self.source}): {self.system.pool.count} particles as {self.method}, {ducking} ducking"
+        text = f"{self.method}: {self.system.pool.count} particles, {ducking} ducking"
         return Snapshot(d, cam, background=(0.0, 0.0, 64 / 255), light_direction=np.array([0.0, -1.0, 0.0]), particles=batches, text=text)
 
     def poses(self, t: float) -> dict[str, np.ndarray]:
