@@ -101,8 +101,8 @@ def _box(name: str, lo, hi, color) -> Mesh:
             u[(axis + 1) % 3], v[(axis + 2) % 3] = 1, 1
             quad = [c + h * (n + a * u + b * v) for a, b in ((-1, -1), (1, -1), (1, 1), (-1, 1))]
             f = [len(pos) + i for i in range(4)]
-            # Clockwise seen from outside in a left-handed frame: the face normal (cross) points inward.
-            if np.dot(np.cross(quad[1] - quad[0], quad[2] - quad[0]), n) > 0:
+            # Clockwise seen from outside (left-handed): the corners' cross product points outward.
+            if np.dot(np.cross(quad[1] - quad[0], quad[2] - quad[0]), n) < 0:
                 f = f[::-1]
             pos += quad
             nrm += [n] * 4
