@@ -217,7 +217,7 @@ def run(quick: bool = False) -> list[Result]:
     from kinema.render.renderer import Renderer
 
     n = 100_000
-    reps, frames = (2, 5) if quick else (5, 20)
+    reps, frames = (2, 5) if quick else (3, 10)
     renderer = Renderer(SIZE)
     try:
         peer: PandaRunner | None = PandaRunner(n)

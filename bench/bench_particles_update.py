@@ -2,16 +2,19 @@
 bound for the bytes the step touches and against a straightforward NumPy implementation.
 
 The step is :meth:`kinema.particles.ParticlePool.step` -- per-type acceleration and drag, ground
-bounce, age and removal of the expired with a stable compaction, colour/size ramps over the
-life -- plus the re-emission of as many particles as died (``ParticlePool.add``), so the pool
-stays at 1 M. Four types, two of them with ramps; about 0.2 % of the particles die per step,
-spread over the whole pool, so after the first death every survivor is moved down a slot.
+bounce, age, colour/size ramps over the life, and removal of the expired (the default pool: an
+in-place update, then a swap-remove that moves the last particle into each hole) -- plus the
+re-emission of as many particles as died (``ParticlePool.add``), so the pool stays at 1 M. Four
+types mixed at random, two of them with ramps; about 0.2 % of the particles die per step.
 
-Bytes per particle and step (STREAM-counted, no write-allocate), for a moved survivor: reads
-pos 12 + vel 12 + age 8 + life 4 + type 4 (+ colour 16 + size 4 for types without a ramp), writes
-pos 12 + vel 12 + age 8 + life 4 + type 4 + colour 16 + size 4: 100 B with a ramp, 120 B without.
-The bound is ``bandwidth / bytes``, with the bandwidth the NumPy ``copyto`` figure of
-``bench_bandwidth`` measured in the same run (the copies and the steps alternate).
+Bytes per particle and step (STREAM-counted, no write-allocate): the update reads pos 12 + vel 12
++ age 8 + life 4 + type 4 + colour 16 + size 4 = 60 B and writes pos, vel, age, colour, size = 52 B;
+the removal pass reads life 4 (+ age 8 for mortal particles) -- 124 B in all. The bound is
+``bandwidth / bytes``, with the bandwidth the NumPy ``copyto`` figure of ``bench_bandwidth``
+measured in the same run (copies and steps alternate; each figure is the best of its repetitions).
+A one-pass numba copy loop (which, like the update kernel, pays the write-allocate that NumPy's
+large non-temporal ``copyto`` avoids) is given as a second bound. The stable pool (``stable=True``: one pass that also moves every survivor after the first hole,
+the book's list order) is reported as well.
 
 The NumPy peer does the same step the plain way (fancy-indexed per-type parameters, boolean
 masks, boolean-index compaction of every column), checked against kinema's result first.
@@ -26,6 +29,21 @@ from .common import Result, timeit
 
 NAME = "particles_update_1m"
 DT = 1 / 60
+
+
+def _numba_copy_gbs(mb: int, reps: int) -> float:
+    import numba
+
+    @numba.njit(cache=False)
+    def copy(dst, src):  # pragma: no cover - compiled
+        for i in range(src.shape[0]):
+            dst[i] = src[i]
+
+    src = np.ones(mb * 2**20 // 4, np.float32)
+    dst = np.zeros_like(src)
+    copy(dst[:16], src[:16])
+    best, _ = timeit(lambda: copy(dst, src), reps=reps)
+    return 2 * src.nbytes / best / 1e9
 
 
 def _kinds():
@@ -106,21 +124,28 @@ def run(quick: bool = False) -> list[Result]:
             s = slice(0, removed)
             pool.add(spare.kind[s], spare.pos[s], vel=spare.vel[s], size=spare.size[s], color=spare.color[s], life=spare.life[s])
 
-    ramp_share = float(np.isin(pool.kind[: pool.count], [1, 2]).mean())
-    bytes_pp = 100 * ramp_share + 120 * (1 - ramp_share)
-    best_bw = 0.0
+    bytes_pp = 60 + 52 + 4 + 8 * float((pool.life[: pool.count] > 0).mean())
+    best_bw = best_nb = 0.0
     best_k = np.inf
     for _ in range(3 if quick else 5):  # alternate bandwidth and steps (shared machine)
         best_bw = max(best_bw, measure_copy_gbs(128 if quick else 512, 2))
+        best_nb = max(best_nb, _numba_copy_gbs(128 if quick else 512, 2))
         t, _ = timeit(step, reps=reps, warmup=1)
         best_k = min(best_k, t)
     deaths = int(n * 0.002)
+    pool.stable = True
+    t_stable, _ = timeit(step, reps=reps, warmup=1)
+    pool.stable = False
     t_np, _ = timeit(lambda: ref.step(DT), reps=3 if quick else 5, warmup=1)
     hz = 1 / best_k
     bound_hz = best_bw * 1e9 / (bytes_pp * n)
     return [
         Result(f"particles_update_{n // 1000}k", hz, "Hz", peer="memory-bandwidth bound", peer_value=bound_hz,
                notes=f"{n} particles, {bytes_pp:.0f} B/particle/step at {best_bw:.1f} GB/s -> bound {bound_hz:.0f} Hz; ~{deaths} deaths re-emitted per step"),
+        Result(f"particles_update_{n // 1000}k_vs_numba_copy", hz, "Hz", peer="bound at the numba copy-loop bandwidth",
+               peer_value=best_nb * 1e9 / (bytes_pp * n), notes=f"numba copy loop {best_nb:.1f} GB/s (pays write-allocate, like the kernel)"),
+        Result(f"particles_update_{n // 1000}k_stable", 1 / t_stable, "Hz", peer="default (swap-remove) pool", peer_value=hz,
+               notes="order-keeping compaction: every survivor after the first hole moves"),
         Result(f"particles_update_{n // 1000}k_vs_numpy", hz, "Hz", peer="NumPy implementation", peer_value=1 / t_np,
                notes=f"NumPy {1 / t_np:.1f} Hz (its pool shrinks: no re-emission, which favours it)"),
     ]

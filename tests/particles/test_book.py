@@ -76,28 +76,36 @@ def test_batching():  # §6.6
     assert book.batches(kinds, 6, 32) == [(1, 10), (4, 5)]
 
 
-def test_life_steps_and_removal_keep_order():  # §6.7
-    pool = ParticlePool(8, [Kind("a")])
+@pytest.mark.parametrize("stable", [True, False])
+def test_life_steps_and_removal(stable):  # §6.7
+    pool = ParticlePool(8, [Kind("a")], stable=stable)
     pool.add(0, [[0, 0, 0]], life=1.0)
     pool.add(0, [[1, 0, 0]], life=0.0)            # immortal
     remaining = []
     for _ in range(3):
         pool.step(0.4)
-        remaining.append(pool.life[: pool.count][pool.life[: pool.count] > 0] - pool.age[: pool.count][pool.life[: pool.count] > 0])
+        mortal = pool.life[: pool.count] > 0
+        remaining.append(pool.life[: pool.count][mortal] - pool.age[: pool.count][mortal])
     np.testing.assert_allclose(remaining[0], [0.6], atol=1e-6)
     np.testing.assert_allclose(remaining[1], [0.2], atol=1e-6)
     assert len(remaining[2]) == 0 and pool.count == 1 and pool.pos[0, 0] == 1.0
-    for _ in range(1000):
-        pool.step(1.0)
+    pool.step(1.0, steps=1000)
     assert pool.count == 1
-    # Head, middle and tail removed: the rest stays in order (the linked list "stays well linked").
-    for gone in ([0], [2], [4], [0, 2, 4]):
-        p = ParticlePool(8, [Kind("a")])
-        p.add(0, np.arange(5)[:, None] * [1.0, 0, 0])
+    # Head, middle and tail expire: the rest survive (in order for a stable pool: the linked list
+    # "stays well linked"); explicit removal by mask is always stable.
+    for gone in ([0], [2], [4], [0, 2, 4], [3, 4], [0, 1, 2, 3, 4]):
+        p = ParticlePool(8, [Kind("a")], stable=stable)
+        p.add(0, np.arange(5)[:, None] * [1.0, 0, 0], life=[0.5 if i in gone else 0.0 for i in range(5)])
+        assert p.step(0.5) == len(gone)
+        left = p.pos[: p.count, 0]
+        keep = [i for i in range(5) if i not in gone]
+        np.testing.assert_array_equal(left if stable else np.sort(left), keep)
+        q = ParticlePool(8, [Kind("a")], stable=stable)
+        q.add(0, np.arange(5)[:, None] * [1.0, 0, 0])
         mask = np.zeros(5, bool)
         mask[gone] = True
-        assert p.remove(mask) == len(gone)
-        np.testing.assert_array_equal(p.pos[: p.count, 0], [i for i in range(5) if i not in gone])
+        assert q.remove(mask) == len(gone)
+        np.testing.assert_array_equal(q.pos[: q.count, 0], keep)
 
 
 def test_motion():  # §6.8

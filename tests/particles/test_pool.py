@@ -177,3 +177,19 @@ def test_bad_input_is_refused():
         pool.add(3, [0, 0, 0])
     with pytest.raises(ValueError):
         ParticleSystem(4, [Kind("a"), Kind("a")])
+
+
+def test_stable_and_swap_remove_pools_hold_the_same_particles():
+    def run(stable):
+        ps = ParticleSystem(3000, [Kind("a", accel=(0, -9.8, 0), ground=0.0, restitution=0.5),
+                                   Kind("b", drag=0.5, color_ramp=((1, 1, 1, 1), (0, 0, 0, 0)), size_ramp=(1, 2))],
+                            dt=1 / 60, stable=stable)
+        ps.emitters.append(Emitter([0, 1], rate=900, shape=BoxShape((1, 1, 1), (0, 2, 0)), spread=1.0, speed=(1, 4), life=(0.2, 2.0), seed=4))
+        ps.advance(3.0)
+        p = ps.pool
+        rows = np.c_[p.live("pos"), p.live("vel"), p.live("color"), p.live("size"), p.live("age"), p.live("kind")]
+        return rows[np.lexsort(rows.T[::-1])]
+
+    a, b = run(True), run(False)
+    assert len(a) > 900
+    np.testing.assert_allclose(a, b, rtol=0, atol=1e-6)

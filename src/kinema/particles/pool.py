@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ._kernels import compact_kernel, proximity_kernel, step_kernel, steps_kernel
+from ._kernels import compact_kernel, motion_kernel, proximity_kernel, step_kernel, steps_kernel, swap_remove_kernel
 from .kinds import Kind, KindTable
 
 __all__ = ["ParticlePool"]
@@ -25,12 +25,16 @@ class ParticlePool:
     steps would drift: 100 steps of 10 ms add up to 0.9999993 s), ``kind (C,)`` int32.
 
     ``add`` never grows the pool: particles beyond the capacity are refused (and counted in
-    ``dropped``), so the count can never exceed it.
+    ``dropped``), so the count can never exceed it. ``stable`` keeps the survivors in creation
+    order when particles expire (the book's linked list; one pass that moves every survivor
+    after the first hole); by default the last particle fills each hole instead, which touches
+    only the holes (the order is then not kept, the result is still deterministic).
     """
 
-    def __init__(self, capacity: int, kinds: KindTable | list[Kind] | None = None) -> None:
+    def __init__(self, capacity: int, kinds: KindTable | list[Kind] | None = None, *, stable: bool = False) -> None:
         if capacity < 1:
             raise ValueError(f"pool capacity must be >= 1, got {capacity}")
+        self.stable = bool(stable)
         self.capacity = int(capacity)
         self.kinds = kinds if isinstance(kinds, KindTable) else KindTable(list(kinds or []))
         c = self.capacity
@@ -84,16 +88,13 @@ class ParticlePool:
         """Advance every particle by ``dt`` seconds, ``steps`` times (forces, drag, ground, life,
         ramps, removal); returns how many were removed."""
         before = self.count
+        args = (self.pos, self.vel, self.color, self.size, self.age, self.life, self.kind, self.count, float(dt), *self.kinds.arrays())
         if steps != 1:
-            self.count = int(steps_kernel(
-                int(steps), self.pos, self.vel, self.color, self.size, self.age, self.life, self.kind, self.count,
-                float(dt), *self.kinds.arrays(),
-            ))
-            return before - self.count
-        self.count = int(step_kernel(
-            self.pos, self.vel, self.color, self.size, self.age, self.life, self.kind, self.count,
-            float(dt), *self.kinds.arrays(),
-        ))
+            self.count = int(steps_kernel(int(steps), self.stable, *args))
+        elif self.stable:
+            self.count = int(step_kernel(*args))
+        elif motion_kernel(*args):
+            self.count = int(swap_remove_kernel(*args[:8]))
         return before - self.count
 
     def remove(self, mask: ArrayLike) -> int:

@@ -59,10 +59,11 @@ class ParticleSystem:
     emitters: list[Emitter] = field(default_factory=list)
     behaviours: list[Proximity] = field(default_factory=list)
     looks: dict[int, Look] = field(default_factory=dict)
+    stable: bool = False
 
     def __post_init__(self) -> None:
         self.table = KindTable(list(self.kinds))
-        self.pool = ParticlePool(self.capacity, self.table)
+        self.pool = ParticlePool(self.capacity, self.table, stable=self.stable)
         self.clock = FixedStep(self.dt, max_steps=1 << 30)
         self.time = 0.0
 
