@@ -161,3 +161,19 @@ def test_bad_batches_are_refused(make_renderer):
         _render(make_renderer, [ParticleBatch(np.zeros((1, 3)), np.ones(1), np.ones((1, 4)), method="sprites")])
     with pytest.raises(ValueError, match="blend"):
         _render(make_renderer, [ParticleBatch(np.zeros((1, 3)), np.ones(1), np.ones((1, 4)), blend="multiply")])
+
+
+@pytest.mark.parametrize("name", ["particles", "particlesvs"])
+def test_demo_renders_through_the_cli(name, tmp_path, gl_context):
+    """One moment of each demo on the built-in assets: trees (green), people (blue) and the sky."""
+    from PIL import Image
+
+    from kinema.cli import main
+
+    out = tmp_path / "one.png"
+    assert main(["demo", name, "--headless", "-o", str(out), "--time", "4", "--size", "160x120", "--samples", "0",
+                 "--data", str(tmp_path)]) == 0
+    img = np.asarray(Image.open(out).convert("RGB")).astype(int)
+    green = (img[..., 1] > img[..., 0] + 40) & (img[..., 1] > img[..., 2] + 40)
+    blue = (img[..., 2] > img[..., 0] + 60) & (img[..., 2] > img[..., 1] + 60)
+    assert green.mean() > 0.05 and blue.sum() > 5
