@@ -26,7 +26,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .common import Result
+from . import bench_render
+from .common import Result, serve_reps
 
 NAME = "particles_draw_100k"
 REPO = Path(__file__).resolve().parents[1]
@@ -131,25 +132,18 @@ def _panda_server(n: int) -> None:
     base.taskMgr.add(update, "particles", sort=-100)
     for _ in range(5):
         base.taskMgr.step()
-    print("ready", flush=True)
-    for line in sys.stdin:
-        cmd = line.split()
-        if cmd and cmd[0] == "rep":
-            frames = int(cmd[1])
-            t0 = time.perf_counter()
-            for _ in range(frames):
-                base.taskMgr.step()
-            print(f"fps {frames / (time.perf_counter() - t0)}", flush=True)
-        else:
-            break
+    serve_reps(base.taskMgr.step)
     pic = np.frombuffer(bytes(shot.getRamImageAs("RGB")), np.uint8).reshape(shot.getYSize(), shot.getXSize(), 3)
     info = {"coverage": float((pic.astype(int).sum(axis=2) > 24).mean()), "mean": float(pic.mean()),
             "renderer": base.win.getGsg().getDriverRenderer()}
     print("done " + json.dumps(info), flush=True)
 
 
-class PandaRunner:
-    def __init__(self, n: int) -> None:
+class PandaRunner(bench_render.PandaRunner):
+    """The Panda3D process of :mod:`bench.bench_render` (``rep N`` / ``quit`` protocol), running
+    :func:`_panda_server` instead."""
+
+    def __init__(self, n: int) -> None:  # noqa: D107 - the parent's I/O methods are reused as they are
         code = f"import bench.bench_particles_draw as b; b._panda_server({n})"
         self.proc = subprocess.Popen([sys.executable, "-c", code], cwd=REPO, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                      stderr=subprocess.PIPE, text=True)
@@ -159,35 +153,11 @@ class PandaRunner:
             err = self.proc.stderr.read() if self.proc.stderr else ""
             raise RuntimeError(f"Panda3D did not start: {err.strip().splitlines()[-3:]}")
 
-    def _line(self) -> str:
-        assert self.proc.stdout is not None
-        while True:
-            line = self.proc.stdout.readline()
-            if not line:
-                return ""
-            if line.startswith(("ready", "fps ", "done ")):
-                return line.strip()
 
-    def rep(self, frames: int) -> float:
-        assert self.proc.stdin is not None
-        self.proc.stdin.write(f"rep {frames}\n")
-        self.proc.stdin.flush()
-        fps = float(self._line().split()[1])
-        self.fps.append(fps)
-        return fps
+class KinemaRunner(bench_render.KinemaRunner):
+    """kinema's side: one particle batch moved, drawn and read back per frame (``rep`` inherited)."""
 
-    def close(self) -> dict:
-        assert self.proc.stdin is not None
-        self.proc.stdin.write("quit\n")
-        self.proc.stdin.flush()
-        line = self._line()
-        self.info = json.loads(line[5:]) if line.startswith("done ") else {}
-        self.proc.wait(timeout=60)
-        return self.info
-
-
-class KinemaRunner:
-    def __init__(self, n: int, method: str, renderer) -> None:
+    def __init__(self, n: int, method: str, renderer) -> None:  # noqa: D107 - not the parent's set-up
         from kinema.scene import ParticleBatch, Snapshot
 
         self.renderer = renderer
@@ -203,14 +173,6 @@ class KinemaRunner:
         np.add(self.pos, self.vel * np.float32(1 / 60), out=self.pos)
         self.renderer.render(self.snap)
         self.last = self.renderer.read()
-
-    def rep(self, frames: int) -> float:
-        t0 = time.perf_counter()
-        for _ in range(frames):
-            self.frame()
-        fps = frames / (time.perf_counter() - t0)
-        self.fps.append(fps)
-        return fps
 
 
 def run(quick: bool = False) -> list[Result]:

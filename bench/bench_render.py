@@ -27,7 +27,7 @@ import sys
 import time
 from pathlib import Path
 
-from .common import Result
+from .common import Result, serve_reps
 
 NAME = "render"
 
@@ -82,19 +82,7 @@ def _panda_server(path: str, pipe: str, mode: str, readback: bool) -> None:
     base.taskMgr.add(pose_task, "pose", sort=-100)
     for _ in range(10):
         base.taskMgr.step()
-    print("ready", flush=True)
-    for line in sys.stdin:
-        cmd = line.split()
-        if cmd and cmd[0] == "rep":
-            frames = int(cmd[1])
-            t0 = time.perf_counter()
-            for _ in range(frames):
-                base.taskMgr.step()
-            if not readback:
-                base.graphicsEngine.syncFrame()
-            print(f"fps {frames / (time.perf_counter() - t0)}", flush=True)
-        else:
-            break
+    serve_reps(base.taskMgr.step, None if readback else base.graphicsEngine.syncFrame)
     coverage = None
     if tex is not None:
         import numpy as np

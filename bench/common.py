@@ -6,6 +6,7 @@ import os
 import platform
 import statistics
 import subprocess
+import sys
 import time
 from dataclasses import dataclass, field
 from typing import Callable
@@ -93,3 +94,21 @@ def git_revision() -> str:
         return subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, check=True).stdout.strip()
     except Exception:
         return "unknown"
+
+
+def serve_reps(step: Callable[[], object], after_rep: Callable[[], object] | None = None) -> None:
+    """A peer process's side of the ``rep N`` / ``quit`` protocol (bench_render, bench_particles_draw):
+    prints ``ready``, then for each ``rep N`` line on stdin runs ``step`` N times (then
+    ``after_rep``, inside the timing) and prints ``fps F``; returns at any other line or EOF."""
+    print("ready", flush=True)
+    for line in sys.stdin:
+        cmd = line.split()
+        if not cmd or cmd[0] != "rep":
+            break
+        frames = int(cmd[1])
+        t0 = time.perf_counter()
+        for _ in range(frames):
+            step()
+        if after_rep is not None:
+            after_rep()
+        print(f"fps {frames / (time.perf_counter() - t0)}", flush=True)

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ._kernels import compact_kernel, motion_kernel, proximity_kernel, step_kernel, steps_kernel, swap_remove_kernel
+from ._kernels import proximity_kernel, remove_kernel, steps_kernel
 from .kinds import Kind, KindTable
 
 __all__ = ["ParticlePool"]
@@ -26,8 +26,8 @@ class ParticlePool:
 
     ``add`` never grows the pool: particles beyond the capacity are refused (and counted in
     ``dropped``), so the count can never exceed it. ``stable`` keeps the survivors in creation
-    order when particles expire (the book's linked list; one pass that moves every survivor
-    after the first hole); by default the last particle fills each hole instead, which touches
+    order when particles expire (the book's linked list; a pass that moves every survivor after
+    the first hole); by default the last particle fills each hole instead, which touches
     only the holes (the order is then not kept, the result is still deterministic).
     """
 
@@ -88,13 +88,10 @@ class ParticlePool:
         """Advance every particle by ``dt`` seconds, ``steps`` times (forces, drag, ground, life,
         ramps, removal); returns how many were removed."""
         before = self.count
-        args = (self.pos, self.vel, self.color, self.size, self.age, self.life, self.kind, self.count, float(dt), *self.kinds.arrays())
-        if steps != 1:
-            self.count = int(steps_kernel(int(steps), self.stable, *args))
-        elif self.stable:
-            self.count = int(step_kernel(*args))
-        elif motion_kernel(*args):
-            self.count = int(swap_remove_kernel(*args[:8]))
+        self.count = int(steps_kernel(
+            int(steps), self.stable, self.pos, self.vel, self.color, self.size, self.age, self.life, self.kind,
+            self.count, float(dt), *self.kinds.arrays(),
+        ))
         return before - self.count
 
     def remove(self, mask: ArrayLike) -> int:
@@ -103,7 +100,7 @@ class ParticlePool:
         if m.shape != (self.count,):
             raise ValueError(f"mask must have shape ({self.count},), got {m.shape}")
         before = self.count
-        self.count = int(compact_kernel(~m, self.pos, self.vel, self.color, self.size, self.age, self.life, self.kind, self.count))
+        self.count = int(remove_kernel(~m, True, False, self.pos, self.vel, self.color, self.size, self.age, self.life, self.kind, self.count))
         return before - self.count
 
     def switch_near(self, point: ArrayLike, radius: float, away: int, near: int) -> int:
