@@ -158,7 +158,8 @@ class _ChopperDemo(Demo):
             Kind("TREE1"), Kind("TREE2"), Kind("TREE3"), Kind("PEOPLE1"), Kind("PEOPLE2"),
         ]
         looks = {k: Look(self.images[k], blend="alpha", color_key=True) for k in range(1, 6)}
-        looks[SMOKE] = Look(self.images[SMOKE], blend="additive", color_key=True)
+        # Soft depth (beyond the book): the dust fades where it meets the ground instead of cutting it.
+        looks[SMOKE] = Look(self.images[SMOKE], blend="additive", color_key=True, soft_depth=4.0)
         ps = ParticleSystem(4096, kinds, dt=1 / 60, looks=looks)
         pos, size, kind = bystanders(self.seed)
         ps.pool.add(kind, pos, size=size, life=0.0)
