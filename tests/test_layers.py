@@ -22,6 +22,7 @@ FORBIDDEN = {
     "particles": {"render", "cli", "demos"} | (TECHNIQUES - {"particles"}),
     "assets": {"render", "cli", "demos"},
     "demos": {"render", "cli"},
+    "audio": {"io", "scene", "render", "cli", "demos", "assets"} | TECHNIQUES,  # GL-free, beside the core
 }
 
 

@@ -17,6 +17,8 @@ __all__ = [
     "RealClock",
     "ManualClock",
     "FixedStep",
+    "AudioClock",
+    "FrameClock",
     "ms_to_seconds",
     "seconds_to_ms",
     "ticks_to_seconds",
@@ -67,6 +69,45 @@ class ManualClock:
 
     def set(self, t: float) -> None:
         self._t = float(t)
+
+
+class AudioClock:
+    """A clock whose time *is* an audio position: ``source.position()`` in seconds.
+
+    ``source`` is anything with ``position()`` -- a :class:`kinema.audio.Playback` (the device's
+    position while playing, real time on the null sink) or a :class:`FrameClock` offline. Video
+    textures, phoneme players and demos read this clock, so picture and sound stay together.
+    """
+
+    def __init__(self, source: "_Positioned") -> None:
+        self.source = source
+
+    def now(self) -> float:
+        return float(self.source.position())
+
+
+class FrameClock:
+    """Offline time: ``frame / fps`` (what an MP4 frame shows, and where its muxed audio is)."""
+
+    def __init__(self, fps: float, frame: int = 0) -> None:
+        if not fps > 0:
+            raise ValueError(f"FrameClock: fps must be > 0, got {fps}")
+        self.fps = float(fps)
+        self.frame = int(frame)
+
+    def now(self) -> float:
+        return self.frame / self.fps
+
+    position = now  # an audio source too: offline, the audio position is the frame's time
+
+    def step(self, n: int = 1) -> float:
+        """Advance ``n`` frames; returns the new time."""
+        self.frame += int(n)
+        return self.now()
+
+
+class _Positioned(Protocol):
+    def position(self) -> float: ...
 
 
 @dataclass

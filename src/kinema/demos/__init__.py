@@ -39,6 +39,7 @@ class Demo:
     description: ClassVar[str] = ""
     duration: ClassVar[float] = 6.0
     keys: ClassVar[dict[str, str]] = {}
+    audio_loop: ClassVar[bool] = False  # repeat audio_track() for the whole run (window and video)
 
     def __init__(self, data_dir: Path | None = None) -> None:
         self.data_dir = data_dir if data_dir is not None else book_data_dir()

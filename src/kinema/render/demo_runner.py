@@ -105,7 +105,8 @@ def _headless(demo: Demo, args: argparse.Namespace, size: tuple[int, int], durat
             if i in idx:
                 kept[t] = img
 
-        render_video(renderer, snap, times, fps, video_path, overlays, label=demo.name, on_frame=keep)
+        render_video(renderer, snap, times, fps, video_path, overlays, label=demo.name, on_frame=keep,
+                     audio=demo.audio_track(), audio_loop=demo.audio_loop)
         written.append(("video", video_path))
         if sheet_path is not None:
             sel = times[sorted(idx)]

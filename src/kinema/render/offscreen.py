@@ -64,10 +64,14 @@ def render_video(
     renderer: Renderer, snapshot_at: Callable[[float], Snapshot], times: Sequence[float], fps: float, path: Path,
     overlays: Overlays | None = None, *, label: str = "rendering", progress: bool = True,
     on_frame: Callable[[int, float, np.ndarray], None] | None = None,
+    audio: Path | None = None, audio_loop: bool = False,
 ) -> Path:
-    """Render each moment of ``times`` and encode them to ``path`` (MP4/GIF)."""
+    """Render each moment of ``times`` and encode them to ``path`` (MP4/GIF).
+
+    ``audio`` (e.g. ``Demo.audio_track()``) is muxed in, starting with the first frame (see VideoWriter).
+    """
     bar = Progress(len(times), label, "frames", enabled=progress)
-    with VideoWriter(path, fps, renderer.size) as writer, bar:
+    with VideoWriter(path, fps, renderer.size, audio=audio, audio_loop=audio_loop) as writer, bar:
         for i, t in enumerate(times):
             img = renderer.render_image(snapshot_at(float(t)), overlays)
             writer.write(img)

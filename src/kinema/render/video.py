@@ -15,6 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import InputError
+from .mux import AudioMux
 
 __all__ = ["VIDEO_SUFFIXES", "IMAGE_SUFFIXES", "VideoWriter", "write_image", "write_video", "contact_sheet", "output_kind"]
 
@@ -56,10 +57,14 @@ class VideoWriter:
 
     ``size`` is ``(width, height)``; H.264 in yuv420p needs both even. Use as a context manager,
     or call :meth:`close` to finish the file.
+
+    ``audio`` (a sound file FFmpeg reads) is muxed as AAC: its sample 0 at the first frame's time,
+    cut at the video's length, repeated to fill it when ``audio_loop``. A GIF has no sound track:
+    ``audio`` is ignored there.
     """
 
     def __init__(self, path: str | os.PathLike[str], fps: float, size: tuple[int, int], *, crf: int = 20,
-                 preset: str = "medium") -> None:
+                 preset: str = "medium", audio: str | os.PathLike[str] | None = None, audio_loop: bool = False) -> None:
         self.path = Path(path)
         self.fps = float(fps)
         self.size = (int(size[0]), int(size[1]))
@@ -84,6 +89,8 @@ class VideoWriter:
             self._stream.width, self._stream.height = w, h
             self._stream.pix_fmt = "yuv420p"
             self._stream.options = {"crf": str(crf), "preset": preset}
+            # -- sound track (kinema.render.mux) --
+            self._audio = None if audio is None else AudioMux(self._container, audio, loop=audio_loop)
 
     def write(self, frame: U8) -> None:
         img = np.asarray(frame, dtype=np.uint8)[..., :3]
@@ -101,6 +108,8 @@ class VideoWriter:
             for packet in self._stream.encode(vf):
                 self._container.mux(packet)
         self.frames += 1
+        if not self.gif and self._audio is not None:
+            self._audio.write_until(self.frames / self.fps)
 
     def close(self) -> Path:
         if self.gif:
@@ -112,6 +121,8 @@ class VideoWriter:
         elif self._container is not None:
             for packet in self._stream.encode():
                 self._container.mux(packet)
+            if self._audio is not None:
+                self._audio.finish(self.frames / self.fps)
             self._container.close()
             self._container = None
         return self.path

@@ -136,9 +136,8 @@ class _Viewer:
         fb = self.window.get_framebuffer_size()
         self.renderer = Renderer(tuple(fb), ctx=self.ctx, samples=samples, texture_dirs=texture_dirs, anisotropy=8.0)
         self.overlays = Overlays()
-        self.playing = True
-        self.speed = 1.0
-        self.t = 0.0
+        # -- time: follows the app's audio_track() while it plays (kinema.audio.Timeline) --
+        self.timeline = _timeline(app, script)
         self.show_help = True
         self.free_cam: OrbitCamera | None = None
         self.last_camera = None
@@ -172,13 +171,13 @@ class _Viewer:
             self.flash(f"[{name}] {keys[name]}")
             return
         if name in ("space", "p"):
-            self.playing = not self.playing
+            self.timeline.toggle()
             self.flash("playing" if self.playing else "paused")
         elif name in (",", "-"):
-            self.speed = max(self.speed / 2, 1 / 64)
+            self.timeline.set_speed(max(self.speed / 2, 1 / 64))
             self.flash(f"speed x{self.speed:g}")
         elif name in (".", "+", "="):
-            self.speed = min(self.speed * 2, 64.0)
+            self.timeline.set_speed(min(self.speed * 2, 64.0))
             self.flash(f"speed x{self.speed:g}")
         elif name in ("k", "b", "w", "n"):
             attr = {"k": "skeleton", "b": "bounds", "w": "wireframe", "n": "normals"}[name]
@@ -293,8 +292,7 @@ class _Viewer:
             self.window.dispatch_events()
             if self.closed:
                 break
-            if self.playing:
-                self.t += dt * self.speed
+            self.timeline.tick(dt)
             self.window.switch_to()
             self.draw()
             self.window.flip()
@@ -310,9 +308,34 @@ class _Viewer:
                 spare = 1 / 60 - (time.perf_counter() - last)
                 if spare > 0:
                     time.sleep(spare)
+        self.timeline.close()
         self.renderer.release()
         self.window.close()
         return 0
+
+    @property
+    def t(self) -> float:
+        return self.timeline.t
+
+    @property
+    def playing(self) -> bool:
+        return self.timeline.playing
+
+    @property
+    def speed(self) -> float:
+        return self.timeline.speed
+
+
+def _timeline(app: Any, script: Script | None) -> Any:
+    """The window's clock: the app's ``audio_track()`` played (device, else the null sink) and
+    followed, or plain frame time. A script steps a fixed dt, so it plays no sound."""
+    from ..audio import Timeline, load_sound, play
+
+    track = getattr(app, "audio_track", None)
+    path = track() if (callable(track) and script is None) else None
+    if path is None:
+        return Timeline()
+    return Timeline(play(load_sound(path), loop=bool(getattr(app, "audio_loop", False))))
 
 
 def run_window(app: App, size: tuple[int, int] = (800, 600), title: str = "kinema", *, samples: int = 4,
