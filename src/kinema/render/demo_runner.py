@@ -89,7 +89,7 @@ def _headless(demo: Demo, args: argparse.Namespace, size: tuple[int, int], durat
     written: list[tuple[str, Path]] = []
     if kind == "image":
         if moment is not None:
-            render_still(renderer, snap(float(moment)), video_path, overlays)
+            render_still(renderer, snap(float(moment)), video_path, overlays, time=float(moment))
             written.append(("picture", video_path))
             times = np.array([float(moment)])
         else:

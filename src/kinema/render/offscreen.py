@@ -56,7 +56,9 @@ def sheet_times(duration: float, count: int = 12, start: float = 0.0) -> np.ndar
     return start + np.arange(count) * (duration / count)
 
 
-def render_still(renderer: Renderer, snapshot: Snapshot, path: Path, overlays: Overlays | None = None) -> Path:
+def render_still(renderer: Renderer, snapshot: Snapshot, path: Path, overlays: Overlays | None = None,
+                 time: float = 0.0) -> Path:
+    renderer.animated.at(time, sync=True)  # video textures: the frame for this moment
     return write_image(path, renderer.render_image(snapshot, overlays))
 
 
@@ -73,6 +75,7 @@ def render_video(
     bar = Progress(len(times), label, "frames", enabled=progress)
     with VideoWriter(path, fps, renderer.size, audio=audio, audio_loop=audio_loop) as writer, bar:
         for i, t in enumerate(times):
+            renderer.animated.at(float(t), sync=True)  # video textures: the frame for t, exactly
             img = renderer.render_image(snapshot_at(float(t)), overlays)
             writer.write(img)
             if on_frame is not None:
@@ -89,6 +92,9 @@ def render_sheet(
     pics = []
     for t in times:
         img = None if images is None else images.get(float(t))
-        pics.append(img if img is not None else renderer.render_image(snapshot_at(float(t)), overlays))
+        if img is None:
+            renderer.animated.at(float(t), sync=True)  # video textures: the frame for t
+            img = renderer.render_image(snapshot_at(float(t)), overlays)
+        pics.append(img)
     sheet = contact_sheet(pics, [f"t = {t:.2f} s" for t in times], cols=cols)
     return write_image(path, sheet)

@@ -31,6 +31,7 @@ from .context import headless_context
 from .meshgpu import MeshGPU, palette_texels, world_normal_matrix
 from .glsl import build_program
 from .textures import TextureCache
+from .animtex import AnimatedTextures
 
 __all__ = ["Renderer", "Overlays", "LIGHT_COLOR", "SHADING"]
 
@@ -115,6 +116,7 @@ class Renderer:
         self.shading = shading
         self.specular = specular
         self.textures = TextureCache(self.ctx, texture_dirs, anisotropy)
+        self.animated = AnimatedTextures(self.ctx, self.textures)  # video textures, texture matrices (animtex)
         self.stats = FrameStats()
         self._meshes: "weakref.WeakKeyDictionary[Mesh, MeshGPU]" = weakref.WeakKeyDictionary()
         ctx = self.ctx
@@ -314,12 +316,12 @@ class Renderer:
                     depth = float((mat4.transform_points(g.bind_positions.mean(0, keepdims=True).astype(np.float64), d.world) @ view[:3, 2] + view[3, 2])[0])
                     transparent.append((depth, item, mi, first, count, mat))
                     continue
-                self._draw_subset(item, mat, first, count, stats)
+                self._draw_subset(item, mat, first, count, stats, mi)
         if transparent:
             ctx.enable(moderngl.BLEND)
             ctx.blend_func = moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA
             for depth, item, mi, first, count, mat in sorted(transparent, key=lambda t: -t[0]):
-                self._draw_subset(item, mat, first, count, stats)
+                self._draw_subset(item, mat, first, count, stats, mi)
             ctx.disable(moderngl.BLEND)
 
         # Overlays
@@ -427,13 +429,17 @@ class Renderer:
         prog["u_world"].write(gl_matrix_bytes(w))
         _write(prog, "u_world_normal", gl_matrix_bytes(world_normal_matrix(w)))
 
-    def _draw_subset(self, item: "_Item", mat: Material, first: int, count: int, stats: FrameStats) -> None:
+    def _draw_subset(self, item: "_Item", mat: Material, first: int, count: int, stats: FrameStats, mi: int = -1) -> None:
         # World matrix and posed data are set per subset: transparent subsets come after other meshes.
         d, g, prog, vao = item.d, item.g, item.prog, item.vao
         self._activate(item)
         self._set_world(prog, d.world)
         _set(prog, "u_vertex_color", g.color_vbo is not None)
-        tex = self.textures.get(mat) if g.uv_vbo is not None or mat.image is not None else None
+        # -- animated textures (kinema.render.animtex): texture matrix, video / per-frame image --
+        _write(prog, "u_tex_matrix", self.animated.matrix_bytes(d, mi))
+        tex = self.animated.texture(d, mi, mat) if g.uv_vbo is not None else None
+        if tex is None:
+            tex = self.textures.get(mat) if g.uv_vbo is not None or mat.image is not None else None
         if tex is not None and g.uv_vbo is not None:
             tex.use(0)
             _set(prog, "u_textured", True)
@@ -551,6 +557,7 @@ class Renderer:
         for a in self._attachments:
             a.release()
         self._attachments = []
+        self.animated.release()  # video decoders and their textures
         self.size = (0, 0)
 
 

@@ -245,6 +245,7 @@ class _Viewer:
 
     def draw(self) -> None:
         snap = self.app.snapshot(self.t)
+        self.renderer.animated.at(self.t, sync=self.script is not None)  # video textures follow the clock
         self.last_camera = snap.camera
         if self.free_cam is not None:
             snap.camera = self.free_cam.camera()

@@ -7,6 +7,7 @@ uniform mat4 u_world;         // row-vector world matrix
 uniform mat3 u_world_normal;  // row-vector normal matrix inv(world3x3)^T
 uniform mat4 u_view_proj;     // view @ projection @ D3D_TO_GL_CLIP
 uniform float u_depth_bias;   // pulls overlays (wireframe) toward the viewer, in NDC units
+uniform mat3 u_tex_matrix;    // 3x3 D3D texture matrix, [u v 1] @ M (kinema.math.texmat; identity by default)
 
 in vec3 in_position;
 in vec3 in_normal;
@@ -35,7 +36,7 @@ void main() {
     skin(p, n);
 #endif
     vec4 w = u_world * vec4(p, 1.0);
-    v_uv = in_uv;
+    v_uv = (u_tex_matrix * vec3(in_uv, 1.0)).xy;  // row-major upload: M^T * v == (v @ M)^T
 #ifdef PER_PIXEL
     v_world = w.xyz / w.w;
     v_normal = u_world_normal * n;
