@@ -44,6 +44,10 @@ def add_scene_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--background", default="0,0,0.25", help="background colour R,G,B in 0..1 (default the book's 0,0,0.25) or an image file")
     p.add_argument("--unlit", action="store_true", help="no lighting: diffuse x texture (the book's default render state)")
     p.add_argument("--specular", action="store_true", help="specular highlights (D3D's SPECULARENABLE; off as in the book)")
+    # -- animated textures (kinema.render.texture_override) --
+    p.add_argument("--texture", action="append", metavar="NAME=VIDEO|ANIM",
+                   help="replace material/texture NAME by a video (NAME=clip.mp4) or animate it "
+                        "(NAME=scroll:DU,DV+rotate:DEG+scale:S, per second); repeatable, NAME * for all")
     p.add_argument("--shading", choices=("vertex", "pixel"), default="vertex",
                    help="light per vertex (D3D's Gouraud, default) or per pixel")
     for name, what in (("skeleton", "the skeleton"), ("bounds", "bounding boxes"), ("wireframe", "triangle edges"), ("normals", "vertex normals")):
@@ -126,6 +130,7 @@ def _run(args: argparse.Namespace) -> int:
     from ..render.offscreen import check_output, frame_times, render_sheet, render_still, render_video, sheet_times
     from ..render.player import ScenePlayer
     from ..render.renderer import Overlays, Renderer
+    from ..render.texture_override import TextureOverrides
     from ..render.video import output_kind
 
     check_common(args)
@@ -153,6 +158,8 @@ def _run(args: argparse.Namespace) -> int:
     blend = parse_blend(args.blend)
 
     scene = load_scene(args.file)
+    textures = TextureOverrides.parse(getattr(args, "texture", None))  # --texture NAME=VIDEO|ANIM
+    textures.apply(scene)
     player = ScenePlayer(scene, skinning=args.skinning)
     set_name = player.check_set(args.set_name)
     if blend:
@@ -174,6 +181,8 @@ def _run(args: argparse.Namespace) -> int:
 
     def snap(t: float):
         return player.snapshot(t, camera, set_name=set_name, weights=blend, lines=args.skeleton, background=background)
+
+    snap = textures.wrap(snap)
 
     written = []
     if kind == "image":

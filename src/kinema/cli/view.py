@@ -39,12 +39,17 @@ def run(args: argparse.Namespace) -> int:
     check_display(hint)
     script = Script.parse(args.frames, args.keys, args.screenshot) if args.frames is not None else None
     scene = load_scene(args.file)
+    from ..render.texture_override import TextureOverrides
+
+    textures = TextureOverrides.parse(getattr(args, "texture", None))  # --texture NAME=VIDEO|ANIM
+    textures.apply(scene)
     from ..render.camera import parse_camera
     from ..render.scene_app import SceneApp
     from ..render.window import run_window
 
     app = SceneApp(scene, set_name=args.set_name, skinning=args.skinning, aspect=size[0] / size[1],
                    title=Path(args.file).name, lines=True)
+    app.snapshot = textures.wrap(app.snapshot)  # type: ignore[method-assign]
     if args.camera and args.camera != "auto":
         app.camera = parse_camera(args.camera, *app.bounds, size[0] / size[1])
     blend = parse_blend(args.blend)
