@@ -43,8 +43,9 @@ class VideoTexture:
     :meth:`restart` is ``goto(0)``. Looping files wrap (the book's default ``EndOfAnimation``).
     """
 
-    def __init__(self, ctx: moderngl.Context, path: str | os.PathLike[str], *, loop: bool = True, now: float = 0.0) -> None:
-        self.decoder = VideoDecoder(path, loop=loop)
+    def __init__(self, ctx: moderngl.Context, path: str | os.PathLike[str], *, loop: bool = True, now: float = 0.0,
+                 threads: int = 0) -> None:
+        self.decoder = VideoDecoder(path, loop=loop, threads=threads)
         self.path = self.decoder.path
         w, h = self.decoder.info.width, self.decoder.info.height
         self._tex = [ctx.texture((w, h), 3, alignment=1) for _ in range(2)]

@@ -55,7 +55,7 @@ class VideoFrame:
 class VideoDecoder:
     """One file, one decoding thread; see the module docstring."""
 
-    def __init__(self, path: str | os.PathLike[str], *, loop: bool = True, ahead: int = 4) -> None:
+    def __init__(self, path: str | os.PathLike[str], *, loop: bool = True, ahead: int = 4, threads: int = 0) -> None:
         import av
 
         self.path = Path(path)
@@ -72,6 +72,8 @@ class VideoDecoder:
             raise InputError("file has no video stream", path=self.path)
         st = self._container.streams.video[0]
         st.thread_type = "AUTO"
+        if threads:  # FFmpeg's own decoding threads (0: its automatic choice)
+            st.codec_context.thread_count = int(threads)
         self._stream = st
         rate = st.average_rate or st.guessed_rate or st.base_rate
         fps = float(rate) if rate else 25.0
