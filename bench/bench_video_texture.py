@@ -4,11 +4,12 @@ texture per second, against the ffmpeg CLI decoding the same file to ``-f null``
 The file: 300 frames of ``testsrc2`` at 640x360, H.264 (x264 ``medium``, yuv420p), made with the
 ffmpeg CLI into a temporary folder. kinema: ``kinema.render.animtex.VideoTexture.update(t,
 wait=True)`` for every frame in order (exact frames, as offline rendering asks), then
-``ctx.finish()``; the decoder converts to RGB24 and the GL thread uploads each frame into the
+``ctx.finish()``; the decoder converts to RGBA and the GL thread uploads each frame into the
 back texture (double buffering). ffmpeg: ``ffmpeg -i FILE -f null -`` (decode only, no colour
 conversion, no upload), timed by its own ``-benchmark`` ``rtime`` (process start-up left out). Both with the same decoder threads: one (``-threads 1`` / ``thread_count
 = 1``: the figures a single core gives, the machine being shared) and FFmpeg's automatic choice.
-Repetitions alternate between the two sides; the figure is the best repetition.
+A second peer is PyAV decoding alone (same library and threads, no conversion, no upload).
+Repetitions alternate between the sides; each figure is the best repetition.
 """
 
 from __future__ import annotations
@@ -44,6 +45,21 @@ def ffmpeg_fps(path: Path, frames: int, threads: int) -> float:
     return frames / float(m.group(1))
 
 
+def pyav_fps(path: Path, frames: int, threads: int) -> float:
+    """PyAV decoding alone (no conversion, no upload, one thread): what kinema's pipeline adds to."""
+    import av
+
+    t0 = time.perf_counter()
+    with av.open(str(path)) as c:
+        st = c.streams.video[0]
+        st.thread_type = "AUTO"
+        if threads:
+            st.codec_context.thread_count = threads
+        n = sum(1 for _ in c.decode(st))
+    assert n == frames
+    return frames / (time.perf_counter() - t0)
+
+
 def kinema_fps(ctx, path: Path, frames: int, threads: int) -> float:
     from kinema.render.animtex import VideoTexture
 
@@ -72,11 +88,14 @@ def run(quick: bool = False) -> list[Result]:
         path = make_file(Path(d), frames)
         kinema_fps(ctx, path, min(frames, 30), 1)  # warm-up: imports, shader-free GL setup
         for threads, label in ((1, "1 thread"), (0, "auto threads")):
-            ks, fs = [], []
+            ks, fs, ps = [], [], []
             for _ in range(reps):
                 ks.append(kinema_fps(ctx, path, frames, threads))
                 fs.append(ffmpeg_fps(path, frames, threads))
+                ps.append(pyav_fps(path, frames, threads))
             name = "video_texture_640x360" + ("" if threads == 1 else "_auto_threads")
             out.append(Result(name, max(ks), "frames/s", peer=f"ffmpeg -f null ({label})", peer_value=max(fs),
-                              notes=f"decode + RGB + GL upload, {frames} frames H.264; goal >= 0.7 x ffmpeg and >= 120 fps"))
+                              notes=f"decode + RGBA + GL upload, {frames} frames H.264; goal >= 0.7 x ffmpeg and >= 120 fps"))
+            out.append(Result(name + "_vs_pyav_decode", max(ks), "frames/s", peer=f"PyAV decode only ({label})",
+                              peer_value=max(ps), notes="what RGBA conversion, the worker thread and the upload cost"))
     return out

@@ -187,3 +187,25 @@ def test_mux_sample_zero_at_frame_zero(tmp_path):
     assert onset(pcm, 48000) == pytest.approx(0.5, abs=0.005)
     second = pcm[int(1.35 * 48000):]
     assert 1.35 + onset(second, 48000) == pytest.approx(1.8, abs=0.005)
+
+
+def test_device_position_is_the_dac_sample():
+    """The device sink's arithmetic, driven by hand: after a block handed over at DAC time 10.0,
+    the position at stream time 10.0 + d is that block's first sample + d, never past what was handed over."""
+    from types import SimpleNamespace
+
+    s = Sound(np.arange(48000, dtype=np.float32)[:, None] / 48000, 48000)
+    pb = Playback(s, sink="null", start=False)
+    clock = SimpleNamespace(time=0.0)
+    pb.backend, pb._stream, pb._playing = "device", clock, True
+    out = np.zeros((480, 1), np.float32)
+    pb._callback(out, 480, SimpleNamespace(outputBufferDacTime=10.0), None)
+    assert out[0, 0] == 0 and out[-1, 0] == pytest.approx(479 / 48000)
+    pb._callback(out, 480, SimpleNamespace(outputBufferDacTime=10.01), None)  # second block: samples 480..959
+    assert out[0, 0] == pytest.approx(480 / 48000)
+    clock.time = 10.01
+    assert pb.position() == pytest.approx(480 / 48000)
+    clock.time = 10.015
+    assert pb.position() == pytest.approx(720 / 48000)
+    clock.time = 11.0  # the stream stalled: not beyond the 960 samples handed over
+    assert pb.position() == pytest.approx(960 / 48000)

@@ -117,5 +117,5 @@ def test_book_waterfall_avi(shared):
     with VideoDecoder(path) as d:
         assert d.info.width > 0 and d.info.frames > 1
         a, b = d.get(0, wait=True).image, d.get(1, wait=True).image  # (its frame 9 repeats frame 0: a seamless loop)
-        assert a.shape == (d.info.height, d.info.width, 3) and not np.array_equal(a, b)
+        assert a.shape == (d.info.height, d.info.width, 4) and (a[..., 3] == 255).all() and not np.array_equal(a, b)
     assert load_sound(path.with_name("waterfall.wav")).duration > 0.5

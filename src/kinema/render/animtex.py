@@ -48,7 +48,7 @@ class VideoTexture:
         self.decoder = VideoDecoder(path, loop=loop, threads=threads)
         self.path = self.decoder.path
         w, h = self.decoder.info.width, self.decoder.info.height
-        self._tex = [ctx.texture((w, h), 3, alignment=1) for _ in range(2)]
+        self._tex = [ctx.texture((w, h), 4) for _ in range(2)]
         for t in self._tex:
             t.repeat_x = t.repeat_y = True
             t.filter = (moderngl.LINEAR, moderngl.LINEAR)

@@ -1,7 +1,7 @@
 """Video files decoded on a worker thread (PyAV: any codec FFmpeg reads), frame by index or time.
 
 :class:`VideoDecoder` opens ``path``, reads its size, rate and length, and starts one thread that
-decodes ahead of the frame asked for into a small buffer (``ahead`` frames, RGB, top row first:
+decodes ahead of the frame asked for into a small buffer (``ahead`` frames, RGBA, top row first:
 the D3D ``v = 0`` row, so no DIB flip is needed). Asking for a frame further ahead skips frames
 without converting them; asking for one behind, or far ahead, seeks. Looping files wrap from the
 last frame to frame 0 without a stall (frames after the wrap are decoded ahead too).
@@ -49,7 +49,7 @@ class VideoInfo:
 @dataclass(frozen=True)
 class VideoFrame:
     index: int
-    image: NDArray[np.uint8]   # (H, W, 3) RGB, top row first
+    image: NDArray[np.uint8]   # (H, W, 4) RGBA (A = 255), top row first
 
 
 class VideoDecoder:
@@ -88,7 +88,7 @@ class VideoDecoder:
         self.info = VideoInfo(int(cc.width), int(cc.height), fps, max(n, 1), max(n, 1) / fps)
         self.declared_frames = n
         self.error: str | None = None
-        self.decoded = 0     # frames converted to RGB (shown or buffered)
+        self.decoded = 0     # frames converted to RGBA (shown or buffered)
         self.skipped = 0     # frames decoded but never converted (dropped to catch up)
         self.seeks = 0
         self._cond = threading.Condition()
@@ -194,7 +194,7 @@ class VideoDecoder:
                 cursor = k + 1
                 self._furthest = max(self._furthest, k)
                 if k in window or k == want:
-                    img = frame.to_ndarray(format="rgb24")
+                    img = frame.to_ndarray(format="rgba")  # RGBA: llvmpipe uploads it ~15x faster than RGB
                     fr = VideoFrame(k, img)
                     with self._cond:
                         self._buffer[k] = fr
