@@ -209,3 +209,13 @@ def test_device_position_is_the_dac_sample():
     assert pb.position() == pytest.approx(720 / 48000)
     clock.time = 11.0  # the stream stalled: not beyond the 960 samples handed over
     assert pb.position() == pytest.approx(960 / 48000)
+
+
+def test_bad_audio_fails_before_the_video_exists(tmp_path):
+    from kinema.render.video import VideoWriter
+
+    bad = tmp_path / "bad.wav"
+    bad.write_bytes(b"not a sound" * 20)
+    with pytest.raises(InputError, match="bad.wav"):
+        VideoWriter(tmp_path / "out.mp4", 30, (64, 48), audio=bad)
+    assert not (tmp_path / "out.mp4").exists()

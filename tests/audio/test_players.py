@@ -70,3 +70,13 @@ def test_window_clock_follows_the_demo_sound(tmp_path, monkeypatch):
     assert 0.09 < tl.t < 0.3
     tl.close()
     assert _timeline(demo, Script(3)).playback is None  # scripted runs step a fixed dt, silently
+
+
+def test_window_without_a_playable_sound_runs_silently(tmp_path, capsys):
+    from kinema.render.window import _timeline
+
+    bad = tmp_path / "bad.wav"
+    bad.write_bytes(b"junk" * 50)
+    tl = _timeline(Beep(bad), None)
+    assert tl.playback is None and tl.tick(0.5) == 0.5
+    assert "no sound" in capsys.readouterr().err

@@ -142,3 +142,18 @@ def test_broken_video_is_a_warning_and_drawn_untextured(renderer, tmp_path):
     img = shot(renderer, mat)
     assert tuple(img[48, 48]) == (0, 255, 0)
     assert any("junk.mp4" in w for w in renderer.textures.warnings)
+
+
+def test_truncated_video_warns_once_and_keeps_the_last_good_frame(renderer, video, tmp_path):
+    cut = tmp_path / "cut.mp4"
+    data = video.read_bytes()
+    cut.write_bytes(data[: len(data) // 2])
+    mat = Material(texture_path=cut)
+    early = index_of(shot(renderer, mat, t=1.0)[30:66, 30:66])
+    assert early == 30
+    late = shot(renderer, mat, t=9.0)
+    k = index_of(late[30:66, 30:66])
+    assert 30 < k < 270  # the last frame the file holds, intact
+    assert np.array_equal(shot(renderer, mat, t=9.5), late)
+    msgs = [w for w in renderer.textures.warnings if "cut.mp4" in w]
+    assert len(msgs) == 1 and "truncated" in msgs[0] and "last good frame" in msgs[0]

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from ..audio import load_sound
+from ..audio import Sound, load_sound
 
 __all__ = ["AudioMux", "MUX_RATE"]
 
@@ -25,10 +25,13 @@ MUX_RATE = 48000  # AAC at the rate every player handles; the source is resample
 class AudioMux:
     """The sound of ``path`` as the AAC stream of ``container`` (add it before the first packet)."""
 
-    def __init__(self, container: Any, path: str | os.PathLike[str], *, loop: bool = False, bitrate: int = 128_000) -> None:
+    def __init__(self, container: Any, source: "str | os.PathLike[str] | Sound", *, loop: bool = False,
+                 bitrate: int = 128_000) -> None:
         import av
 
-        sound = load_sound(path, rate=MUX_RATE)
+        sound = source if isinstance(source, Sound) else load_sound(source, rate=MUX_RATE)
+        if sound.rate != MUX_RATE:
+            raise ValueError(f"AudioMux needs {MUX_RATE} Hz sound (load_sound(path, rate=MUX_RATE)), got {sound.rate}")
         channels = min(sound.channels, 2)
         self.samples = np.ascontiguousarray(sound.samples[:, :channels].T)  # (C, N) planar
         self.loop = loop

@@ -15,7 +15,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import InputError
-from .mux import AudioMux
+from ..audio import load_sound
+from .mux import MUX_RATE, AudioMux
 
 __all__ = ["VIDEO_SUFFIXES", "IMAGE_SUFFIXES", "VideoWriter", "write_image", "write_video", "contact_sheet", "output_kind"]
 
@@ -77,12 +78,15 @@ class VideoWriter:
         self.gif = suffix == ".gif"
         self._gif_frames: list = []
         self._container = None
+        self._audio: AudioMux | None = None
         if not self.gif:
             w, h = self.size
             if w % 2 or h % 2:
                 raise InputError(f"H.264 video needs an even width and height, got {w}x{h}", expected="e.g. 640x480")
             import av
 
+            # the sound is decoded first: a bad audio file must fail before the video file exists
+            sound = None if audio is None else load_sound(audio, rate=MUX_RATE)
             self._container = av.open(str(self.path), mode="w")
             rate = Fraction(self.fps).limit_denominator(1001)
             self._stream = self._container.add_stream("libx264", rate=rate)
@@ -90,7 +94,7 @@ class VideoWriter:
             self._stream.pix_fmt = "yuv420p"
             self._stream.options = {"crf": str(crf), "preset": preset}
             # -- sound track (kinema.render.mux) --
-            self._audio = None if audio is None else AudioMux(self._container, audio, loop=audio_loop)
+            self._audio = None if sound is None else AudioMux(self._container, sound, loop=audio_loop)
 
     def write(self, frame: U8) -> None:
         img = np.asarray(frame, dtype=np.uint8)[..., :3]

@@ -330,13 +330,19 @@ class _Viewer:
 def _timeline(app: Any, script: Script | None) -> Any:
     """The window's clock: the app's ``audio_track()`` played (device, else the null sink) and
     followed, or plain frame time. A script steps a fixed dt, so it plays no sound."""
+    import sys
+
     from ..audio import Timeline, load_sound, play
 
     track = getattr(app, "audio_track", None)
     path = track() if (callable(track) and script is None) else None
     if path is None:
         return Timeline()
-    return Timeline(play(load_sound(path), loop=bool(getattr(app, "audio_loop", False))))
+    try:
+        return Timeline(play(load_sound(path), loop=bool(getattr(app, "audio_loop", False))))
+    except InputError as e:  # the picture still plays, on frame time, silently
+        print(f"warning: no sound: {e}", file=sys.stderr)
+        return Timeline()
 
 
 def run_window(app: App, size: tuple[int, int] = (800, 600), title: str = "kinema", *, samples: int = 4,
