@@ -38,9 +38,10 @@ IDENTITY3 = np.eye(3, dtype=np.float32).tobytes()
 class VideoTexture:
     """A video file as a GL texture with the book's ``cAnimatedTexture`` controls.
 
-    Video time follows the manager's time from when the texture was made (``Load`` starts
-    playing); :meth:`stop` holds the frame, :meth:`play` resumes there, :meth:`goto` jumps,
-    :meth:`restart` is ``goto(0)``. Looping files wrap (the book's default ``EndOfAnimation``).
+    Video time is the manager's time (the clock's: a frame rendered at t shows the video at t,
+    whenever it was loaded); :meth:`stop` holds the frame, :meth:`play` resumes there, :meth:`goto`
+    jumps, :meth:`restart` is ``goto(0)`` (the book's ``Load`` starts playing at once: ``restart()``
+    after loading does that). Looping files wrap (the book's default ``EndOfAnimation``).
     """
 
     def __init__(self, ctx: moderngl.Context, path: str | os.PathLike[str], *, loop: bool = True, now: float = 0.0,
@@ -56,7 +57,7 @@ class VideoTexture:
         self.index = -1          # frame in the front texture
         self.uploads = 0
         self.now = float(now)
-        self._origin = float(now)  # manager time at video time 0
+        self._origin = 0.0  # manager time at video time 0: the clock's time is the video's (restart() to begin now)
         self._held: float | None = None
         self._stamp = -1
 
