@@ -156,3 +156,63 @@ def test_truncated_video_warns_once_and_keeps_the_last_good_frame(renderer, vide
     assert np.array_equal(shot(renderer, mat, t=9.5), late)
     msgs = [w for w in renderer.textures.warnings if "cut.mp4" in w]
     assert len(msgs) == 1 and "truncated" in msgs[0] and "last good frame" in msgs[0]
+
+
+@pytest.mark.parametrize("case, args", [
+    ("bt601", ["-pix_fmt", "yuv420p"]),
+    ("bt709", ["-vf", "scale=out_color_matrix=bt709:out_range=tv", "-colorspace", "bt709", "-color_primaries", "bt709",
+               "-color_trc", "bt709", "-pix_fmt", "yuv420p"]),
+    ("full", ["-vf", "scale=out_range=pc", "-color_range", "pc", "-pix_fmt", "yuvj420p"]),
+])
+def test_gpu_yuv_conversion_matches_ffmpeg(gl_context, tmp_path, case, args):
+    """yuv420p planes converted by the shader pass equal the ffmpeg CLI's own RGBA conversion
+    (BT.601, BT.709 and full range; chroma upsampling differs by a level or two at edges); and the
+    default path (FFmpeg's RGBA on a software rasteriser) too."""
+    import shutil
+    import subprocess
+
+    from kinema.render.animtex import VideoTexture
+
+    ffmpeg = shutil.which("ffmpeg") or pytest.skip("needs ffmpeg")
+    p = tmp_path / f"{case}.mp4"
+    subprocess.run([ffmpeg, "-v", "error", "-f", "lavfi", "-i", "testsrc2=size=320x240:rate=30", "-frames:v", "2", *args,
+                    "-c:v", "libx264", str(p)], check=True)
+    ref = subprocess.run([ffmpeg, "-v", "error", "-i", str(p), "-frames:v", "1", "-f", "rawvideo", "-pix_fmt", "rgba", "-"],
+                         capture_output=True, check=True).stdout
+    ref = np.frombuffer(ref, np.uint8).reshape(240, 320, 4).astype(int)
+    vt = VideoTexture(gl_context, p, gpu_yuv=True)  # (on llvmpipe the default is FFmpeg's RGBA: faster there)
+    try:
+        tex = vt.update(0.0, wait=True)
+        ours = np.frombuffer(tex.read(), np.uint8).reshape(240, 320, 4).astype(int)
+        assert vt.decoder.get(0).format == "yuv420p"
+    finally:
+        vt.release()
+    diff = np.abs(ours - ref)
+    assert diff[..., 3].max() == 0 and diff.max() <= 4 and diff[..., :3].mean() < 1.0
+    vt = VideoTexture(gl_context, p)
+    try:
+        default = np.frombuffer(vt.update(0.0, wait=True).read(), np.uint8).reshape(240, 320, 4).astype(int)
+    finally:
+        vt.release()
+    assert np.abs(default - ref).max() <= 4
+
+
+def test_gpu_conversion_pass_mid_frame_leaves_the_frame_intact(gl_context, video):
+    """The conversion pass runs while a frame is being drawn: the picture equals the CPU path's."""
+    from kinema.render.animtex import YuvConverter
+    from kinema.render.renderer import Renderer
+
+    pics = []
+    for gpu in (False, True):
+        r = Renderer((96, 96), ctx=gl_context, samples=0, lighting=False)
+        if gpu:
+            r.animated._converter = YuvConverter(gl_context)
+        left, right = quad(Material(image=quadrants()), 0.5), quad(Material(texture_path=video), 0.5)
+        left.positions[:, 0] -= 0.25
+        right.positions[:, 0] += 0.25
+        r.animated.at(2.0)
+        pics.append(r.render_image(Snapshot([Drawable(right), Drawable(left)], camera(), background=(0, 0, 0))).astype(int))
+        assert (r.animated.videos[video.resolve()].converter is not None) == gpu
+        r.release()
+    assert np.abs(pics[0] - pics[1]).max() <= 4
+    assert index_of(pics[1][40:56, 62:78]) == 60

@@ -12,7 +12,11 @@ never waiting for the decoder). Then, per material:
 * ``Drawable.texture_matrices[i]`` is material ``i``'s 3x3 D3D texture matrix (kinema.math.texmat).
 
 Uploads go to the texture not drawn from in the previous frame (two per video: double
-buffering, so the GL thread never writes a texture the GPU may still be reading).
+buffering, so the GL thread never writes a texture the GPU may still be reading). On a GPU,
+yuv420p video (H.264, VP9, ... nearly all) is uploaded as its planes (half the bytes of RGBA) and
+turned into RGBA by a shader pass (:class:`YuvConverter`); on a software rasteriser, and for other
+pixel formats, FFmpeg converts to RGBA on the decoder thread (measured on llvmpipe: 0.2 ms a
+640x360 frame against 6 ms for the shader pass).
 """
 
 from __future__ import annotations
@@ -30,9 +34,103 @@ from ..scene import Drawable, Material
 from .textures import TextureCache, find_texture
 from .videodecode import VideoDecoder, is_video_file
 
-__all__ = ["VideoTexture", "AnimatedTextures", "IDENTITY3"]
+__all__ = ["VideoTexture", "AnimatedTextures", "YuvConverter", "yuv_matrix", "software_gl", "IDENTITY3"]
 
 IDENTITY3 = np.eye(3, dtype=np.float32).tobytes()
+
+
+# BT.601 / BT.709 (Y'CbCr -> R'G'B'), for limited (16..235 / 16..240) and full range.
+_KR_KB = {1: (0.2126, 0.0722)}  # AVCOL_SPC_BT709; anything else is read as BT.601 (FFmpeg's default)
+
+
+def yuv_matrix(colorspace: int, full_range: bool) -> tuple[np.ndarray, np.ndarray]:
+    """``(M, offset)`` with ``rgb = M @ (yuv - offset)`` for 8-bit normalised ``yuv``."""
+    kr, kb = _KR_KB.get(colorspace, (0.299, 0.114))
+    kg = 1.0 - kr - kb
+    m = np.array([[1.0, 0.0, 2 * (1 - kr)],
+                  [1.0, -2 * (1 - kb) * kb / kg, -2 * (1 - kr) * kr / kg],
+                  [1.0, 2 * (1 - kb), 0.0]])
+    if full_range:
+        return m, np.array([0.0, 128.0, 128.0]) / 255.0
+    return m * np.array([255 / 219, 255 / 224, 255 / 224]), np.array([16.0, 128.0, 128.0]) / 255.0
+
+
+def software_gl(ctx: moderngl.Context) -> bool:
+    """True on a software rasteriser (llvmpipe, softpipe, swrast): there the CPU's SIMD colour
+    conversion (FFmpeg) is ~30x cheaper than a fragment pass, so video frames come as RGBA."""
+    name = str(ctx.info.get("GL_RENDERER", "")).lower()
+    return any(s in name for s in ("llvmpipe", "softpipe", "swrast", "software"))
+
+
+class YuvConverter:
+    """Turns yuv420p planes into an RGBA texture on the GPU (one pass into the texture's framebuffer);
+    saves the CPU colour conversion and uploads half the bytes of RGBA."""
+
+    def __init__(self, ctx: moderngl.Context) -> None:
+        from .glsl import build_program
+
+        self.ctx = ctx
+        self.prog = build_program(ctx, "yuv.vert.glsl", "yuv.frag.glsl")
+        for i, name in enumerate(("u_y", "u_u", "u_v")):
+            self.prog[name].value = 5 + i
+        # both windings, so the pass draws whatever culling the renderer has on
+        quad = np.array([0, 0, 1, 0, 1, 1, 0, 0, 1, 1, 0, 1, 0, 0, 1, 1, 1, 0, 0, 0, 0, 1, 1, 1], np.float32)
+        self.vbo = ctx.buffer(quad.tobytes())
+        self.vao = ctx.vertex_array(self.prog, [(self.vbo, "2f", "in_corner")])
+        self._planes: dict[tuple[int, int], list[moderngl.Texture]] = {}
+        self._fbos: dict[int, moderngl.Framebuffer] = {}
+
+    def convert(self, planes: np.ndarray, target: moderngl.Texture, colorspace: int, full_range: bool) -> None:
+        ctx = self.ctx
+        w, h = target.size
+        key = (w, h)
+        pts = self._planes.get(key)
+        if pts is None:
+            pts = self._planes[key] = [ctx.texture(s, 1, alignment=1) for s in ((w, h), (w // 2, h // 2), (w // 2, h // 2))]
+            for t in pts:
+                t.filter = (moderngl.NEAREST, moderngl.NEAREST)
+        flat = np.ascontiguousarray(planes).reshape(-1)  # PyAV packs Y, U, V one after another
+        n, q = w * h, (w // 2) * (h // 2)
+        pts[0].write(flat[:n])
+        pts[1].write(flat[n:n + q])
+        pts[2].write(flat[n + q:n + 2 * q])
+        fbo = self._fbos.get(target.glo)
+        if fbo is None:
+            fbo = self._fbos[target.glo] = ctx.framebuffer(color_attachments=[target])
+        m, off = yuv_matrix(colorspace, full_range)
+        self.prog["u_yuv_to_rgb"].write(np.ascontiguousarray(m.T, dtype=np.float32).tobytes())  # GLSL is column-major
+        self.prog["u_offset"].value = tuple(float(x) for x in off)
+        prev, viewport, wire = ctx.fbo, ctx.viewport, ctx.wireframe  # may run in the middle of a frame: restore
+        try:
+            ctx.wireframe = False
+            fbo.use()
+            ctx.viewport = (0, 0, w, h)
+            for i, t in enumerate(pts):
+                t.use(5 + i)
+            self.vao.render(moderngl.TRIANGLES)
+        finally:
+            try:
+                prev.use()
+            except AttributeError:  # the framebuffer bound before was released: nothing to go back to
+                pass
+            ctx.viewport = viewport
+            ctx.wireframe = wire
+
+    def forget(self, target: moderngl.Texture) -> None:
+        fbo = self._fbos.pop(target.glo, None)
+        if fbo is not None:
+            fbo.release()
+
+    def release(self) -> None:
+        for ts in self._planes.values():
+            for t in ts:
+                t.release()
+        for f in self._fbos.values():
+            f.release()
+        self._planes, self._fbos = {}, {}
+        self.vao.release()
+        self.vbo.release()
+        self.prog.release()
 
 
 class VideoTexture:
@@ -45,8 +143,12 @@ class VideoTexture:
     """
 
     def __init__(self, ctx: moderngl.Context, path: str | os.PathLike[str], *, loop: bool = True, now: float = 0.0,
-                 threads: int = 0) -> None:
-        self.decoder = VideoDecoder(path, loop=loop, threads=threads)
+                 threads: int = 0, converter: YuvConverter | None = None, gpu_yuv: bool | None = None) -> None:
+        if gpu_yuv is None:
+            gpu_yuv = not software_gl(ctx)
+        self._own_converter = converter is None and gpu_yuv
+        self.converter = converter if converter is not None or not gpu_yuv else YuvConverter(ctx)
+        self.decoder = VideoDecoder(path, loop=loop, threads=threads, yuv=gpu_yuv)
         self.path = self.decoder.path
         w, h = self.decoder.info.width, self.decoder.info.height
         self._tex = [ctx.texture((w, h), 4) for _ in range(2)]
@@ -96,7 +198,11 @@ class VideoTexture:
         fr = self.decoder.get(self.decoder.frame_for(self.video_time()), wait=wait or first)
         if fr is not None and fr.index != self.index:
             back = 1 - self._front
-            self._tex[back].write(fr.image)
+            if fr.format == "yuv420p":
+                assert self.converter is not None
+                self.converter.convert(fr.image, self._tex[back], fr.colorspace, fr.full_range)
+            else:
+                self._tex[back].write(fr.image)
             self._front = back
             self.index = fr.index
             self.uploads += 1
@@ -109,8 +215,12 @@ class VideoTexture:
     def release(self) -> None:
         self.decoder.close()
         for t in self._tex:
+            if self.converter is not None:
+                self.converter.forget(t)
             t.release()
         self._tex = []
+        if self._own_converter and self.converter is not None:
+            self.converter.release()
 
 
 class AnimatedTextures:
@@ -128,6 +238,7 @@ class AnimatedTextures:
         self._video_of: "weakref.WeakKeyDictionary[Material, Path | None]" = weakref.WeakKeyDictionary()
         self._images: dict[tuple[int, int], tuple[Any, moderngl.Texture]] = {}
         self._reported: set[str] = set()
+        self._converter: YuvConverter | None = None
 
     @property
     def warnings(self) -> list[str]:
@@ -159,7 +270,10 @@ class AnimatedTextures:
         key = Path(path).resolve()
         vt = self.videos.get(key)
         if vt is None:
-            vt = self.videos[key] = VideoTexture(self.ctx, key, loop=loop, now=self.time)
+            if self._converter is None and not software_gl(self.ctx):
+                self._converter = YuvConverter(self.ctx)
+            vt = self.videos[key] = VideoTexture(self.ctx, key, loop=loop, now=self.time, converter=self._converter,
+                                                 gpu_yuv=self._converter is not None)
             self._users.setdefault(key, weakref.WeakSet())
         return vt
 
@@ -240,3 +354,6 @@ class AnimatedTextures:
         for _, tex in self._images.values():
             tex.release()
         self._images.clear()
+        if self._converter is not None:
+            self._converter.release()
+            self._converter = None

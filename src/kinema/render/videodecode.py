@@ -48,18 +48,26 @@ class VideoInfo:
 
 @dataclass(frozen=True)
 class VideoFrame:
+    """``image`` is ``(H, W, 4)`` RGBA (A = 255), top row first, or with ``format == "yuv420p"``
+    the three planes packed ``(1.5 H, W)`` (a decoder made with ``yuv=True``; the GL side converts)."""
+
     index: int
-    image: NDArray[np.uint8]   # (H, W, 4) RGBA (A = 255), top row first
+    image: NDArray[np.uint8]
+    format: str = "rgba"
+    colorspace: int = 2      # FFmpeg's AVColorSpace (1 = BT.709; 2 = unspecified, read as BT.601)
+    full_range: bool = False
 
 
 class VideoDecoder:
     """One file, one decoding thread; see the module docstring."""
 
-    def __init__(self, path: str | os.PathLike[str], *, loop: bool = True, ahead: int = 4, threads: int = 0) -> None:
+    def __init__(self, path: str | os.PathLike[str], *, loop: bool = True, ahead: int = 4, threads: int = 0,
+                 yuv: bool = False) -> None:
         import av
 
         self.path = Path(path)
         self.loop = bool(loop)
+        self.yuv = bool(yuv)  # hand yuv420p frames over as planes (no RGB conversion on the CPU)
         self.ahead = max(2, int(ahead))
         if not self.path.is_file():
             raise InputError("video file not found", path=self.path)
@@ -194,8 +202,7 @@ class VideoDecoder:
                 cursor = k + 1
                 self._furthest = max(self._furthest, k)
                 if k in window or k == want:
-                    img = frame.to_ndarray(format="rgba")  # RGBA: llvmpipe uploads it ~15x faster than RGB
-                    fr = VideoFrame(k, img)
+                    fr = self._convert(frame, k)
                     with self._cond:
                         self._buffer[k] = fr
                         self.decoded += 1
@@ -206,6 +213,13 @@ class VideoDecoder:
             self._fail(f"{self.path}: cannot decode video after frame {cursor - 1} ({e}); showing the last good frame")
         finally:
             self._container.close()
+
+    def _convert(self, frame, k: int) -> VideoFrame:
+        name = frame.format.name
+        if self.yuv and name in ("yuv420p", "yuvj420p") and frame.width % 2 == 0 and frame.height % 2 == 0:
+            full = name == "yuvj420p" or int(frame.color_range or 0) == 2
+            return VideoFrame(k, frame.to_ndarray(), "yuv420p", int(frame.colorspace or 2), full)
+        return VideoFrame(k, frame.to_ndarray(format="rgba"))  # RGBA: llvmpipe uploads it ~15x faster than RGB
 
     def _index(self, frame, cursor: int) -> int:
         t = frame.time
