@@ -8,7 +8,8 @@ wait=True)`` for every frame in order (exact frames, as offline rendering asks),
 back texture (double buffering). ffmpeg: ``ffmpeg -i FILE -f null -`` (decode only, no colour
 conversion, no upload), timed by its own ``-benchmark`` ``rtime`` (process start-up left out). Both with the same decoder threads: one (``-threads 1`` / ``thread_count
 = 1``: the figures a single core gives, the machine being shared) and FFmpeg's automatic choice.
-A second peer is PyAV decoding alone (same library and threads, no conversion, no upload).
+CPU time per frame (all threads; ffmpeg's ``utime + stime``) is reported too: on a shared
+machine it moves much less than wall time. A third figure is PyAV decoding alone (same library and threads, no conversion, no upload).
 Repetitions alternate between the sides; each figure is the best repetition.
 """
 
@@ -35,14 +36,16 @@ def make_file(folder: Path, frames: int) -> Path:
     return path
 
 
-def ffmpeg_fps(path: Path, frames: int, threads: int) -> float:
-    """ffmpeg's own ``-benchmark`` real time of the run (its process start-up is not counted)."""
+def ffmpeg_fps(path: Path, frames: int, threads: int) -> tuple[float, float]:
+    """ffmpeg's own ``-benchmark`` figures: frames per second of real time (its process start-up
+    not counted) and CPU milliseconds (user + system) per frame."""
     r = subprocess.run(["ffmpeg", "-hide_banner", "-nostats", "-benchmark", "-threads", str(threads), "-i", str(path),
                         "-f", "null", "-"], check=True, capture_output=True, text=True)
-    m = re.search(r"rtime=([0-9.]+)s", r.stderr)
+    m = re.search(r"utime=([0-9.]+)s stime=([0-9.]+)s rtime=([0-9.]+)s", r.stderr)
     if m is None:
         raise RuntimeError(f"no -benchmark line from ffmpeg: {r.stderr[-300:]}")
-    return frames / float(m.group(1))
+    u, st, rt = (float(x) for x in m.groups())
+    return frames / rt, (u + st) / frames * 1e3
 
 
 def pyav_fps(path: Path, frames: int, threads: int) -> float:
@@ -60,9 +63,12 @@ def pyav_fps(path: Path, frames: int, threads: int) -> float:
     return frames / (time.perf_counter() - t0)
 
 
-def kinema_fps(ctx, path: Path, frames: int, threads: int) -> float:
+def kinema_fps(ctx, path: Path, frames: int, threads: int) -> tuple[float, float]:
+    """Frames per second and CPU milliseconds per frame (every thread of this process: decoder,
+    GL thread, llvmpipe's)."""
     from kinema.render.animtex import VideoTexture
 
+    c0 = time.process_time()
     t0 = time.perf_counter()
     vt = VideoTexture(ctx, path, loop=False, threads=threads)
     fps = vt.decoder.info.fps
@@ -70,9 +76,10 @@ def kinema_fps(ctx, path: Path, frames: int, threads: int) -> float:
         vt.update((k + 0.5) / fps, wait=True)
     ctx.finish()
     el = time.perf_counter() - t0
+    cpu = time.process_time() - c0
     assert vt.uploads == frames, f"uploaded {vt.uploads} of {frames} frames"
     vt.release()
-    return frames / el
+    return frames / el, cpu / frames * 1e3
 
 
 def run(quick: bool = False) -> list[Result]:
@@ -88,14 +95,17 @@ def run(quick: bool = False) -> list[Result]:
         path = make_file(Path(d), frames)
         kinema_fps(ctx, path, min(frames, 30), 1)  # warm-up: imports, shader-free GL setup
         for threads, label in ((1, "1 thread"), (0, "auto threads")):
-            ks, fs, ps = [], [], []
+            ks, fs, ps, kc, fc = [], [], [], [], []
             for _ in range(reps):
-                ks.append(kinema_fps(ctx, path, frames, threads))
-                fs.append(ffmpeg_fps(path, frames, threads))
+                k_fps, k_cpu = kinema_fps(ctx, path, frames, threads)
+                f_fps, f_cpu = ffmpeg_fps(path, frames, threads)
+                ks.append(k_fps), kc.append(k_cpu), fs.append(f_fps), fc.append(f_cpu)
                 ps.append(pyav_fps(path, frames, threads))
             name = "video_texture_640x360" + ("" if threads == 1 else "_auto_threads")
             out.append(Result(name, max(ks), "frames/s", peer=f"ffmpeg -f null ({label})", peer_value=max(fs),
                               notes=f"decode + RGBA + GL upload, {frames} frames H.264; goal >= 0.7 x ffmpeg and >= 120 fps"))
+            out.append(Result(name + "_cpu", min(kc), "CPU ms/frame", peer=f"ffmpeg -f null ({label})", peer_value=min(fc),
+                              higher_is_better=False, notes="CPU time, all threads: steadier than wall time on a shared machine"))
             out.append(Result(name + "_vs_pyav_decode", max(ks), "frames/s", peer=f"PyAV decode only ({label})",
                               peer_value=max(ps), notes="what RGBA conversion, the worker thread and the upload cost"))
     return out

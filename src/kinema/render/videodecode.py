@@ -67,6 +67,7 @@ class VideoDecoder:
 
         self.path = Path(path)
         self.loop = bool(loop)
+        self.threads = int(threads)
         self.yuv = bool(yuv)  # hand yuv420p frames over as planes (no RGB conversion on the CPU)
         self.ahead = max(2, int(ahead))
         if not self.path.is_file():
@@ -219,7 +220,8 @@ class VideoDecoder:
         if self.yuv and name in ("yuv420p", "yuvj420p") and frame.width % 2 == 0 and frame.height % 2 == 0:
             full = name == "yuvj420p" or int(frame.color_range or 0) == 2
             return VideoFrame(k, frame.to_ndarray(), "yuv420p", int(frame.colorspace or 2), full)
-        return VideoFrame(k, frame.to_ndarray(format="rgba"))  # RGBA: llvmpipe uploads it ~15x faster than RGB
+        # RGBA: llvmpipe uploads it ~15x faster than RGB; swscale slices over as many threads as decoding
+        return VideoFrame(k, frame.to_ndarray(format="rgba", threads=self.threads))
 
     def _index(self, frame, cursor: int) -> int:
         t = frame.time
