@@ -20,7 +20,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..math import texmat
-from ..scene import Camera, Drawable, Material, Mesh, Scene, Snapshot
+from ..scene import Camera, Drawable, Material, Mesh, Snapshot
 from . import Demo, book_file, register
 
 __all__ = ["Transformations", "TextureAnim", "WATER_SCROLL"]
