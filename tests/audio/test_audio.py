@@ -219,3 +219,12 @@ def test_bad_audio_fails_before_the_video_exists(tmp_path):
     with pytest.raises(InputError, match="bad.wav"):
         VideoWriter(tmp_path / "out.mp4", 30, (64, 48), audio=bad)
     assert not (tmp_path / "out.mp4").exists()
+
+
+def test_timeline_goes_on_by_frames_after_the_sound_ends():
+    tl = Timeline(Playback(tone(440, 0.2), sink="null", start=False))
+    time.sleep(0.1)
+    assert 0.09 <= tl.tick(0.05) <= 0.2  # following the sound
+    time.sleep(0.15)
+    assert tl.playback.finished and tl.tick(0.05) == pytest.approx(0.2)  # the end of the sound
+    assert tl.tick(0.05) == pytest.approx(0.25) and tl.tick(0.05) == pytest.approx(0.3)  # then frames

@@ -3,7 +3,8 @@
 :class:`Timeline` is what the window uses. With a :class:`~kinema.audio.Playback` attached and
 playing at speed 1, ``tick()`` returns the audio position (``AudioClock``): picture follows sound.
 Paused, it holds (and pauses the sound); at another speed the sound is paused and time advances
-by ``dt × speed``; back at speed 1 the sound is moved to the current time and resumes.
+by ``dt × speed``; back at speed 1 the sound is moved to the current time and resumes. After a
+sound that does not loop has ended, time goes on by frames.
 """
 
 from __future__ import annotations
@@ -33,7 +34,9 @@ class Timeline:
         """The time for this frame (``dt``: seconds since the last frame, used without sound)."""
         if self.follows_audio:
             assert self.playback is not None
-            self.t = self.playback.position()
+            pos = self.playback.position()
+            # after a sound that does not loop has ended, frame time goes on from its end
+            self.t = max(self.t + max(0.0, float(dt)), pos) if self.playback.finished else pos
         elif self.playing:
             self.t += max(0.0, float(dt)) * self.speed
         return self.t

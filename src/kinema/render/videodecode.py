@@ -272,9 +272,3 @@ class VideoDecoder:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
-
-    def __del__(self) -> None:  # a forgotten decoder must not keep its thread forever
-        try:
-            self.close()
-        except Exception:
-            pass
