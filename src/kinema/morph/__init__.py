@@ -1,0 +1,10 @@
+"""Morphing (book chapters 8-10): two-target lerp, key-framed morph sets, N-channel blending.
+
+* :mod:`.blend` -- CPU kernels: :func:`lerp`, :func:`blend_positions`, :func:`blend_normals`.
+"""
+
+from __future__ import annotations
+
+from .blend import blend_normals, blend_numpy, blend_positions, lerp, lerp_normals, normalize_rows
+
+__all__ = ["blend_normals", "blend_numpy", "blend_positions", "lerp", "lerp_normals", "normalize_rows"]
