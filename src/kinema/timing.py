@@ -10,7 +10,10 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
-from typing import Protocol, runtime_checkable
+from typing import Literal, Protocol, runtime_checkable
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 __all__ = [
     "Clock",
@@ -23,6 +26,9 @@ __all__ = [
     "seconds_to_ticks",
     "calc_movement",
     "DEFAULT_TICKS_PER_SECOND",
+    "LOOP_MODES",
+    "bound_ticks",
+    "loop_mode",
 ]
 
 #: Ticks per second assumed when an .X file has no ``AnimTicksPerSecond``: the book's unit, ms.
@@ -125,3 +131,44 @@ def seconds_to_ticks(seconds: float, ticks_per_second: float | None = None) -> f
 def calc_movement(elapsed_ms: float, units_per_second: float) -> float:
     """The book's ``CalcMovement``: distance covered in ``elapsed_ms`` at ``units_per_second``."""
     return units_per_second / 1000.0 * elapsed_ms
+
+
+# Loop bounds shared by skeletal clips (kinema.anim) and morph sets (kinema.morph).
+LoopMode = Literal["book", "repeat", "pingpong", "clamp", "once"]
+LOOP_MODES: tuple[str, ...] = ("book", "repeat", "pingpong", "clamp", "once")
+
+
+def loop_mode(loop: bool | str) -> str:
+    """Normalise a ``loop`` argument: ``True`` is the book's looping, ``False`` its clamp at the end."""
+    if loop is True:
+        return "book"
+    if loop is False or loop is None:
+        return "clamp"
+    if loop not in LOOP_MODES:
+        raise ValueError(f"unknown loop mode {loop!r} (expected one of {', '.join(LOOP_MODES)} or a bool)")
+    return str(loop)
+
+
+def bound_ticks(ticks: ArrayLike, length: float, loop: bool | str = True) -> NDArray[np.float64]:
+    """Map a time in ticks into ``[0, length]`` for a clip of ``length`` ticks.
+
+    ``"book"`` (``loop=True``): unchanged up to ``length``, then ``T mod (length + 1)`` -- the CD
+    code, where ``length + 1`` maps to 0 and nothing interpolates from the last key back to the
+    first. ``"clamp"``/``"once"`` (``loop=False``): held at ``length``. ``"repeat"``: period
+    ``length``. ``"pingpong"``: forwards then backwards, period ``2 · length``. Negative times clamp
+    to 0 except for ``repeat``/``pingpong``, which wrap.
+    """
+    mode = loop_mode(loop)
+    t = np.asarray(ticks, dtype=np.float64)
+    L = float(length)
+    if L <= 0:
+        return np.zeros_like(t)
+    if mode == "book":
+        t = np.maximum(t, 0.0)
+        return np.where(t > L, np.mod(t, L + 1.0), t)
+    if mode in ("clamp", "once"):
+        return np.clip(t, 0.0, L)
+    if mode == "repeat":
+        return np.mod(t, L)
+    u = np.mod(t, 2.0 * L)
+    return np.where(u > L, 2.0 * L - u, u)

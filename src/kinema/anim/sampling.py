@@ -30,51 +30,13 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..math import mat4, quat
 from ..scene import AnimationSet, KeyTrack
-from ..timing import DEFAULT_TICKS_PER_SECOND
+from ..timing import DEFAULT_TICKS_PER_SECOND, LOOP_MODES, LoopMode, bound_ticks, loop_mode  # noqa: F401 (re-exported)
 from .skeleton import Skeleton
 
 __all__ = ["Clip", "ChannelKeys", "bound_ticks", "loop_mode", "LOOP_MODES", "CHANNELS"]
 
 F64 = NDArray[np.float64]
-LoopMode = Literal["book", "repeat", "pingpong", "clamp", "once"]
-LOOP_MODES: tuple[str, ...] = ("book", "repeat", "pingpong", "clamp", "once")
 CHANNELS: tuple[str, ...] = ("scale", "rotation", "position", "matrix")
-
-
-def loop_mode(loop: bool | str) -> str:
-    """Normalise a ``loop`` argument: ``True`` is the book's looping, ``False`` its clamp at the end."""
-    if loop is True:
-        return "book"
-    if loop is False or loop is None:
-        return "clamp"
-    if loop not in LOOP_MODES:
-        raise ValueError(f"unknown loop mode {loop!r} (expected one of {', '.join(LOOP_MODES)} or a bool)")
-    return str(loop)
-
-
-def bound_ticks(ticks: ArrayLike, length: float, loop: bool | str = True) -> F64:
-    """Map a time in ticks into ``[0, length]`` for a clip of ``length`` ticks.
-
-    ``"book"`` (``loop=True``): unchanged up to ``length``, then ``T mod (length + 1)`` -- the CD
-    code, where ``length + 1`` maps to 0 and nothing interpolates from the last key back to the
-    first. ``"clamp"``/``"once"`` (``loop=False``): held at ``length``. ``"repeat"``: period
-    ``length``. ``"pingpong"``: forwards then backwards, period ``2 · length``. Negative times clamp
-    to 0 except for ``repeat``/``pingpong``, which wrap.
-    """
-    mode = loop_mode(loop)
-    t = np.asarray(ticks, dtype=np.float64)
-    L = float(length)
-    if L <= 0:
-        return np.zeros_like(t)
-    if mode == "book":
-        t = np.maximum(t, 0.0)
-        return np.where(t > L, np.mod(t, L + 1.0), t)
-    if mode in ("clamp", "once"):
-        return np.clip(t, 0.0, L)
-    if mode == "repeat":
-        return np.mod(t, L)
-    u = np.mod(t, 2.0 * L)
-    return np.where(u > L, 2.0 * L - u, u)
 
 
 @dataclass(eq=False)

@@ -24,7 +24,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..math import quat
 from ..math.vec import cross
-from ..scene import Mesh, SkinReport, vertex_normals
+from ..scene import Mesh, SkinReport
+from ..scene.mesh import mesh_vertex_normals
 from .skeleton import Skeleton
 
 __all__ = [
@@ -50,26 +51,6 @@ def aligned_empty(shape: tuple[int, ...], dtype: np.dtype | type = np.float32, a
     raw = np.empty(n + align, dtype=np.uint8)
     start = (-raw.ctypes.data) % align
     return raw[start : start + n].view(dtype).reshape(shape)
-
-
-def mesh_vertex_normals(mesh: Mesh) -> F64:
-    """One unit normal per file vertex: the file's own when per vertex, else corner normals averaged.
-
-    Meshes without normals get area-weighted normals of their triangles.
-    """
-    nv = mesh.n_vertices
-    if mesh.normals is None or mesh.face_normal_indices is None:
-        return vertex_normals(mesh.positions, mesh.triangles)
-    if len(mesh.normals) == nv and np.array_equal(mesh.face_normal_indices, mesh.face_indices):
-        n = mesh.normals.copy()
-    else:
-        n = np.zeros((nv, 3))
-        np.add.at(n, mesh.face_indices, mesh.normals[mesh.face_normal_indices])
-        missing = np.linalg.norm(n, axis=1) == 0
-        if np.any(missing):
-            n[missing] = vertex_normals(mesh.positions, mesh.triangles)[missing]
-    ln = np.linalg.norm(n, axis=1, keepdims=True)
-    return np.divide(n, ln, out=np.zeros_like(n), where=ln > 0)
 
 
 def _cofactor3(a: F64) -> tuple[F64, F64]:

@@ -17,7 +17,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..errors import InputError
 
-__all__ = ["Material", "Skin", "Mesh", "RenderArrays", "SkinReport", "triangulate", "vertex_normals"]
+__all__ = ["Material", "Skin", "Mesh", "RenderArrays", "SkinReport", "triangulate", "vertex_normals", "mesh_vertex_normals"]
 
 F64 = NDArray[np.float64]
 I32 = NDArray[np.int32]
@@ -188,6 +188,26 @@ def vertex_normals(positions: ArrayLike, triangles: ArrayLike) -> F64:
         fn = np.cross(p[t[:, 1]] - p[t[:, 0]], p[t[:, 2]] - p[t[:, 0]])
         for k in range(3):
             np.add.at(n, t[:, k], fn)
+    ln = np.linalg.norm(n, axis=1, keepdims=True)
+    return np.divide(n, ln, out=np.zeros_like(n), where=ln > 0)
+
+
+def mesh_vertex_normals(mesh: "Mesh") -> F64:
+    """One unit normal per file vertex: the file's own when per vertex, else corner normals averaged.
+
+    Meshes without normals get area-weighted normals of their triangles.
+    """
+    nv = mesh.n_vertices
+    if mesh.normals is None or mesh.face_normal_indices is None:
+        return vertex_normals(mesh.positions, mesh.triangles)
+    if len(mesh.normals) == nv and np.array_equal(mesh.face_normal_indices, mesh.face_indices):
+        n = mesh.normals.copy()
+    else:
+        n = np.zeros((nv, 3))
+        np.add.at(n, mesh.face_indices, mesh.normals[mesh.face_normal_indices])
+        missing = np.linalg.norm(n, axis=1) == 0
+        if np.any(missing):
+            n[missing] = vertex_normals(mesh.positions, mesh.triangles)[missing]
     ln = np.linalg.norm(n, axis=1, keepdims=True)
     return np.divide(n, ln, out=np.zeros_like(n), where=ln > 0)
 
