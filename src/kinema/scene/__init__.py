@@ -6,7 +6,8 @@ runtimes (``kinema.anim``, ``kinema.physics``) read it; the renderer draws :clas
 
 from .animation import KEY_TYPES, Animation, AnimationSet, KeyTrack
 from .frames import FrameHierarchy, depth_levels, local_to_model
-from .mesh import Material, Mesh, RenderArrays, Skin, SkinReport, triangulate, vertex_normals
+from .mesh import Material, Mesh, RenderArrays, Skin, SkinReport, mesh_vertex_normals, triangulate, vertex_normals
+from .morph import MorphAnimationSet, with_targets
 from .scene import Scene
 from .view import Camera, Drawable, ParticleBatch, Snapshot, Sprite
 
@@ -20,6 +21,7 @@ __all__ = [
     "KeyTrack",
     "Material",
     "Mesh",
+    "MorphAnimationSet",
     "ParticleBatch",
     "RenderArrays",
     "Scene",
@@ -29,6 +31,8 @@ __all__ = [
     "Sprite",
     "depth_levels",
     "local_to_model",
+    "mesh_vertex_normals",
     "triangulate",
     "vertex_normals",
+    "with_targets",
 ]

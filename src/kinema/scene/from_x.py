@@ -14,6 +14,8 @@ What becomes what:
 - ``XSkinMeshHeader`` + ``SkinWeights`` -> :class:`Skin`;
 - ``AnimationSet``/``Animation``/``AnimationKey`` (types 0-4; 3 and 4 are matrices),
   ``AnimationOptions``, ``AnimTicksPerSecond`` -> :class:`AnimationSet` s;
+- ``MorphAnimationSet`` (the book's template, with or without MeshConv's ``Loop``) ->
+  ``scene.morph_sets``, its key meshes folded into morph targets of a base (:mod:`.morph_x`);
 - other data objects of non-standard templates -> ``scene.extras[template_name]`` (XObjects);
   warnings (restriction violations, animations whose frame is missing, missing textures ...)
   -> ``scene.extras["warnings"]``.
@@ -129,6 +131,13 @@ class _Builder:
         for s in self.sets:
             s.ticks_per_second = tps
         self.check_targets(frames)
+        # morph (book ch. 9): MorphAnimationSet objects -> scene.morph_sets, key meshes -> targets (scene/morph_x.py)
+        morph_objs = self.extras.pop("MorphAnimationSet", [])
+        morph_sets = []
+        if morph_objs:
+            from .morph_x import morph_sets_from_x
+
+            self.meshes, morph_sets = morph_sets_from_x(self.meshes, morph_objs, self.xf, self.warn)
         if self.warnings:
             self.extras["warnings"] = self.warnings
         xf = self.xf
@@ -143,6 +152,7 @@ class _Builder:
             templates=list(xf.declared_templates),
             extras=self.extras,
             name=xf.path.stem if xf.path is not None else "",
+            morph_sets=morph_sets,
         )
 
     def top_level(self, obj: XObject) -> None:

@@ -14,6 +14,7 @@ from ..math import mat4
 from .animation import AnimationSet
 from .frames import FrameHierarchy
 from .mesh import Mesh
+from .morph import MorphAnimationSet
 
 __all__ = ["Scene"]
 
@@ -37,6 +38,8 @@ class Scene:
     templates: list[str] = field(default_factory=list)
     extras: dict[str, list[Any]] = field(default_factory=dict)
     name: str = ""
+    #: key-framed morph sets over the meshes' morph targets (book ch. 9; kinema.scene.morph)
+    morph_sets: list[MorphAnimationSet] = field(default_factory=list)
 
     @classmethod
     def merged(cls, scenes: "list[Scene]") -> "Scene":
@@ -46,8 +49,12 @@ class Scene:
         locals_: list[np.ndarray] = []
         meshes: list[Mesh] = []
         sets: dict[str, AnimationSet] = {}
+        morph_sets: list[MorphAnimationSet] = []
         offset = 0
         for s in scenes:
+            morph_sets += [copy.copy(ms) for ms in s.morph_sets]  # morph: mesh indices shift by the meshes before
+            for ms in morph_sets[len(morph_sets) - len(s.morph_sets):]:
+                ms.mesh += len(meshes)
             n = len(s.frames)
             names += s.frames.names
             parents.append(np.where(s.frames.parents >= 0, s.frames.parents + offset, -1))
@@ -65,7 +72,7 @@ class Scene:
             offset += n
         frames = FrameHierarchy(names, np.concatenate(parents) if parents else np.zeros(0, np.int32), np.concatenate(locals_) if locals_ else np.zeros((0, 4, 4)))
         tps = next((s.ticks_per_second for s in scenes if s.ticks_per_second), None)
-        return cls(frames, meshes, list(sets.values()), ticks_per_second=tps)
+        return cls(frames, meshes, list(sets.values()), ticks_per_second=tps, morph_sets=morph_sets)
 
     def find_frame(self, name: str) -> int | None:
         return self.frames.find(name)
@@ -116,6 +123,8 @@ class Scene:
             lines.append(f"  mesh {m.name!r} on {frame!r}: {m.n_vertices} vertices, {m.n_faces} faces, {m.n_triangles} triangles, {len(m.materials)} materials, {kind}")
         for s in self.animation_sets:
             lines.append(f"  animation set {s.name!r}: {len(s.animations)} animations, length {s.length:g} ticks" + (f" at {s.ticks_per_second:g}/s" if s.ticks_per_second else ""))
+        for ms in self.morph_sets:
+            lines.append(f"  morph set {ms.name!r} on mesh {self.meshes[ms.mesh].name!r}: {ms.n_keys} keys, length {ms.length:g} ticks at {ms.ticks_per_second:g}/s")
         lo, hi = self.bounds()
         lines.append(f"  bounds: min {np.round(lo, 4).tolist()} max {np.round(hi, 4).tolist()}")
         return "\n".join(lines)

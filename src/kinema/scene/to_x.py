@@ -180,6 +180,11 @@ def scene_to_objects(scene: Scene, *, rotation_keys: str = "conjugate", template
             fo.children.insert(pos, mo)
     for s in scene.animation_sets:
         out.append(b.animation_set(s))
+    if scene.morph_sets or any(m.n_morph_targets for m in scene.meshes):  # morph targets + MorphAnimationSets (scene/morph_x.py)
+        from .morph_x import morph_objects
+
+        target_meshes, morph_sets = morph_objects(scene, b.mesh, reg)
+        out += target_meshes + morph_sets
     for key, items in scene.extras.items():
         if key == "warnings":
             continue
