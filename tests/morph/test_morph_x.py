@@ -11,7 +11,7 @@ import kinema
 from kinema.errors import InputError
 from kinema.morph import MorphAnimator, update
 from kinema.scene.to_x import save_x
-from tests.conftest import shared_path
+from conftest import shared_path
 
 BOOK_TEMPLATE = """template MorphAnimationKey { <2746B58A-B375-4cc3-8D23-7D094D3C7C67> DWORD Time; STRING MeshName; }
 template MorphAnimationSet { <0892DE81-915A-4f34-B503-F7C397CB9E06> DWORD NumKeys; array MorphAnimationKey Keys[NumKeys]; }

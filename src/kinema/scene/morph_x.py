@@ -8,7 +8,8 @@ a group; the group's *base* is the first key's mesh of its first set, and every 
 the group becomes a morph target of it (a delta, in the base's vertex order; differing vertex
 counts are an error naming both meshes). Target meshes that sit on no frame are then no longer
 drawn on their own. Keys are sorted by time if the file has them out of order, and a key whose
-mesh does not exist shows the base (both with a warning).
+mesh does not exist shows the base (both with a warning). Frameless meshes with identical faces
+used by different sets join one group (the frames of one model, as MD2 conversions write them).
 """
 
 from __future__ import annotations
@@ -79,6 +80,18 @@ def morph_sets_from_x(
         for j in used[1:]:
             parent[find(j)] = find(used[0])
         parsed.append((obj, times, names, idx))
+    # groups of frameless meshes with the same faces are frames of one model (MD2/MeshConv output,
+    # where a set such as 'jump' never names the first frame): one group
+    shape_root: dict[tuple[int, bytes], int] = {}
+    for _, _, _, idx in parsed:
+        for j in idx:
+            m = meshes[j] if j >= 0 else None
+            if m is None or m.frame is not None:
+                continue
+            key = (m.n_vertices, m.face_sizes.tobytes() + m.face_indices.tobytes())
+            r = shape_root.setdefault(key, j)
+            if find(r) != find(j):
+                parent[find(j)] = find(r)
     # one base per group: the first key's mesh of the group's first set
     base_of: dict[int, int] = {}
     for _, _, _, idx in parsed:
