@@ -316,14 +316,17 @@ class AnimatedTextures:
             raise InputError(f"Drawable.texture_images[{mi}] must be (H, W, 3|4) uint8, got {img.shape} {img.dtype}")
         old = self._images.get(key)
         h, w, c = img.shape
-        if old is not None and old[1].size == (w, h) and old[1].components == c:
-            if old[0] is not image:  # the same array object again: already uploaded
-                old[1].write(np.ascontiguousarray(img))
-                self._images[key] = (image, old[1])
+        if old is not None and old[0] is image:  # the same array object again: already uploaded
+            return old[1]
+        if c == 3:  # RGBA uploads ~15x faster than RGB on llvmpipe, more than paying for the copy
+            img = np.concatenate([img, np.full((h, w, 1), 255, np.uint8)], axis=2)
+        if old is not None and old[1].size == (w, h):
+            old[1].write(np.ascontiguousarray(img))
+            self._images[key] = (image, old[1])
             return old[1]
         if old is not None:
             old[1].release()
-        tex = self.ctx.texture((w, h), c, np.ascontiguousarray(img).tobytes(), alignment=1)
+        tex = self.ctx.texture((w, h), 4, np.ascontiguousarray(img).tobytes())
         tex.repeat_x = tex.repeat_y = True
         tex.filter = (moderngl.LINEAR, moderngl.LINEAR)
         self._images[key] = (image, tex)
