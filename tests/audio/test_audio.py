@@ -228,3 +228,28 @@ def test_timeline_goes_on_by_frames_after_the_sound_ends():
     time.sleep(0.15)
     assert tl.playback.finished and tl.tick(0.05) == pytest.approx(0.2)  # the end of the sound
     assert tl.tick(0.05) == pytest.approx(0.25) and tl.tick(0.05) == pytest.approx(0.3)  # then frames
+
+
+# -- mixing ------------------------------------------------------------------------------------
+def test_mix_places_loops_and_clips():
+    from kinema.audio import mix
+
+    one = Sound(np.full((100, 1), 0.25, np.float32), 1000)  # 0.1 s of 0.25 at 1 kHz
+    out = mix([(0.0, one, True), (0.5, one), (0.52, Sound(np.full((10, 2), 0.8, np.float32), 1000))],
+              duration=1.0, rate=1000, channels=2)
+    assert (out.rate, out.frames, out.channels) == (1000, 1000, 2)
+    s = out.samples
+    np.testing.assert_allclose(s[:500], 0.25)            # the loop alone, repeated to the end
+    np.testing.assert_allclose(s[500:520], 0.5)           # loop + the second copy from 0.5 s
+    np.testing.assert_allclose(s[520:530], 1.0)           # 0.25 + 0.25 + 0.8 = 1.3, clipped
+    np.testing.assert_allclose(s[600:], 0.25)             # the second copy ended at 0.6 s
+    late = mix([(-0.05, one)], 0.2, rate=1000, channels=1).samples[:, 0]  # started before the track
+    assert late[:50].tolist() == [0.25] * 50 and not late[50:].any()
+
+
+def test_mix_resamples_frequency_preserved():
+    from kinema.audio import mix
+
+    out = mix([(0.0, tone(440, 1.0, 22050, 1))], 1.0, rate=48000, channels=1)
+    spec = np.abs(np.fft.rfft(out.samples[:, 0]))
+    assert np.argmax(spec) * 48000 / out.frames == pytest.approx(440, abs=1.5)
