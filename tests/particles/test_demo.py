@@ -35,7 +35,7 @@ def test_demo_on_the_cd_data():
     cd = shared_path("book", "cd")
     demo = get("particles")(data_dir=cd)
     assert demo.source == "Chap12/Data"
-    assert demo.audio_track() is not None and demo.audio_track().name.lower() == "chopper.wav"
+    assert demo.audio_track() is not None and demo.audio_track().name.lower() == "chopper.wav" and demo.audio_loop
     assert len(demo.meshes["chopper"]) == 8 and demo.images[TREE1].shape[2] == 4
     _check(demo)
 

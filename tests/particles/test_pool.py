@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from kinema.particles import (
-    BoxShape, Emitter, Kind, MeshSurfaceShape, ParticlePool, ParticleSystem, PointShape, Proximity, SphereShape,
+    BoxShape, Emitter, Kind, MeshSurfaceShape, ParticlePool, ParticleSystem, PointShape, Proximity, RingShape, SphereShape,
 )
 
 
@@ -127,6 +127,10 @@ def test_shapes_sample_where_they_should():
     np.testing.assert_allclose(np.linalg.norm(p, axis=1), 2.0)
     p, _ = BoxShape((1, 2, 3), (5, 0, 0)).sample(rng, 2000)
     assert (np.abs(p - [5, 0, 0]) <= [1, 2, 3]).all() and (np.ptp(p, axis=0) > [1.9, 3.9, 5.9]).all()
+    p, n = RingShape(3.0, (0, 5, 0)).sample(rng, 500)
+    np.testing.assert_allclose(np.hypot(p[:, 0], p[:, 2]), 3.0)
+    np.testing.assert_allclose(p[:, 1], 5.0)
+    np.testing.assert_allclose(n, (p - [0, 5, 0]) / 3.0, atol=1e-12)   # outward, in the xz plane
     p, _ = PointShape((1, 1, 1)).sample(rng, 3)
     np.testing.assert_array_equal(p, np.ones((3, 3)))
     # Mesh surface: two triangles, areas 1 and 3 -> a quarter of the points on the first.

@@ -129,6 +129,7 @@ class _ChopperDemo(Demo):
     duration = 12.0
     method = "instanced"
     keys = {"m": "particle drawing: instanced / point sprites / CPU quads"}
+    audio_loop = True  # the CD loops Chopper.wav
 
     def __init__(self, data_dir: Path | None = None) -> None:
         super().__init__(data_dir)
