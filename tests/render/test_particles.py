@@ -31,8 +31,8 @@ def _project(cam, p, size):
     return px, size * proj[1, 1] * SIZE[1] / 2 / c[3]
 
 
-def _render(make_renderer, batches, drawables=(), background=(0.0, 0.0, 0.0), cam=None):
-    r = make_renderer(SIZE)
+def _render(make_renderer, batches, drawables=(), background=(0.0, 0.0, 0.0), cam=None, samples=0):
+    r = make_renderer(SIZE, samples=samples)
     return r.render_image(Snapshot(list(drawables), cam or _cam(), background=background, particles=batches)).astype(np.int32)
 
 
@@ -128,17 +128,18 @@ def test_alpha_particles_are_sorted_back_to_front(make_renderer):
         np.testing.assert_allclose(pics[0][int(cy), int(cx)], [128, 0, 64], atol=2)
 
 
-def test_particles_are_depth_tested_and_soft_depth_fades_at_the_ground(make_renderer):
+@pytest.mark.parametrize("samples", [0, 4])
+def test_particles_are_depth_tested_and_soft_depth_fades_at_the_ground(make_renderer, samples):
     floor = Drawable(ground(40, 2).meshes[0])
     cam = Camera(eye=np.array([0.0, 2.0, -10.0]), target=np.array([0.0, 1.0, 0.0]), near=0.5, far=100.0)
     under = ParticleBatch(np.array([[0.0, -3.0, 0.0]]), np.array([2.0]), np.ones((1, 4)), method="instanced")
-    img_floor = _render(make_renderer, [], drawables=[floor], cam=cam)
-    np.testing.assert_array_equal(_render(make_renderer, [under], drawables=[floor], cam=cam), img_floor)
+    img_floor = _render(make_renderer, [], drawables=[floor], cam=cam, samples=samples)
+    np.testing.assert_array_equal(_render(make_renderer, [under], drawables=[floor], cam=cam, samples=samples), img_floor)
     for m in METHODS:
         hard = ParticleBatch(np.array([[0.0, 0.5, 0.0]]), np.array([3.0]), np.array([[1.0, 0.2, 0.2, 1.0]]), method=m)
         soft = ParticleBatch(hard.positions, hard.sizes, hard.colors, method=m, soft_depth=2.0)
-        a = _render(make_renderer, [hard], drawables=[floor], cam=cam)
-        b = _render(make_renderer, [soft], drawables=[floor], cam=cam)
+        a = _render(make_renderer, [hard], drawables=[floor], cam=cam, samples=samples)
+        b = _render(make_renderer, [soft], drawables=[floor], cam=cam, samples=samples)
         red_a, red_b = a[..., 0] - img_floor[..., 0], b[..., 0] - img_floor[..., 0]
         ys, xs = np.nonzero(red_a > 100)
         low, high = ys.max() - 1, ys.min() + 1                        # rows just above the ground, and the top

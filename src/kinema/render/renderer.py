@@ -556,6 +556,9 @@ class Renderer:
         self.ctx.copy_framebuffer(target, self._resolve)
 
     def release(self) -> None:
+        if getattr(self, "_particles", None) is not None:  # kinema.render.particles (ch. 12)
+            self._particles.release()
+            self._particles = None
         for g in list(self._meshes.values()):
             g.release()
         self._meshes = weakref.WeakKeyDictionary()
