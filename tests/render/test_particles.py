@@ -162,6 +162,10 @@ def test_bad_batches_are_refused(make_renderer):
         _render(make_renderer, [ParticleBatch(np.zeros((1, 3)), np.ones(1), np.ones((1, 4)), method="sprites")])
     with pytest.raises(ValueError, match="blend"):
         _render(make_renderer, [ParticleBatch(np.zeros((1, 3)), np.ones(1), np.ones((1, 4)), blend="multiply")])
+    with pytest.raises(ValueError, match="sizes"):
+        _render(make_renderer, [ParticleBatch(np.zeros((3, 3)), np.ones(2), np.ones((3, 4)))])
+    with pytest.raises(ValueError, match="positions"):
+        _render(make_renderer, [ParticleBatch(np.zeros((3, 2)), np.ones(3), np.ones((3, 4)))])
 
 
 @pytest.mark.parametrize("name", ["particles", "particlesvs"])

@@ -37,13 +37,21 @@ F32 = NDArray[np.float32]
 
 def instance_records(batch: ParticleBatch, order: NDArray[np.intp] | None = None) -> F32:
     """``(N, 9)`` float32 rows ``center xyz, size, rgba, rotation`` (36 bytes per particle)."""
-    p = np.asarray(batch.positions, np.float32).reshape(-1, 3)
+    p = np.asarray(batch.positions, np.float32)
+    if p.ndim != 2 or p.shape[1] != 3:
+        raise ValueError(f"particle positions must be (N, 3), got {p.shape}")
     n = len(p)
+    for name, value, shape in (("sizes", batch.sizes, (n,)), ("colors", batch.colors, (n, 4)), ("rotations", batch.rotations, (n,))):
+        if value is not None:
+            try:
+                np.broadcast_to(np.asarray(value), shape)
+            except ValueError:
+                raise ValueError(f"particle {name} must broadcast to {shape}, got {np.shape(value)}") from None
     out = np.empty((n, 9), np.float32)
     sel = slice(None) if order is None else order
     out[:, 0:3] = p[sel]
     out[:, 3] = np.broadcast_to(np.asarray(batch.sizes, np.float32), (n,))[sel]
-    out[:, 4:8] = np.broadcast_to(np.asarray(batch.colors, np.float32).reshape(-1, 4), (n, 4))[sel]
+    out[:, 4:8] = np.broadcast_to(np.asarray(batch.colors, np.float32), (n, 4))[sel]
     out[:, 8] = 0.0 if batch.rotations is None else np.broadcast_to(np.asarray(batch.rotations, np.float32), (n,))[sel]
     return out
 
@@ -221,7 +229,7 @@ class ParticleRenderer:
         ctx.enable(moderngl.DEPTH_TEST | moderngl.BLEND | moderngl.PROGRAM_POINT_SIZE)
         ctx.disable(moderngl.CULL_FACE)
         for b in batches:
-            n = int(np.asarray(b.positions).reshape(-1, 3).shape[0])
+            n = int(np.shape(b.positions)[0])
             if n == 0:
                 continue
             order = None
