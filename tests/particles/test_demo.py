@@ -72,3 +72,7 @@ def _check(demo):
     np.testing.assert_array_equal(other.snapshot(3.0).particles[-1].positions, a)
     demo.on_key("m")
     assert demo.snapshot(3.0).particles[0].method != other.method
+    assert all(b.axis is None for b in demo.snapshot(3.0).particles)
+    demo.on_key("u")
+    axes = [b.axis for b in demo.snapshot(3.0).particles]
+    assert axes[:-1] == [(0.0, 1.0, 0.0)] * (len(axes) - 1) and axes[-1] is None     # not the dust

@@ -182,3 +182,25 @@ def test_demo_renders_through_the_cli(name, tmp_path, gl_context):
     green = (img[..., 1] > img[..., 0] + 40) & (img[..., 1] > img[..., 2] + 40)
     blue = (img[..., 2] > img[..., 0] + 60) & (img[..., 2] > img[..., 1] + 60)
     assert green.mean() > 0.05 and blue.sum() > 5
+
+
+def test_axis_billboards_stay_upright_and_the_paths_agree(make_renderer):
+    from kinema.math import mat4
+    from kinema.render.particles import billboard_axes, cpu_quads, instance_records
+
+    cam = Camera(eye=np.array([3.0, 12.0, -9.0]), target=np.array([0.0, 0.0, 0.0]), near=0.5, far=100.0)  # looking down
+    b = ParticleBatch(np.array([[0.0, 1.0, 0.0], [2.0, 1.5, 1.0]]), np.array([2.0, 1.0]), np.ones((2, 4)), axis=(0.0, 1.0, 0.0))
+    q = cpu_quads(instance_records(b), cam.view(), b.axis)[:, :3].reshape(2, 4, 3)
+    np.testing.assert_allclose(q[:, 0] - q[:, 2], [[0, 2, 0], [0, 1, 0]], atol=1e-6)   # top-left over bottom-left
+    right, up = billboard_axes(cam.view(), (0, 1, 0))
+    assert abs(right[1]) < 1e-12 and right @ (cam.target - cam.eye) == pytest.approx(0.0, abs=1e-9)  # turned about y only
+    assert right @ mat4.inverse(cam.view())[0, :3] > 0.9                                            # still the camera's right
+    # The spherical default tilts the same quad back toward the camera.
+    tilt = cpu_quads(instance_records(b), cam.view())[:, :3].reshape(2, 4, 3)
+    assert abs((tilt[0, 0] - tilt[0, 2])[2]) > 0.5
+    imgs = {m: _render(make_renderer, [ParticleBatch(b.positions, b.sizes, b.colors, axis=b.axis, method=m)], cam=cam) for m in METHODS}
+    assert (imgs["instanced"][..., 0] > 127).sum() > 100
+    np.testing.assert_array_equal(imgs["points"], imgs["instanced"])                  # points fall back to quads
+    assert (np.abs(imgs["cpu"] - imgs["instanced"]).max(axis=2) > 24).mean() < 0.002
+    with pytest.raises(ValueError, match="axis"):
+        billboard_axes(cam.view(), (0, 0, 0))

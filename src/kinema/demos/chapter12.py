@@ -10,7 +10,8 @@ helicopter duck (``Particle_People2.bmp``), and the rotor wash blows dust out of
 
 ``particles`` draws every particle as quads built on the CPU from the view matrix (the book's
 method A, batched), ``particlesvs`` builds them in the vertex shader from one instance record
-(method C); key ``m`` cycles through instanced / point sprites / CPU quads. Beyond the book the
+(method C); key ``m`` cycles through instanced / point sprites / CPU quads, ``u`` keeps trees and
+people upright (cylindrical billboards) instead of tilting them toward the camera. Beyond the book the
 dust rises, grows and fades, and the simulation runs at a fixed 60 Hz whatever the frame rate
 (the book's 66 ms smoke timer emits at 15.15 puffs per second here). Without the CD data the
 demo builds its own helicopter, ground and particle images.
@@ -128,7 +129,8 @@ class _ChopperDemo(Demo):
     chapter = 12
     duration = 12.0
     method = "instanced"
-    keys = {"m": "particle drawing: instanced / point sprites / CPU quads"}
+    keys = {"m": "particle drawing: instanced / point sprites / CPU quads",
+            "u": "trees and people upright (turning about the vertical only) / facing the camera (the book)"}
     audio_loop = True  # the CD loops Chopper.wav
 
     def __init__(self, data_dir: Path | None = None) -> None:
@@ -136,6 +138,7 @@ class _ChopperDemo(Demo):
         self.meshes, self.images, found = self._assets()
         self.source = "Chap12/Data" if found else "built-in assets"
         self.seed = 0
+        self.upright = False
         self._reset()
 
     def _assets(self) -> tuple[dict[str, list[Mesh]], list[U8], bool]:
@@ -158,7 +161,8 @@ class _ChopperDemo(Demo):
             Kind("SMOKE", accel=(0.0, 6.0, 0.0), drag=0.8, color_ramp=((0.133, 0.133, 0.133, 1.0), (0.0, 0.0, 0.0, 1.0)), size_ramp=(10.0, 18.0)),
             Kind("TREE1"), Kind("TREE2"), Kind("TREE3"), Kind("PEOPLE1"), Kind("PEOPLE2"),
         ]
-        looks = {k: Look(self.images[k], blend="alpha", color_key=True) for k in range(1, 6)}
+        axis = (0.0, 1.0, 0.0) if self.upright else None
+        looks = {k: Look(self.images[k], blend="alpha", color_key=True, axis=axis) for k in range(1, 6)}
         # Soft depth (beyond the book): the dust fades where it meets the ground instead of cutting it.
         looks[SMOKE] = Look(self.images[SMOKE], blend="additive", color_key=True, soft_depth=4.0)
         ps = ParticleSystem(4096, kinds, dt=1 / 60, looks=looks)
@@ -178,6 +182,10 @@ class _ChopperDemo(Demo):
     def on_key(self, key: str) -> None:
         if key == "m":
             self.method = METHODS[(METHODS.index(self.method) + 1) % len(METHODS)]
+        elif key == "u":
+            self.upright = not self.upright
+            for k in range(TREE1, PEOPLE2 + 1):
+                self.system.looks[k].axis = (0.0, 1.0, 0.0) if self.upright else None
 
     def _advance(self, t: float) -> None:
         if t + 1e-9 < self.system.time:

@@ -41,12 +41,13 @@ class Proximity:
 @dataclass
 class Look:
     """How one type is drawn: its RGBA ``image`` (``None``: a plain square), blend mode, the
-    book's black colour key, soft-depth distance."""
+    book's black colour key, soft-depth distance, billboard ``axis`` (``None``: facing the camera)."""
 
     image: NDArray[np.uint8] | None = None
     blend: str = "alpha"
     color_key: bool = False
     soft_depth: float = 0.0
+    axis: tuple[float, float, float] | None = None
 
 
 @dataclass
@@ -107,6 +108,6 @@ class ParticleSystem:
             look = self.looks.get(k, Look())
             out.append(ParticleBatch(
                 positions=pool.pos[idx], sizes=pool.size[idx], colors=pool.color[idx], image=look.image,
-                blend=look.blend, color_key=look.color_key, method=method, soft_depth=look.soft_depth,
+                blend=look.blend, color_key=look.color_key, method=method, soft_depth=look.soft_depth, axis=look.axis,
             ))
         return out

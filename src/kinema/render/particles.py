@@ -28,7 +28,7 @@ from ..particles.book import ALPHA_REF, color_key
 from ..scene import ParticleBatch
 from .glsl import build_program
 
-__all__ = ["ParticleRenderer", "METHODS", "instance_records", "cpu_quads", "point_scale"]
+__all__ = ["ParticleRenderer", "METHODS", "billboard_axes", "instance_records", "cpu_quads", "point_scale"]
 
 METHODS = ("instanced", "points", "cpu")
 BLENDS = ("alpha", "additive")
@@ -79,14 +79,31 @@ def _quads_kernel(rec, right, up, out):  # pragma: no cover - compiled
             out[r, 8] = 0.5 - cy[k]
 
 
-def cpu_quads(records: F32, view: NDArray[np.float64]) -> F32:
-    """Method A's corners for every record: ``(4N, 9)`` rows ``position, rgba, uv``. The camera's
-    right and up are rows 0 and 1 of ``inverse(view)`` (= columns 0 and 1 of an orthonormal view)."""
+def billboard_axes(view: NDArray[np.float64], axis=None) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The world directions of a particle's x and y: the camera's right and up (rows 0 and 1 of
+    ``inverse(view)``, = columns 0 and 1 of an orthonormal view), or, for an ``axis``, that axis as
+    up and the camera's right made perpendicular to it (a cylindrical billboard)."""
     inv = np.linalg.inv(np.asarray(view, np.float64))
-    right = (inv[0, :3] / np.linalg.norm(inv[0, :3])).astype(np.float32)
-    up = (inv[1, :3] / np.linalg.norm(inv[1, :3])).astype(np.float32)
+    right = inv[0, :3] / np.linalg.norm(inv[0, :3])
+    up = inv[1, :3] / np.linalg.norm(inv[1, :3])
+    if axis is None:
+        return right, up
+    a = np.asarray(axis, np.float64)
+    if a.shape != (3,) or not np.linalg.norm(a) > 0:
+        raise ValueError(f"billboard axis must be a non-zero 3-vector, got {axis!r}")
+    a = a / np.linalg.norm(a)
+    r = right - (right @ a) * a
+    if np.linalg.norm(r) < 1e-6:  # right along the axis (camera rolled 90°): use the camera's up
+        r = up - (up @ a) * a
+    return r / np.linalg.norm(r), a
+
+
+def cpu_quads(records: F32, view: NDArray[np.float64], axis=None) -> F32:
+    """Method A's corners for every record: ``(4N, 9)`` rows ``position, rgba, uv`` (see
+    :func:`billboard_axes` for the directions of the corners)."""
+    right, up = billboard_axes(view, axis)
     out = np.empty((len(records) * 4, 9), np.float32)
-    _quads_kernel(np.ascontiguousarray(records, np.float32), right, up, out)
+    _quads_kernel(np.ascontiguousarray(records, np.float32), right.astype(np.float32), up.astype(np.float32), out)
     return out
 
 
@@ -209,9 +226,6 @@ class ParticleRenderer:
             if b.blend not in BLENDS:
                 raise ValueError(f"particle blend must be one of {BLENDS}, got {b.blend!r}")
         view = np.asarray(view, np.float64)
-        inv = np.linalg.inv(view)
-        right = tuple(float(x) for x in inv[0, :3] / np.linalg.norm(inv[0, :3]))
-        up = tuple(float(x) for x in inv[1, :3] / np.linalg.norm(inv[1, :3]))
         scale = point_scale(projection, viewport[1])
         vp = gl_matrix_bytes(gl_view_proj)
         soft = any(b.soft_depth > 0 for b in batches) and framebuffer is not None
@@ -221,8 +235,6 @@ class ParticleRenderer:
             self._depth_tex.use(1)
         for p in self.programs.values():
             p["u_view_proj"].write(vp)
-            _set(p, "u_right", right)
-            _set(p, "u_up", up)
             _set(p, "u_point_scale", scale)
             _set(p, "u_alpha_ref", ALPHA_REF / 255.0)
             _set(p, "u_near_far", (float(near_far[0]), float(near_far[1])))
@@ -239,12 +251,17 @@ class ParticleRenderer:
                 order = np.argsort(-z, kind="stable")
             rec = instance_records(b, order)
             method = b.method
+            right, up = billboard_axes(view, b.axis)
+            if method == "points" and b.axis is not None:
+                method = "instanced"  # point sprites always face the screen
             if method == "points":
                 w = rec[:, :3] @ view[:3, 2].astype(np.float32) + np.float32(view[3, 2])  # view depth = clip w
                 if float((rec[:, 3] * scale / np.maximum(w, 1e-6)).max()) * 1.4143 > self.max_point_size:
                     method = "instanced"  # the book's MaxPointSize rule: sprites too big for the driver
                     self.fallbacks += 1
             prog = self.programs[method]
+            _set(prog, "u_right", tuple(float(x) for x in right))
+            _set(prog, "u_up", tuple(float(x) for x in up))
             self.texture(b).use(0)
             _set(prog, "u_textured", b.image is not None)
             _set(prog, "u_soft_depth", float(b.soft_depth) if soft else 0.0)
@@ -255,7 +272,7 @@ class ParticleRenderer:
                 ctx.blend_func = moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA
                 ctx.depth_mask = True
             if method == "cpu":
-                data = cpu_quads(rec, view)
+                data = cpu_quads(rec, view, b.axis)
                 self._buffer(data.nbytes).write(data)
                 self._vao("cpu", n).render(moderngl.TRIANGLES, vertices=6 * n)
             elif method == "points":

@@ -99,6 +99,9 @@ class ParticleBatch:
     to front) or ``"additive"``; ``color_key`` makes black texels transparent (the book's alpha
     test); ``method`` picks the drawing path: ``"instanced"`` (quads built in the vertex shader),
     ``"points"`` (point sprites) or ``"cpu"`` (quads built on the CPU from the view matrix).
+    ``axis`` ``None`` turns each square to face the camera (the book's spherical billboards); a
+    world direction such as ``(0, 1, 0)`` keeps the squares' up along it and turns them only about
+    it (cylindrical billboards: trees stay upright when seen from above; drawn as quads).
     """
 
     positions: F64
@@ -110,6 +113,7 @@ class ParticleBatch:
     color_key: bool = False
     method: str = "instanced"
     soft_depth: float = 0.0
+    axis: tuple[float, float, float] | None = None
 
 
 @dataclass(eq=False)
