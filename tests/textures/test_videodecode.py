@@ -119,3 +119,15 @@ def test_book_waterfall_avi(shared):
         a, b = d.get(0, wait=True).image, d.get(1, wait=True).image  # (its frame 9 repeats frame 0: a seamless loop)
         assert a.shape == (d.info.height, d.info.width, 4) and (a[..., 3] == 255).all() and not np.array_equal(a, b)
     assert load_sound(path.with_name("waterfall.wav")).duration > 0.5
+
+
+@pytest.mark.parametrize("name, codec", [("vp9.webm", "libvpx-vp9"), ("mpeg4.avi", "mpeg4"), ("raw.avi", "rawvideo"),
+                                         ("h264.mkv", "libx264")])
+def test_other_codecs_and_containers_seek_and_loop(tmp_path, name, codec):
+    """Any codec FFmpeg reads; WebM seeks land after the asked time, so the decoder aims earlier."""
+    p = make_video(tmp_path / name, frames=90, fps=FPS, codec=codec)
+    with VideoDecoder(p) as d:
+        assert d.frames == 90
+        for k in list(range(0, 200, 7)) + [50, 10, 170, 89, 0, 45, 44, 80, 2]:
+            fr = d.get(d.frame_for(k / FPS + 0.01), wait=True)
+            assert abs(index_of(fr.image) - k % 90) <= 1, (name, k)

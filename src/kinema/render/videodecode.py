@@ -169,6 +169,8 @@ class VideoDecoder:
         it = self._container.decode(self._stream)
         cursor = 0  # index of the next frame the decoder will give
         skip_limit = max(self.ahead, int(SKIP_LIMIT_SECONDS * self.info.fps))
+        # the frame the last seek was for (decode through to it, however far), how far before it it aimed
+        seek_for, back = None, 0
         try:
             while True:
                 with self._cond:
@@ -188,8 +190,9 @@ class VideoDecoder:
                 # Catch up by decoding through, or seek?
                 if want not in self._buffer:
                     ahead = (want - cursor) % self.frames if self.loop else want - cursor
-                    if not (0 <= ahead <= skip_limit):
+                    if not (0 <= ahead <= skip_limit) and seek_for != want:
                         it, cursor = self._seek(want), -1
+                        seek_for, back = want, 0
                         self._eof = False
                 try:
                     frame = next(it)
@@ -198,9 +201,17 @@ class VideoDecoder:
                         return
                     if self.loop:
                         it, cursor = self._seek(0), 0
+                        seek_for = None
                     continue
                 k = self._index(frame, cursor)
+                if cursor < 0 and seek_for is not None and k > seek_for and back < seek_for:
+                    # landed after the frame (some demuxers seek to the next key frame): aim earlier
+                    back = min(seek_for, max(2 * back, int(self.info.fps)))
+                    it = self._seek(seek_for - back)
+                    continue
                 cursor = k + 1
+                if k >= (seek_for if seek_for is not None else k + 1):
+                    seek_for = None  # arrived
                 self._furthest = max(self._furthest, k)
                 if k in window or k == want:
                     fr = self._convert(frame, k)
