@@ -1,22 +1,13 @@
-"""A shared headless GL context for the animated-texture tests (skips cleanly without EGL outside CI)."""
+"""GL fixtures: the renderer tests' shared headless context, and a renderer per test."""
 
 from __future__ import annotations
 
 import pytest
-
-
-@pytest.fixture(scope="session")
-def gl_context():
-    from kinema.render.context import gl_available, headless_context
-
-    ok, why = gl_available()
-    if not ok:
-        pytest.skip(f"no OpenGL 3.3 context through EGL: {why}")
-    return headless_context()
+from render.conftest import gl_context  # noqa: F401 (tests/ is on sys.path: the renderer tests' session context)
 
 
 @pytest.fixture
-def renderer(gl_context):
+def renderer(gl_context):  # noqa: F811
     from kinema.render.renderer import Renderer
 
     r = Renderer((96, 96), ctx=gl_context, samples=0, lighting=False)

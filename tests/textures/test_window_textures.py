@@ -3,37 +3,18 @@
 from __future__ import annotations
 
 import os
-import shutil
 import subprocess
 import sys
 
 import numpy as np
 import pytest
 from PIL import Image
+from render.test_window import xvfb  # noqa: F401 (fixture: an Xvfb display for the module)
 
 from .test_cli_textures import CAM, model  # noqa: F401 (fixture)
 from .videos import index_of
 
 pytestmark = [pytest.mark.gl, pytest.mark.window]
-
-
-@pytest.fixture(scope="module")
-def xvfb(gl_context):
-    exe = shutil.which("Xvfb")
-    if exe is None:
-        pytest.skip("needs Xvfb (apt-get install xvfb) to open a window without a screen")
-    r, w = os.pipe()
-    proc = subprocess.Popen([exe, "-displayfd", str(w), "-screen", "0", "800x600x24", "-nolisten", "tcp"],
-                            pass_fds=(w,), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    os.close(w)
-    with os.fdopen(r) as f:
-        number = f.readline().strip()
-    if not number:
-        proc.kill()
-        pytest.skip("Xvfb did not start")
-    yield f":{number}"
-    proc.terminate()
-    proc.wait(timeout=10)
 
 
 def run(display, *args):
