@@ -44,7 +44,8 @@ class Playback:
     def __init__(self, sound: Sound, *, loop: bool = False, sink: str = "auto", start: bool = True) -> None:
         if sink not in SINKS:
             raise InputError(f"bad audio sink {sink!r}", expected=" or ".join(SINKS))
-        if sink == "auto":
+        auto = sink == "auto"
+        if auto:
             sink = "null" if os.environ.get("KINEMA_AUDIO", "").lower() == "null" or not device_available() else "device"
         self.sound = sound
         self.loop = bool(loop)
@@ -59,7 +60,12 @@ class Playback:
         self._block: tuple[int, float] | None = None
         self._stream: Any = None
         if sink == "device":
-            self._open_device()
+            try:
+                self._open_device()
+            except InputError:
+                if not auto:
+                    raise
+                self.backend = "null"  # a device that refuses the stream: play silently, same clock
         if start:
             self.resume()
 
