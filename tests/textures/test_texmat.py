@@ -62,3 +62,12 @@ def test_parse_animation():
     for bad in ("wobble:1", "scroll:1", "rotate:x", "scale:1,2,3"):
         with pytest.raises(InputError, match="texture animation"):
             texmat.parse_animation(bad)
+
+
+def test_flipbook_cells():
+    """4x2 sheet at 10 fps: frame 5 (t = 0.55 s) is column 1 of row 1: uv (0,0)-(1,1) -> (0.25,0.5)-(0.5,1)."""
+    m = texmat.flipbook(0.55, 10, 4, 2)
+    np.testing.assert_allclose(texmat.apply(m, [[0, 0], [1, 1]]), [[0.25, 0.5], [0.5, 1.0]])
+    np.testing.assert_allclose(texmat.flipbook(0.85, 10, 4, 2), texmat.flipbook(0.05, 10, 4, 2))  # 8 cells: loops
+    np.testing.assert_allclose(texmat.flipbook(0.65, 10, 4, 2, frames=6), texmat.flipbook(0.05, 10, 4, 2))
+    np.testing.assert_allclose(texmat.flipbook(9.0, 10, 4, 2, loop=False), texmat.flipbook(0.75, 10, 4, 2))

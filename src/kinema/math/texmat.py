@@ -8,8 +8,9 @@ upper-left 3x3 of a 4x4 whose third row holds the translation -- which is why th
 
 The renderer's mesh shader takes exactly this 3x3 (uploaded row-major, see kinema.conventions),
 from ``Drawable.texture_matrices``. :class:`TextureAnimation` animates one over time (scroll,
-rotate about a pivot, scale; constant rates and/or keyframe tracks) and :func:`parse_animation`
-reads the command line's ``scroll:0,-2+rotate:90`` form.
+rotate about a pivot, scale; constant rates and/or keyframe tracks), :func:`flipbook` picks a
+sprite-sheet cell by time, and :func:`parse_animation` reads the command line's
+``scroll:0,-2+rotate:90`` form.
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ from ..errors import InputError
 
 __all__ = [
     "identity", "translation", "rotation", "scaling", "about", "apply", "matrix4x4_to_3x3",
-    "TextureAnimation", "Track", "parse_animation",
+    "TextureAnimation", "Track", "parse_animation", "flipbook",
 ]
 
 F64 = NDArray[np.float64]
@@ -152,6 +153,16 @@ class TextureAnimation:
         """The 3x3 D3D texture matrix at ``t`` seconds."""
         m = about(scaling(*self.scale_at(t)) @ rotation(self.angle_at(t)), self.pivot)
         return m @ translation(*self.offset_at(t))
+
+
+def flipbook(t: float, fps: float, cols: int, rows: int, frames: int | None = None, *, loop: bool = True) -> F64:
+    """The cell of a sprite sheet (``cols × rows`` cells, read left to right, top to bottom) shown
+    at ``t`` seconds, as a texture matrix mapping the mesh's [0, 1] uv onto that cell."""
+    n = frames or cols * rows
+    k = int(math.floor(max(0.0, t) * fps + 1e-9))
+    k = k % n if loop else min(k, n - 1)
+    r, c = divmod(k, cols)
+    return scaling(1.0 / cols, 1.0 / rows) @ translation(c / cols, r / rows)
 
 
 def parse_animation(spec: str) -> TextureAnimation:
