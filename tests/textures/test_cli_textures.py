@@ -43,14 +43,17 @@ def decode(path):
         return [fr.to_ndarray(format="rgb24") for fr in f.decode(video=0)]
 
 
-def test_render_with_a_video_texture(model, tmp_path, gl_context):
+@pytest.mark.parametrize("fps, seconds", [(30, 10.5), (12, 2)])
+def test_render_with_a_video_texture(model, tmp_path, gl_context, fps, seconds):
+    """Every output frame k shows video frame ⌊t·30⌋ (mod 300) at t = k / fps, ±1: 315 frames at
+    the video's own rate (one loop and the wrap), and 24 at 12 fps (frames dropped)."""
     out = tmp_path / "v.mp4"
-    assert main(["render", str(model / "quad.x"), "--texture", f"tile={model / 'count.mp4'}", "--duration", "2",
-                 "--fps", "12", *CAM, "-o", str(out)]) == 0
+    assert main(["render", str(model / "quad.x"), "--texture", f"tile={model / 'count.mp4'}", "--duration", str(seconds),
+                 "--fps", str(fps), *CAM, "-o", str(out)]) == 0
     frames = decode(out)
-    assert len(frames) == 24
+    assert len(frames) == round(fps * seconds)
     for k, img in enumerate(frames):
-        assert abs(index_of(img[24:40, 24:40]) - math.floor(k / 12 * 30 + 1e-6)) <= 1, k
+        assert abs(index_of(img[24:40, 24:40]) - math.floor(k / fps * 30 + 1e-6) % 300) <= 1, k
 
 
 def test_render_with_a_texture_animation(model, tmp_path, gl_context):
