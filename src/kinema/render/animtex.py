@@ -294,6 +294,8 @@ class AnimatedTextures:
             vt._stamp = self.frame
             vt.update(self.time, wait=self.sync)
             err = vt.decoder.error
+            if not err and vt.decoder.late:
+                err = f"{path}: a video frame was not decoded within 10 s; a nearby frame was shown"
             if err and err not in self._reported:
                 self._reported.add(err)
                 self.cache.warnings.append(err)

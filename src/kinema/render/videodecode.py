@@ -100,6 +100,7 @@ class VideoDecoder:
         self.decoded = 0     # frames converted to RGBA (shown or buffered)
         self.skipped = 0     # frames decoded but never converted (dropped to catch up)
         self.seeks = 0
+        self.late = 0        # waits for an exact frame that timed out
         self._cond = threading.Condition()
         self._buffer: dict[int, VideoFrame] = {}
         self._want = 0
@@ -132,8 +133,10 @@ class VideoDecoder:
                 self._want = index
                 self._cond.notify_all()
             if wait:
-                self._cond.wait_for(lambda: index in self._buffer or self._done or self._closed
-                                    or (self._eof and index >= self.frames - 1), timeout=timeout)
+                ok = self._cond.wait_for(lambda: index in self._buffer or self._done or self._closed
+                                         or (self._eof and index >= self.frames - 1), timeout=timeout)
+                if not ok:
+                    self.late += 1  # offline rendering got a nearby frame instead (see AnimatedTextures)
             fr = self._buffer.get(index) or self._nearest(index)
             if fr is not None:
                 self._last = fr
