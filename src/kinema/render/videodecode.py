@@ -89,13 +89,13 @@ class VideoDecoder:
         self._tb = float(st.time_base) if st.time_base else 1.0 / fps
         self._start = float(st.start_time * st.time_base) if st.start_time is not None and st.time_base else 0.0
         n = int(st.frames or 0)
+        self.declared_frames = n  # the container's own count (0: none; then estimated from the duration)
         if n <= 0 and st.duration is not None and st.time_base:
             n = int(round(float(st.duration * st.time_base) * fps))
         if n <= 0 and self._container.duration:
             n = int(round(self._container.duration / 1e6 * fps))
         cc = st.codec_context
         self.info = VideoInfo(int(cc.width), int(cc.height), fps, max(n, 1), max(n, 1) / fps)
-        self.declared_frames = n
         self.error: str | None = None
         self.decoded = 0     # frames converted to RGBA (shown or buffered)
         self.skipped = 0     # frames decoded but never converted (dropped to catch up)
@@ -251,18 +251,20 @@ class VideoDecoder:
         return self._container.decode(st)
 
     def _at_end(self, cursor: int) -> bool:
-        """End of file: true when decoding stops (no loop, or a file shorter than it says)."""
+        """End of file: true when decoding stops for good (nothing decodes, or the file holds fewer
+        frames than its container says: truncated); else the count is corrected to what was found."""
         n_declared = self.declared_frames
         if self._furthest < 0:
             self._fail(f"{self.path}: no frame could be decoded (damaged file?)")
             return True
-        if cursor <= 0 or (n_declared and cursor < n_declared - 1):
+        if n_declared and (cursor <= 0 or cursor < n_declared - 1):
             self._fail(f"{self.path}: video ends after frame {self._furthest} of {n_declared} (truncated or damaged "
                        "file); showing the last good frame")
             return True
-        if cursor != self.frames:  # the container's count was off: trust what was decoded
+        end = max(cursor, self._furthest + 1)  # (a seek past the end of an estimated length: cursor < 0)
+        if end != self.frames:  # the estimate (or the container's count) was off: trust what was decoded
             with self._cond:
-                self.info = VideoInfo(self.info.width, self.info.height, self.info.fps, cursor, cursor / self.info.fps)
+                self.info = VideoInfo(self.info.width, self.info.height, self.info.fps, end, end / self.info.fps)
         if not self.loop:  # stay: a seek back may come
             with self._cond:
                 self._eof = True
