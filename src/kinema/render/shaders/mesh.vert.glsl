@@ -7,7 +7,7 @@ uniform mat4 u_world;         // row-vector world matrix
 uniform mat3 u_world_normal;  // row-vector normal matrix inv(world3x3)^T
 uniform mat4 u_view_proj;     // view @ projection @ D3D_TO_GL_CLIP
 uniform float u_depth_bias;   // pulls overlays (wireframe) toward the viewer, in NDC units
-uniform mat3 u_tex_matrix;    // 3x3 D3D texture matrix, [u v 1] @ M (kinema.math.texmat; identity by default)
+uniform mat3 u_tex_matrix = mat3(1.0);  // 3x3 D3D texture matrix, [u v 1] @ M (kinema.math.texmat)
 
 in vec3 in_position;
 in vec3 in_normal;
