@@ -111,10 +111,11 @@ def test_one_decoder_per_file_released_when_unused(renderer, video):
     assert list(renderer.animated.videos) == [video.resolve()]
     vt = renderer.animated.videos[video.resolve()]
     assert vt.uploads == 1  # one upload per frame however many materials show it
+    empty = Snapshot([], camera())
     for _ in range(renderer.animated.idle_frames):
-        renderer.animated.at(1.1)
+        renderer.render(empty)
     assert renderer.animated.videos  # still in use
-    renderer.animated.at(1.2)  # not drawn for idle_frames frames: released
+    renderer.render(empty)  # not drawn for idle_frames frames: released
     assert not renderer.animated.videos and not vt.decoder._thread.is_alive()
     renderer.render_image(Snapshot([Drawable(mesh_a)], camera()))  # drawn again: made again
     assert list(renderer.animated.videos) == [video.resolve()]

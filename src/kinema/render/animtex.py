@@ -245,10 +245,13 @@ class AnimatedTextures:
         return self.cache.warnings
 
     def at(self, t: float, *, sync: bool | None = None) -> None:
-        """The time of the next frame drawn; ``sync`` waits for exact video frames (offline)."""
+        """The time of the frames drawn from now on; ``sync`` waits for exact video frames (offline)."""
         self.time = float(t)
         if sync is not None:
             self.sync = bool(sync)
+
+    def new_frame(self) -> None:
+        """Called by the renderer as each frame begins: videos update once per frame; unused ones go."""
         self.frame += 1
         self._sweep()
 

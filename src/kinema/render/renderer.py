@@ -272,6 +272,7 @@ class Renderer:
         ctx = self.ctx
         assert self._fbo is not None
         stats = self.stats = FrameStats()
+        self.animated.new_frame()  # video textures update once per frame (kinema.render.animtex)
         self._fbo.use()
         ctx.viewport = (0, 0, *self.size)
         bg = tuple(float(c) for c in snapshot.background[:3])
