@@ -9,6 +9,11 @@ window keeps the rest:
 ``F12`` screenshot, ``Esc`` quit. Mouse: left drag orbits, right (or shift+left) drag pans,
 the wheel zooms.
 
+An app with ``audio_track()`` (a :class:`~kinema.demos.Demo`) is heard: the sound plays
+(``audio_loop`` repeats it) and the window's time *is* its position while it plays at speed 1
+(:class:`kinema.audio.Timeline`; pause and other speeds pause it, speed 1 moves it back to the
+picture's time); video textures show the frame for that time. Scripted runs stay silent.
+
 The window renders into the offscreen framebuffer of a :class:`Renderer` sharing the window's
 context and blits it to the screen. A *script* (``{frame: [key names]}``, a frame count, a
 screenshot path) drives it without a user, at a fixed time step -- that is how tests run it
