@@ -155,7 +155,7 @@ def test_feet_follow_uneven_ground():
     l2, m2, targets = place_feet(sk, local, model, legs, ground, world=world, pelvis=sk.index("Hips"))
     for c in range(2):
         for i, leg in enumerate(legs):
-            a_w = mat4.transform_points(m2[c, leg.ankle, 3, :3], world[c])
-            a0_w = mat4.transform_points(ankles0[c, i], world[c])
+            a_w = mat4.transform_points(m2[c, leg.ankle, 3, :3], world[c]).reshape(-1)
+            a0_w = mat4.transform_points(ankles0[c, i], world[c]).reshape(-1)
             # the ankle is exactly as high above the ground under it as it was above flat ground
             assert a_w[1] == pytest.approx(a0_w[1] + ground(a0_w[0], a0_w[2]), abs=1e-6)
