@@ -36,7 +36,7 @@ def turning_scene(yaw_per_loop=0.6, step=(0.4, -1.5)):
 def test_ten_loops_equal_ten_times_one_loop(animator):
     rm = extract(animator, "walk_forward")
     one = rm.at(rm.period)
-    np.testing.assert_allclose(one[3, [0, 2]], [0.0, -1.2 * 1.0], atol=1e-9)  # 1.2 m/s for 1 s, toward -Z
+    np.testing.assert_allclose(one[3, [0, 2]], [0.0, -1.2 * 0.9], atol=1e-9)  # 1.2 m/s for 0.9 s, toward -Z
     np.testing.assert_allclose(rm.at(10 * rm.period)[3, :3], 10 * one[3, :3], atol=1e-9)
     np.testing.assert_allclose(rm.at(10 * rm.period + 0.3)[3, :3], rm.at(0.3)[3, :3] + 10 * one[3, :3], atol=1e-9)
     assert rm.velocity() == pytest.approx(1.2, abs=1e-9)
@@ -116,7 +116,7 @@ def test_blended_cycle_and_pose(animator):
     motions = [Motion(n, GAIT[n].speed, GAIT[n].contacts) for n in ("idle", "walk_forward", "run")]
     bs = BlendSpace(animator, motions, root_motion=True)
     speed = np.array([0.0, 1.2, 2.4, 3.6])
-    np.testing.assert_allclose(bs.cycle(bs.weights(speed)), [2.0, 1.0, 0.86, 0.72])
+    np.testing.assert_allclose(bs.cycle(bs.weights(speed)), [2.0, 0.9, 0.81, 0.72])
     pose = bs.pose(np.array([0.1, 0.2, 0.3, 0.4]), speed)
     assert pose.model.shape == (4, len(animator.skeleton), 4, 4)
     # played in place: hips keep their horizontal position
@@ -124,4 +124,4 @@ def test_blended_cycle_and_pose(animator):
     np.testing.assert_allclose(pose.model[:, hips, 3, [0, 2]], 0.0, atol=2e-3)
     # the blended root motion over one whole cycle is the weighted stride
     d = bs.root_delta(np.zeros(4), np.full(4, 0.999999), speed)
-    np.testing.assert_allclose(-d[:, 3, 2], np.array([0.0, 1.2, 0.5 * 1.2 + 0.5 * 3.6 * 0.72, 3.6 * 0.72]), atol=1e-4)
+    np.testing.assert_allclose(-d[:, 3, 2], np.array([0.0, 1.2 * 0.9, 0.5 * 1.2 * 0.9 + 0.5 * 3.6 * 0.72, 3.6 * 0.72]), atol=1e-4)

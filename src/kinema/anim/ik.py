@@ -326,7 +326,7 @@ def place_feet(
     h = np.asarray(height(ankles_w[..., 0], ankles_w[..., 2]), dtype=np.float64)
     h = np.broadcast_to(h, lead + (len(legs),))
     if pelvis is not None:
-        drop = np.minimum(h.min(axis=-1), 0.0)
+        drop = h.min(axis=-1)  # the hips follow the lower foot (down- and uphill)
         shift_w = np.zeros(lead + (3,))
         shift_w[..., up] = drop
         shift = np.einsum("...i,...ij->...j", shift_w, np.broadcast_to(Winv[..., :3, :3], lead + (3, 3)))

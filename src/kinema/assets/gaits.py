@@ -55,8 +55,8 @@ class Gait:
 
 GAITS: tuple[Gait, ...] = (
     Gait("idle", (0.0, 0.0), 2.0, duty=1.0, hip_drop=0.02, bob=0.006, lift=0.0, arm_swing=3.0, lean=1.0),
-    Gait("walk_forward", (0.0, -1.2), 1.0, duty=0.6, hip_drop=0.1),
-    Gait("run", (0.0, -3.6), 0.72, duty=0.3, left_contact=0.15, hip_drop=0.15, bob=0.03, lift=0.16, arm_swing=40.0, lean=10.0),
+    Gait("walk_forward", (0.0, -1.2), 0.9, duty=0.6, hip_drop=0.06),
+    Gait("run", (0.0, -3.6), 0.72, duty=0.25, left_contact=0.15, hip_drop=0.1, bob=0.03, lift=0.16, arm_swing=40.0, lean=10.0),
     Gait("strafe_left", (0.8, 0.0), 1.0, duty=0.6, hip_drop=0.09, lift=0.06, arm_swing=6.0, lean=0.0),
     Gait("strafe_right", (-0.8, 0.0), 1.0, duty=0.6, hip_drop=0.09, lift=0.06, arm_swing=6.0, lean=0.0),
     Gait("walk_back", (0.0, 0.9), 1.0, duty=0.6, hip_drop=0.09, lift=0.06, arm_swing=12.0, lean=-2.0),
