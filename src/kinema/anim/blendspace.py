@@ -201,11 +201,21 @@ class BlendSpace:
         dx = np.zeros(np.shape(p0))
         dz = np.zeros(np.shape(p0))
         for c, tr in enumerate(self._tracks):
+            wc = w[..., c]
+            if not np.any(wc > 0):
+                continue
             a = self.clip_phase(c, p0) * tr.period
             b = self.clip_phase(c, p1) * tr.period
-            b = np.where(b < a, b + tr.period, b)  # wrapped past the cycle's end
+            wrapped = b < a  # past the cycle's end
+            if not self.root_yaw:  # translation only: offsets subtract, one whole loop added on wrap
+                ox = np.interp(b, tr.times, tr.offset[:, 0]) - np.interp(a, tr.times, tr.offset[:, 0]) + wrapped * tr.offset[-1, 0]
+                oz = np.interp(b, tr.times, tr.offset[:, 1]) - np.interp(a, tr.times, tr.offset[:, 1]) + wrapped * tr.offset[-1, 1]
+                dx += wc * ox
+                dz += wc * oz
+                continue
+            b = np.where(wrapped, b + tr.period, b)
             D = tr.at(b) @ np.linalg.inv(tr.at(a))
-            yaw += w[..., c] * np.arctan2(-D[..., 0, 2], D[..., 0, 0])
-            dx += w[..., c] * D[..., 3, 0]
-            dz += w[..., c] * D[..., 3, 2]
+            yaw += wc * np.arctan2(-D[..., 0, 2], D[..., 0, 0])
+            dx += wc * D[..., 3, 0]
+            dz += wc * D[..., 3, 2]
         return motion_matrix(yaw, dx, dz)
