@@ -252,7 +252,7 @@ def _height(hf, x0, z0, cell, x, z):
 @njit(cache=True, parallel=True)
 def loco_kernel(
     phase, weights, threshold,
-    clip_t0, clip_t1, clip_length, markers, n_markers,
+    clip_t0, clip_t1, clip_length, markers, n_markers, shared_times, shared_off, shared_n,
     track_joint, rot_off, rot_n, rot_times, rot_vals, pos_off, pos_n, pos_times, pos_vals, scl_off, scl_n, scl_times, scl_vals,
     root_joint, rm_times, rm_dx, rm_dz, rm_period,
     rest, rest_s, rest_q, rest_t, parents, sub_end, normalize,
@@ -287,20 +287,36 @@ def loco_kernel(
             else:
                 psi = ph
             tick = psi * clip_length[c]
+            # clips whose every channel has the same key times search once
+            shared = shared_n[c] > 0
+            sk1, sk2, ss = 0, 0, 0.0
+            if shared:
+                sk1, sk2, ss = _search(shared_times, shared_off[c], shared_n[c], tick)
+                sk1 -= shared_off[c]
+                sk2 -= shared_off[c]
             for a in range(clip_t0[c], clip_t1[c]):
                 j = track_joint[a]
                 s3[0], s3[1], s3[2] = 1.0, 1.0, 1.0
                 q[0], q[1], q[2], q[3] = 0.0, 0.0, 0.0, 1.0
                 t3[0], t3[1], t3[2] = 0.0, 0.0, 0.0
                 if scl_n[a] > 0:
-                    k1, k2, s = _search(scl_times, scl_off[a], scl_n[a], tick)
+                    if shared:
+                        k1, k2, s = scl_off[a] + sk1, scl_off[a] + sk2, ss
+                    else:
+                        k1, k2, s = _search(scl_times, scl_off[a], scl_n[a], tick)
                     for i in range(3):
                         s3[i] = scl_vals[k1, i] + s * (scl_vals[k2, i] - scl_vals[k1, i])
                 if rot_n[a] > 0:
-                    k1, k2, s = _search(rot_times, rot_off[a], rot_n[a], tick)
+                    if shared:
+                        k1, k2, s = rot_off[a] + sk1, rot_off[a] + sk2, ss
+                    else:
+                        k1, k2, s = _search(rot_times, rot_off[a], rot_n[a], tick)
                     _slerp(rot_vals[k1], rot_vals[k2], s, normalize, q)
                 if pos_n[a] > 0:
-                    k1, k2, s = _search(pos_times, pos_off[a], pos_n[a], tick)
+                    if shared:
+                        k1, k2, s = pos_off[a] + sk1, pos_off[a] + sk2, ss
+                    else:
+                        k1, k2, s = _search(pos_times, pos_off[a], pos_n[a], tick)
                     for i in range(3):
                         t3[i] = pos_vals[k1, i] + s * (pos_vals[k2, i] - pos_vals[k1, i])
                 if j == root_joint and rm_times.shape[1] > 0:

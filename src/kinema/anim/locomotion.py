@@ -153,6 +153,7 @@ class CompiledLocomotion(Locomotion):
         sk = an.skeleton
         tj, ro, rn, rt, rv, po, pn, pt, pv, so, sn, st, sv = ([] for _ in range(13))
         t0, t1 = [], []
+        shared_t, shared_off, shared_n = [], [], []
         counts = {"r": 0, "p": 0, "s": 0}
         for clip in sp.clips:
             if len(clip.matrix):
@@ -162,6 +163,12 @@ class CompiledLocomotion(Locomotion):
             for key, ch in (("r", clip.rotation), ("p", clip.position), ("s", clip.scale)):
                 for c, a in enumerate(ch.tracks):
                     per[int(a)][key] = (ch.times[ch.offsets[c]:ch.offsets[c + 1]], ch.values[ch.offsets[c]:ch.offsets[c + 1]])
+            all_times = [tt for a in range(clip.n_tracks) for tt, _ in per[a].values()]
+            same = bool(all_times) and all(len(x) == len(all_times[0]) and np.array_equal(x, all_times[0]) for x in all_times)
+            shared_off.append(sum(len(x) for x in shared_t))
+            shared_n.append(len(all_times[0]) if same else 0)
+            if same:
+                shared_t.append(all_times[0])
             for a in range(clip.n_tracks):
                 tj.append(int(clip.joints[a]))
                 for key, off, num, tl, vl in (("r", ro, rn, rt, rv), ("p", po, pn, pt, pv), ("s", so, sn, st, sv)):
@@ -185,6 +192,7 @@ class CompiledLocomotion(Locomotion):
         self._scl = cat(st, sv, 3)
         self._tracks = tuple(np.asarray(x, dtype=np.int64) for x in (tj, ro, rn, po, pn, so, sn))
         self._clip_ranges = (np.asarray(t0, np.int64), np.asarray(t1, np.int64))
+        self._shared = (np.concatenate(shared_t) if shared_t else np.zeros(1), np.asarray(shared_off, np.int64), np.asarray(shared_n, np.int64))
         self._length = np.array([c.length for c in sp.clips])
         K = max([len(m) for m in sp.markers if m is not None] + [1])
         self._markers = np.zeros((len(sp.clips), K))
@@ -217,7 +225,7 @@ class CompiledLocomotion(Locomotion):
         tj, ro, rn, po, pn, so, sn = self._tracks
         loco_kernel(
             np.ascontiguousarray(self.phase, dtype=np.float64), w, float(self.space.threshold),
-            self._clip_ranges[0], self._clip_ranges[1], self._length, self._markers, self._n_markers,
+            self._clip_ranges[0], self._clip_ranges[1], self._length, self._markers, self._n_markers, *self._shared,
             tj, ro, rn, self._rot[0], self._rot[1], po, pn, self._pos[0], self._pos[1], so, sn, self._scl[0], self._scl[1],
             int(self.space.root_joint), *self._rm,
             rest, rs, rq, rt, self._parents, self._sub_end, bool(self.animator.normalize_rotations),
