@@ -38,6 +38,14 @@ def _search(times, off, n, t):
 
 
 @njit(cache=True, inline="always")
+def _keys(shared, sk1, sk2, ss, times, off, n, t):
+    """The clip's shared key search (offsets relative to a track's first key) or the track's own."""
+    if shared:
+        return off + sk1, off + sk2, ss
+    return _search(times, off, n, t)
+
+
+@njit(cache=True, inline="always")
 def _slerp(a, b, s, normalize, out):
     d = a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3]
     sign = 1.0
@@ -300,23 +308,14 @@ def loco_kernel(
                 q[0], q[1], q[2], q[3] = 0.0, 0.0, 0.0, 1.0
                 t3[0], t3[1], t3[2] = 0.0, 0.0, 0.0
                 if scl_n[a] > 0:
-                    if shared:
-                        k1, k2, s = scl_off[a] + sk1, scl_off[a] + sk2, ss
-                    else:
-                        k1, k2, s = _search(scl_times, scl_off[a], scl_n[a], tick)
+                    k1, k2, s = _keys(shared, sk1, sk2, ss, scl_times, scl_off[a], scl_n[a], tick)
                     for i in range(3):
                         s3[i] = scl_vals[k1, i] + s * (scl_vals[k2, i] - scl_vals[k1, i])
                 if rot_n[a] > 0:
-                    if shared:
-                        k1, k2, s = rot_off[a] + sk1, rot_off[a] + sk2, ss
-                    else:
-                        k1, k2, s = _search(rot_times, rot_off[a], rot_n[a], tick)
+                    k1, k2, s = _keys(shared, sk1, sk2, ss, rot_times, rot_off[a], rot_n[a], tick)
                     _slerp(rot_vals[k1], rot_vals[k2], s, normalize, q)
                 if pos_n[a] > 0:
-                    if shared:
-                        k1, k2, s = pos_off[a] + sk1, pos_off[a] + sk2, ss
-                    else:
-                        k1, k2, s = _search(pos_times, pos_off[a], pos_n[a], tick)
+                    k1, k2, s = _keys(shared, sk1, sk2, ss, pos_times, pos_off[a], pos_n[a], tick)
                     for i in range(3):
                         t3[i] = pos_vals[k1, i] + s * (pos_vals[k2, i] - pos_vals[k1, i])
                 if j == root_joint and rm_times.shape[1] > 0:
