@@ -185,17 +185,25 @@ class SkinBinding:
         return np.concatenate([pal, extra[..., None, :, :]], axis=-3)
 
     def skin(
-        self, model: ArrayLike, *, method: Literal["lbs", "dq"] = "lbs", normals: bool = True, backend: Backend = "auto"
+        self, model: ArrayLike, *, method: Literal["lbs", "dq"] = "lbs", normals: bool = True, backend: Backend = "auto",
+        positions: ArrayLike | None = None, base_normals: ArrayLike | None = None,
     ) -> tuple[NDArray, NDArray | None]:
-        """Skinned positions and normals for combined matrices ``model`` (``(..., F, 4, 4)``)."""
+        """Skinned positions and normals for combined matrices ``model`` (``(..., F, 4, 4)``).
+
+        ``positions``/``base_normals`` replace the bind-pose vertices (same count and order), e.g.
+        morphed ones: morph targets apply before skinning.
+        """
         pal = self.full_palette(model)
-        nrm = self.normals if normals else None
+        src = self.positions if positions is None else np.ascontiguousarray(positions, dtype=self.positions.dtype)
+        if src.shape != self.positions.shape:
+            raise ValueError(f"skin: {src.shape} positions for a binding of {self.positions.shape}")
+        nrm = (self.normals if base_normals is None else np.ascontiguousarray(base_normals, dtype=self.positions.dtype)) if normals else None
         if method == "dq":
-            return dqs(self.positions, nrm, self.indices, self.weights, pal)
+            return dqs(src, nrm, self.indices, self.weights, pal)
         if method != "lbs":
             raise ValueError(f"unknown skinning method {method!r} (expected 'lbs' or 'dq')")
         # indices were built below n_bones + 1 = len(pal): no per-call check
-        return lbs(self.positions, nrm, self.indices, self.weights, pal, backend=backend, check=False)
+        return lbs(src, nrm, self.indices, self.weights, pal, backend=backend, check=False)
 
 
 def bone_palette(offsets: ArrayLike, model: ArrayLike, bone_frames: ArrayLike) -> F64:

@@ -87,6 +87,7 @@ class MeshGPU:
     active: object | None = None  # the drawable whose posed data the buffers hold now
     triangles: NDArray[np.int32] | None = None
     vaos: dict = field(default_factory=dict)
+    morph: object | None = None  # render/morph.py: the mesh's morph deltas on the GPU, made on first use
 
     @classmethod
     def build(cls, ctx: moderngl.Context, mesh: Mesh) -> "MeshGPU":
@@ -211,7 +212,9 @@ class MeshGPU:
             assert self.palette_tex is not None
             self.palette_tex.use(1)
 
-    def vao(self, ctx: moderngl.Context, program: moderngl.Program, key: str, *, dynamic: bool, skinned: bool) -> moderngl.VertexArray:
+    def vao(self, ctx: moderngl.Context, program: moderngl.Program, key: str, *, dynamic: bool, skinned: bool,
+            extra: list | None = None) -> moderngl.VertexArray:
+        """The vertex array for ``program`` (cached by ``key``); ``extra`` are more (buffer, format, names) streams."""
         k = (key, dynamic, skinned)
         if k not in self.vaos:
             if dynamic:
@@ -224,11 +227,14 @@ class MeshGPU:
                 content.append((self.color_vbo, "4f", "in_color"))
             if skinned and self.skin_vbo is not None:
                 content.append((self.skin_vbo, "4i 4i 4f 4f", "in_bones0", "in_bones1", "in_weights0", "in_weights1"))
+            content += extra or []  # e.g. morph target streams (render/morph.py)
             index = None if key.startswith("feedback") else self.ibo
             self.vaos[k] = ctx.vertex_array(program, content, index_buffer=index, index_element_size=4, skip_errors=True)
         return self.vaos[k]
 
     def release(self) -> None:
+        if self.morph is not None:
+            self.morph.release()  # type: ignore[attr-defined]
         for v in self.vaos.values():
             v.release()
         self.vaos.clear()

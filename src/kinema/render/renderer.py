@@ -72,6 +72,7 @@ class _Item:
     vao: moderngl.VertexArray
     mode: str
     data: object
+    morph: object | None = None  # render/morph.py's MorphFrame: bound with the item
 
 
 @dataclass
@@ -114,6 +115,7 @@ class Renderer:
             raise ValueError(f"shading must be one of {SHADING}, got {shading!r}")
         self.shading = shading
         self.specular = specular
+        self.morph_method = "auto"  # GPU morph targets: "auto", "streams" or "texture" (render/morph.py)
         self.textures = TextureCache(self.ctx, texture_dirs, anisotropy)
         self.stats = FrameStats()
         self._meshes: "weakref.WeakKeyDictionary[Mesh, MeshGPU]" = weakref.WeakKeyDictionary()
@@ -176,12 +178,13 @@ class Renderer:
             self._bg_tex.release()
         self._bg_tex = None if image is None else self.textures.upload(np.asarray(image, np.uint8), mipmaps=False)
 
-    def program(self, purpose: str = "mesh", palette: str | None = None, influences: int = 0) -> moderngl.Program:
+    def program(self, purpose: str = "mesh", palette: str | None = None, influences: int = 0, morph: str | None = None) -> moderngl.Program:
         """A compiled variant (made on first use, then cached): ``purpose`` "mesh" (drawing, with
         the renderer's current ``shading``) or "feedback" (transform feedback), ``palette`` None (no
-        skinning), "ubo" or "texture", and the skinned mesh's influence count."""
+        skinning), "ubo" or "texture", the skinned mesh's influence count, and ``morph`` None or a
+        morph variant of :mod:`.morph` ("texture", "streams<n>")."""
         shading = self.shading if purpose == "mesh" else ""
-        key = (purpose, palette, influences if palette else 0, shading)
+        key = (purpose, palette, influences if palette else 0, shading, morph)
         prog = self._programs.get(key)
         if prog is None:
             defines: list[str] = []
@@ -191,10 +194,16 @@ class Renderer:
                 defines += ["SKINNING", f"INFLUENCES {max(1, min(influences, 8))}"]
                 if palette == "ubo":
                     defines += ["PALETTE_UBO", f"PALETTE_VEC4 {self.max_ubo_bones * 7}"]
+            if morph:
+                from .morph import morph_defines
+
+                defines += morph_defines(morph)
             if purpose == "mesh":
                 prog = build_program(self.ctx, "mesh.vert.glsl", "mesh.frag.glsl", defines=tuple(defines))
                 _set(prog, "u_texture", 0)
                 _set(prog, "u_light_color", LIGHT_COLOR)
+            elif morph:  # morph (+ skin) by transform feedback
+                prog = build_program(self.ctx, "morph_feedback.vert.glsl", defines=tuple(defines), varyings=("out_position", "out_normal"))
             else:
                 prog = build_program(self.ctx, "feedback.vert.glsl", defines=tuple(defines), varyings=("out_position", "out_normal"))
             _set(prog, "u_palette", 1)
@@ -397,6 +406,10 @@ class Renderer:
             vao = g.vao(self.ctx, prog, f"mesh-{self.shading}", dynamic=True, skinned=False)
             stats.cpu_skinned += 1
             return _Item(d, g, prog, vao, "cpu", (rp, rn))
+        if d.morph_weights is not None and mesh.n_morph_targets:  # GPU morph, then skinning (render/morph.py)
+            from .morph import prepare_morph
+
+            return prepare_morph(self, d, g, stats)
         if d.bones is not None and g.skin_vbo is not None:
             texels = palette_texels(d.bones, g.n_bones)
             kind = g.palette_kind(texels, self.max_ubo_bones)
@@ -411,6 +424,8 @@ class Renderer:
     def _activate(self, item: "_Item") -> None:
         """Put ``item``'s posed data in its mesh's buffers (unless they hold it already) and bind it."""
         g = item.g
+        if item.morph is not None:  # morph weights of this drawable (render/morph.py)
+            item.morph.bind(item.prog)  # type: ignore[attr-defined]
         if item.mode == "static":
             return
         if g.active is not item:

@@ -2,7 +2,7 @@
 // Meshes in kinema's row-vector convention: matrices are uploaded as stored (row-major bytes),
 // GLSL reads them as their transpose, and M^T * v == (v @ M)^T (see kinema.conventions).
 // Defines added by the renderer: SKINNING (bone palette, see skin.glsl), PER_PIXEL (lighting in
-// mesh.frag instead of here).
+// mesh.frag instead of here), MORPH_TEXTURE / MORPH_STREAMS n (morph targets, see morph.glsl).
 uniform mat4 u_world;         // row-vector world matrix
 uniform mat3 u_world_normal;  // row-vector normal matrix inv(world3x3)^T
 uniform mat4 u_view_proj;     // view @ projection @ D3D_TO_GL_CLIP
@@ -13,6 +13,9 @@ in vec3 in_normal;
 in vec2 in_uv;
 in vec4 in_color;
 
+#if defined(MORPH_TEXTURE) || defined(MORPH_STREAMS)
+#include "morph.glsl"
+#endif
 #ifdef SKINNING
 #include "skin.glsl"
 #endif
@@ -31,6 +34,9 @@ out vec3 v_spec;
 void main() {
     vec3 p = in_position;
     vec3 n = in_normal;
+#if defined(MORPH_TEXTURE) || defined(MORPH_STREAMS)
+    morph(p, n);  // morph targets first, then skinning (render/morph.py)
+#endif
 #ifdef SKINNING
     skin(p, n);
 #endif
