@@ -36,5 +36,6 @@ def run(args: argparse.Namespace) -> int:
     scene = kinema.load(src)
     save_x(scene, out, format=args.format, float_size=args.float_size)
     print(f"{src} -> {out} ({args.format}, {args.float_size}-bit floats): {len(scene.frames)} frames, "
-          f"{len(scene.meshes)} meshes, {len(scene.animation_sets)} animation sets")
+          f"{len(scene.meshes)} meshes, {len(scene.animation_sets)} animation sets"
+          + (f", {len(scene.morph_sets)} morph sets" if scene.morph_sets else ""))
     return 0

@@ -8,10 +8,13 @@ triangles, materials, bones), the animation sets and the templates the file decl
     {"format": "txt|bin|tzip|bzip", "float_size": 32|64,
      "frames": [{"name": str, "parent": int}],                      # depth-first, -1 for roots
      "meshes": [{"name": str, "frame": int|null, "vertices": int, "faces": int, "triangles": int,
-                 "materials": int, "bones": [str], "normals": bool, "uvs": bool}],
+                 "materials": int, "bones": [str], "normals": bool, "uvs": bool, "morph_targets": int}],
      "animation_sets": [{"name": str, "ticks_per_second": float|null,
                          "animations": [{"frame": str, "keys": {"rotation": int, "scale": int,
-                                                                 "position": int, "matrix": int}}]}],
+                                                                 "position": int, "matrix": int}}]},
+                        # then the morph sets (book ch. 9): no animations, their keys and mesh
+                        {"name": str, "ticks_per_second": float, "animations": [],
+                         "morph_keys": int, "morph_mesh": str}],
      "templates": [str], "warnings": [str]}
 
 ``vertices``/``faces`` count what the file stores, ``triangles`` what triangulation gives.
@@ -52,6 +55,7 @@ def describe(scene: Any) -> dict[str, Any]:
             "bones": list(m.skin.bone_names) if m.skin is not None else [],
             "normals": m.normals is not None,
             "uvs": m.uvs is not None,
+            "morph_targets": int(m.n_morph_targets),
         })
     sets = []
     for s in scene.animation_sets:
@@ -60,6 +64,9 @@ def describe(scene: Any) -> dict[str, Any]:
             "ticks_per_second": None if s.ticks_per_second is None else float(s.ticks_per_second),
             "animations": [{"frame": a.target or "", "keys": a.key_counts()} for a in s.animations],
         })
+    for ms in scene.morph_sets:  # morph sets (kinema.scene.morph)
+        sets.append({"name": ms.name, "ticks_per_second": float(ms.ticks_per_second), "animations": [],
+                     "morph_keys": int(ms.n_keys), "morph_mesh": scene.meshes[ms.mesh].name})
     return {
         "format": scene.format,
         "float_size": scene.float_size,
@@ -86,6 +93,7 @@ def text(scene: Any, path: Path) -> str:
         lines.append(
             f"  {m.name or 'No Name'}{' on ' + frame if frame else ''}: {kind}, {m.n_vertices} vertices, {m.n_faces} faces, "
             f"{m.n_triangles} triangles, {len(m.materials)} materials" + (f" ({', '.join(extras)})" if extras else "")
+            + (f", {m.n_morph_targets} morph targets" if m.n_morph_targets else "")
         )
     lines.append(f"Animation sets ({len(scene.animation_sets)}):")
     for s in scene.animation_sets:
@@ -94,6 +102,10 @@ def text(scene: Any, path: Path) -> str:
         for a in s.animations:
             counts = ", ".join(f"{k} {v}" for k, v in a.key_counts().items() if v)
             lines.append(f"    {a.target or '(no frame)'}: {counts or 'no keys'}")
+    if scene.morph_sets:
+        lines.append(f"Morph animation sets ({len(scene.morph_sets)}):")
+        for ms in scene.morph_sets:
+            lines.append(f"  {ms.name or 'No Name'} on {scene.meshes[ms.mesh].name or 'No Name'}: {ms.n_keys} keys, length {ms.length:g} ticks, {ms.ticks_per_second:g} ticks/s")
     if scene.templates:
         lines.append(f"Templates declared ({len(scene.templates)}): {', '.join(scene.templates)}")
     extras = [k for k in scene.extras if k != "warnings"]

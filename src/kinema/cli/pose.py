@@ -4,8 +4,10 @@
 matrix, row-major, row-vector convention (translation in elements 12-14), as the file stores it
 (left-handed; unnamed frames have no name to key them by and are left out; of frames sharing a
 name the first, as D3DX's ``Find``). ``--vertices OUT.npy`` saves all meshes' posed positions
-(skinned, or moved by their frame), concatenated in file order, as an ``(N, 3)`` float64 array in
-the file's own space. Without ``--json`` a short table of frame origins is printed.
+(morphed by the morph set of that name, then skinned or moved by their frame), concatenated in
+file order, as an ``(N, 3)`` float64 array in the file's own space. ``--set`` may name a skeletal
+set, a morph set (MD2 animations, the book's MorphAnimationSet) or both. Without ``--json`` a short
+table of frame origins is printed.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ import sys
 from pathlib import Path
 
 from ..errors import InputError
+from ..outputs import atomic_output
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -47,11 +50,14 @@ def run(args: argparse.Namespace) -> int:
         raise InputError("--vertices must name a .npy file", path=args.vertices)
     scene = load(args.file)
     anim = SceneAnimator(scene, dtype=np.float64, warn=False)
+    morph_set = _morph_set(scene, args.set_name)  # morph sets (kinema.morph) play beside skeletal ones
+    if morph_set is not None and (args.set_name is None and not anim.clips or args.set_name is not None and not _has_clip(anim, args.set_name)):
+        return _morph_pose(args, scene, morph_set, t)
     if args.set_name is not None or anim.clips:
         try:
             clip = anim.clip(args.set_name)
         except KeyError:
-            names = ", ".join(repr(n) for n in anim.set_names) or "none"
+            names = ", ".join([repr(n) for n in anim.set_names] + [repr(m.name) for m in scene.morph_sets]) or "none"
             raise InputError(f"no animation set {args.set_name!r}", path=args.file, expected=f"one of {names}") from None
         ticks = t if args.tick is not None else t * clip.ticks_per_second
         pose = anim.evaluate_ticks(ticks, args.set_name, loop=args.loop)
@@ -60,7 +66,15 @@ def run(args: argparse.Namespace) -> int:
         pose = anim.rest_pose()
         label = "rest pose (the file has no animation sets)"
     if args.vertices is not None:
-        np.save(args.vertices, anim.posed_vertices(pose).astype(np.float64))
+        if morph_set is not None:  # morph first, then skin
+            from ..render.player import ScenePlayer
+
+            ticks = float(pose.ticks[clip.name]) if pose.ticks else None
+            verts = ScenePlayer(scene).posed_vertices(t, args.set_name, ticks=ticks, loop=args.loop)
+        else:
+            verts = anim.posed_vertices(pose)
+        with atomic_output(args.vertices, force=True) as tmp, open(tmp, "wb") as fh:
+            np.save(fh, verts.astype(np.float64))
     if args.json:
         frames: dict[str, list[float]] = {}
         for i, name in enumerate(anim.skeleton.names):
@@ -73,6 +87,41 @@ def run(args: argparse.Namespace) -> int:
     for i, name in enumerate(anim.skeleton.names):
         o = pose.model[i, 3, :3]
         print(f"  {name or '(unnamed)':32s} {o[0]:12.5g} {o[1]:12.5g} {o[2]:12.5g}")
+    if args.vertices is not None:
+        print(f"posed vertices written to {args.vertices}")
+    return 0
+
+
+def _has_clip(anim, name: str) -> bool:  # type: ignore[no-untyped-def]
+    return any((n or "").lower() == name.lower() for n in anim.set_names)
+
+
+def _morph_set(scene, name: str | None):  # type: ignore[no-untyped-def]
+    from ..morph import find_set
+
+    return find_set(scene.morph_sets, name)
+
+
+def _morph_pose(args: argparse.Namespace, scene, ms, t: float) -> int:  # type: ignore[no-untyped-def]
+    """A morph set alone (no skeletal set of that name): the key segment, and the morphed vertices."""
+    import numpy as np
+
+    from ..morph import segment
+    from ..render.player import ScenePlayer
+
+    ticks = t if args.tick is not None else t * ms.ticks_per_second
+    k1, k2, s = segment(ms, ticks, args.loop)
+    label = f"morph set {ms.name!r} at tick {ticks:g}: {ms.key_names[int(k1)]!r} -> {ms.key_names[int(k2)]!r}, s = {float(s):.6g}"
+    if args.vertices is not None:
+        verts = ScenePlayer(scene).posed_vertices(0.0, ms.name, ticks=ticks, loop=args.loop)
+        with atomic_output(args.vertices, force=True) as tmp, open(tmp, "wb") as fh:
+            np.save(fh, verts.astype(np.float64))
+    if args.json:
+        json.dump({"frames": {}, "morph": {"set": ms.name, "tick": float(ticks), "source": ms.key_names[int(k1)],
+                                           "target": ms.key_names[int(k2)], "scalar": float(s)}}, sys.stdout)
+        sys.stdout.write("\n")
+        return 0
+    print(f"{args.file.name}: {label}")
     if args.vertices is not None:
         print(f"posed vertices written to {args.vertices}")
     return 0
