@@ -74,7 +74,7 @@ def _headless(demo: Demo, args: argparse.Namespace, size: tuple[int, int], durat
     if kind == "video" and video_path.suffix.lower() != ".gif" and (size[0] % 2 or size[1] % 2):
         raise InputError(f"H.264 video needs an even width and height, got {size[0]}x{size[1]}", expected="e.g. 640x480")
 
-    renderer = Renderer(size, samples=int(_opt(args, "samples", 4)), anisotropy=8.0,
+    renderer = Renderer(size, samples=int(_opt(args, "samples", 4)), anisotropy=float(getattr(demo, "anisotropy", 8.0)),  # a demo may lower it (llvmpipe cost)
                         specular=bool(getattr(demo, "specular", False)))
     overlays = Overlays(skeleton=bool(_opt(args, "skeleton", False)))
     records: dict[str, list[np.ndarray]] = {}

@@ -8,7 +8,7 @@ Two ways (``shaders/morph.glsl``), chosen per drawable and frame by :attr:`Rende
   channels);
 * ``"texture"`` -- any number of targets: all deltas in RGB32F textures indexed by
   ``gl_VertexID``, the active ``(target, weight)`` pairs in a small texture;
-* ``"auto"`` (default) -- streams for up to two active targets, the texture beyond.
+* ``"auto"`` (default) -- streams for up to four active targets, the texture beyond.
 
 Deltas are uploaded once per mesh, in render-vertex order (``Mesh.render_arrays().source`` maps
 them from file vertices, so vertex splitting never misaligns base and targets). Per frame only
@@ -182,8 +182,7 @@ def morph_frame(renderer: "Renderer", mesh: Mesh, g: MeshGPU, weights: ArrayLike
     if len(idx) == 0:
         return None
     mg = _morph_gpu(mesh, g)
-    limit = STREAM_LIMIT if method == "streams" else 2
-    if method != "texture" and len(idx) <= limit:
+    if method != "texture" and len(idx) <= STREAM_LIMIT:
         return MorphFrame(mg, f"streams{len(idx)}", idx, aw)
     mg.textures(renderer.ctx)
     return MorphFrame(mg, "texture", idx, aw)
