@@ -116,3 +116,17 @@ def test_crossfade_identity() -> None:
 def test_bad_out() -> None:
     with pytest.raises(InputError, match="out must be"):
         blend_positions(np.zeros((3, 3)), np.zeros((1, 3, 3), np.float32), [1], out=np.empty((4, 3)))
+
+
+def test_mixed_layouts_normals_stay_the_sources() -> None:
+    # §4.5: a source with normals and a target without -> positions morph, normals stay the source's
+    from kinema.morph import MorphAnimator
+    from kinema.scene import Mesh, Scene, with_targets
+
+    src = Mesh("src", np.eye(3), [3], [0, 1, 2], normals=np.tile([0.0, 0.0, -1.0], (3, 1)))
+    tgt = Mesh("tgt", np.eye(3) * 2, [3], [0, 1, 2])
+    base = with_targets(src, [tgt])
+    assert np.array_equal(base.morph_normal_deltas, np.zeros((1, 3, 3)))
+    p, n = MorphAnimator(Scene(meshes=[base])).morph(0, [0.5])
+    np.testing.assert_allclose(p, np.eye(3) * 1.5, atol=1e-7)
+    np.testing.assert_allclose(n, np.tile([0.0, 0.0, -1.0], (3, 1)), atol=1e-7)

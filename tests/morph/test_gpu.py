@@ -144,3 +144,39 @@ def test_rendered_picture_cpu_equals_gpu(renderer) -> None:
         imgs.append(renderer.render_image(snap).astype(int))
     assert imgs[0].std() > 5  # something was drawn
     assert np.abs(imgs[0] - imgs[1]).max() <= 2
+
+
+def test_split_vertices_keep_targets_aligned(renderer) -> None:
+    # §4.11: the GPU's vertex order differs from the file's (a cube with per-face normals splits every
+    # corner); the deltas follow the same permutation, so GPU == CPU[source] exactly as a permutation
+    from kinema.render.morph import gpu_morph
+    from kinema.scene import Mesh
+
+    p = np.array([[x, y, z] for x in (-1.0, 1.0) for y in (-1.0, 1.0) for z in (-1.0, 1.0)])
+    quads = [[0, 1, 3, 2], [4, 6, 7, 5], [0, 4, 5, 1], [2, 3, 7, 6], [0, 2, 6, 4], [1, 5, 7, 3]]
+    normals = np.array([[-1.0, 0, 0], [1, 0, 0], [0, -1, 0], [0, 1, 0], [0, 0, -1], [0, 0, 1]])
+    fni = np.repeat(np.arange(6), 4)
+    rng = np.random.default_rng(5)
+    d = (rng.standard_normal((2, 8, 3)) * 0.3).astype(np.float32)
+    mesh = Mesh("cube", p, np.full(6, 4), np.array(quads).reshape(-1), normals=normals, face_normal_indices=fni, morph_deltas=d)
+    src = renderer.mesh_gpu(mesh).source
+    assert len(src) == 24  # split: 3 render vertices per corner
+    w = np.array([0.25, 0.8], np.float32)
+    for method in ("streams", "texture"):
+        gp, _ = gpu_morph(renderer, mesh, w, method=method)
+        np.testing.assert_allclose(gp, blend_numpy(p, d, w)[src], atol=1e-6)
+
+
+def test_stream_weights_of_a_key_segment(renderer) -> None:
+    # §4.8: a segment between two targets at s = 0.3 sets the stream weights (0.7, 0.3, 0, 0)
+    from kinema.morph import set_weights
+    from kinema.render.morph import morph_frame
+    from kinema.scene import Mesh
+    from kinema.scene.morph import MorphAnimationSet
+
+    mesh = Mesh("m", np.eye(3), [3], [0, 1, 2], morph_deltas=np.ones((3, 3, 3), np.float32))
+    ms = MorphAnimationSet("s", 0, [0, 1000], [1, 2])
+    w = set_weights(ms, 3, 300)
+    mf = morph_frame(renderer, mesh, renderer.mesh_gpu(mesh), w)
+    assert mf is not None and mf.variant == "streams2" and mf.targets.tolist() == [1, 2]
+    np.testing.assert_allclose(mf.weights, [0.7, 0.3], atol=1e-7)
