@@ -254,6 +254,10 @@ class Renderer:
         g = self.mesh_gpu(d.mesh)
         if d.positions is not None:
             p, n = g.posed_arrays(d.positions, d.normals)
+        elif d.morph_weights is not None and d.mesh.n_morph_targets:  # morph (then skin) on the GPU, read back
+            from .morph import gpu_morph
+
+            p, n = gpu_morph(self, d.mesh, d.morph_weights, d.bones if g.skin_vbo is not None else None)
         elif d.bones is not None and g.skin_vbo is not None:
             p, n = self.gpu_skin(d.mesh, d.bones)
         else:
