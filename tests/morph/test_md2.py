@@ -51,6 +51,11 @@ def test_corpus_matches_manifest() -> None:
         # every frame-name run is one set with its frames plus the closing key
         assert [(ms.name, ms.n_keys - 1) for ms in s.morph_sets] == want["anims"], path
         assert all(ms.key_names[-1] == ms.key_names[0] for ms in s.morph_sets)
+        # the skin: the header's name found next to the file, else an image named like the model
+        want_tex = {"dolphin.md2": "dolphin_f.bmp", "faerie.md2": "faerie2.bmp", "gun.md2": "gun.jpg"}[path.name]
+        mat = mesh.materials[0]
+        assert mat.texture == want_tex and mat.texture_path is not None and mat.texture_path.is_file()
+        assert mesh.uvs is not None and 0.0 <= mesh.uvs.min() and mesh.uvs.max() <= 1.0 + 1e-9
 
 
 @pytest.mark.shared
