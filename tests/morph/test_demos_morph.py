@@ -84,3 +84,27 @@ def test_morphblend_keys_toggle_channels() -> None:
     demo.on_key("space")
     np.testing.assert_array_equal(demo.weights(0.125), w)
     assert get("morph")(BOOK_CD).audio_track().name.lower() == "ocean.wav"
+
+
+@pytest.mark.gl
+@pytest.mark.shared
+@pytest.mark.parametrize("name", NAMES)
+def test_demo_frames_render(name: str) -> None:
+    # one small picture per demo on the CD data: the morphing mesh is drawn (not just the background)
+    from kinema.render.context import gl_available
+    from kinema.render.renderer import Renderer
+
+    ok, why = gl_available()
+    if not ok:
+        pytest.skip(why)
+    shared_path("book", "cd", "Chap08")
+    demo = get(name)(BOOK_CD)
+    r = Renderer((96, 72))
+    snap = demo.snapshot(1.3)
+    snap.text = ""
+    snap.sprites = []
+    img = r.render_image(snap).astype(int)
+    bg = np.array([0, 0, 64])
+    assert (np.abs(img - bg).sum(axis=2) > 30).mean() > 0.05
+    assert r.stats.draw_calls >= 1
+    r.release()
