@@ -130,3 +130,8 @@ def test_mixed_layouts_normals_stay_the_sources() -> None:
     p, n = MorphAnimator(Scene(meshes=[base])).morph(0, [0.5])
     np.testing.assert_allclose(p, np.eye(3) * 1.5, atol=1e-7)
     np.testing.assert_allclose(n, np.tile([0.0, 0.0, -1.0], (3, 1)), atol=1e-7)
+
+
+def test_no_targets_is_the_base() -> None:
+    base = np.arange(12, dtype=np.float32).reshape(4, 3)
+    assert np.array_equal(blend_positions(base, np.zeros((0, 4, 3), np.float32), []), base)

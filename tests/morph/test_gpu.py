@@ -180,3 +180,20 @@ def test_stream_weights_of_a_key_segment(renderer) -> None:
     mf = morph_frame(renderer, mesh, renderer.mesh_gpu(mesh), w)
     assert mf is not None and mf.variant == "streams2" and mf.targets.tolist() == [1, 2]
     np.testing.assert_allclose(mf.weights, [0.7, 0.3], atol=1e-7)
+
+
+def test_book_stream_limit_then_texture(renderer) -> None:
+    # §4.24: the book-compatible stream shader takes at most 4 targets; more go through the texture path
+    from kinema.render.morph import STREAM_LIMIT, gpu_morph, morph_frame
+    from kinema.scene import Mesh
+
+    rng = np.random.default_rng(9)
+    d = rng.standard_normal((6, 3, 3)).astype(np.float32)
+    mesh = Mesh("m", np.eye(3), [3], [0, 1, 2], morph_deltas=d)
+    g = renderer.mesh_gpu(mesh)
+    assert STREAM_LIMIT == 4
+    assert morph_frame(renderer, mesh, g, [1, 1, 1, 1, 0, 0], "streams").variant == "streams4"
+    assert morph_frame(renderer, mesh, g, [1, 1, 1, 1, 1, 0], "streams").variant == "texture"
+    w = np.array([0.1, 0.2, 0.3, 0.4, 0.5, 0.0], np.float32)
+    gp, _ = gpu_morph(renderer, mesh, w, method="streams")
+    np.testing.assert_allclose(gp, blend_numpy(np.eye(3), d, w)[g.source], atol=1e-5)

@@ -96,7 +96,7 @@ def blend_positions(base: ArrayLike, deltas: ArrayLike, weights: ArrayLike, out:
     res = _out(out, b.shape, b.dtype, "blend_positions")
     if b.dtype != res.dtype:
         b = b.astype(res.dtype)
-    _kernels().blend_kernel(b.reshape(-1), d.reshape(len(d), -1), w, res.reshape(-1))
+    _kernels().blend_kernel(b.reshape(-1), d.reshape(len(d), b.size), w, res.reshape(-1))
     return res
 
 
@@ -107,7 +107,7 @@ def blend_normals(base_normals: ArrayLike, normal_deltas: ArrayLike, weights: Ar
     if b.dtype != res.dtype:
         b = b.astype(res.dtype)
     k = _kernels()
-    k.blend_kernel(b.reshape(-1), d.reshape(len(d), -1), w, res.reshape(-1))
+    k.blend_kernel(b.reshape(-1), d.reshape(len(d), b.size), w, res.reshape(-1))
     k.normalize_kernel(res)
     return res
 
