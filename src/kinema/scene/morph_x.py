@@ -4,8 +4,8 @@ Each set lists keys ``(Time, MeshName)``; both template layouts are read -- the 
 ``NumKeys; Keys[]`` and MeshConv's ``Loop; NumKeys; Keys[]`` under the same GUID (the reader
 parses each by the template the file declares). Mesh names resolve case-sensitively to the first
 mesh of that name (D3DX ``Find``). The meshes one set (or several sets sharing a mesh) use form
-a group; the group's *base* is the first key's mesh of its first set, and every other mesh of
-the group becomes a morph target of it (a delta, in the base's vertex order; differing vertex
+a group; the group's *base* is its first mesh in file order, and every other mesh of the group
+becomes a morph target of it (a delta, in the base's vertex order; differing vertex
 counts are an error naming both meshes). Target meshes that sit on no frame are then no longer
 drawn on their own. Keys are sorted by time if the file has them out of order, and a key whose
 mesh does not exist shows the base (both with a warning). Frameless meshes with identical faces
@@ -92,17 +92,13 @@ def morph_sets_from_x(
             r = shape_root.setdefault(key, j)
             if find(r) != find(j):
                 parent[find(j)] = find(r)
-    # one base per group: the first key's mesh of the group's first set
-    base_of: dict[int, int] = {}
-    for _, _, _, idx in parsed:
-        used = [j for j in idx if j >= 0]
-        if used:
-            base_of.setdefault(find(used[0]), used[0])
+    # one base per group: its first mesh in file order (the drawn one; what kinema's writer puts first)
     members: dict[int, list[int]] = {}
     for _, _, _, idx in parsed:
         for j in idx:
             if j >= 0 and j not in members.setdefault(find(j), []):
                 members[find(j)].append(j)
+    base_of = {root: min(ms) for root, ms in members.items()}
     target_of: dict[int, tuple[int, int]] = {}  # mesh -> (base mesh, target index)
     new_base: dict[int, Mesh] = {}
     dropped: set[int] = set()
