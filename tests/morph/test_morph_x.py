@@ -109,14 +109,15 @@ def test_cd_dancer() -> None:
 
 
 def test_base_is_first_mesh_in_file_order(tmp_path: Path) -> None:
-    # a set that starts on a later mesh still morphs the file's first mesh of the group, and a save keeps it
+    # a set that starts on a later mesh still morphs the group's first mesh in file order (B, not C),
+    # a mesh no set names (A) stays a mesh of its own, and a save keeps all that
     body = "xof 0303txt 0032\n" + BOOK_TEMPLATE + _mesh("A", 0.0) + _mesh("B", 0.5) + _mesh("C", 1.0)
     body += 'MorphAnimationSet S { 3; 0; "C";, 100; "B";, 200; "C";; }\n'
     p = tmp_path / "late.x"
     p.write_text(body)
     s = kinema.load(p)
-    assert [m.name for m in s.meshes] == ["A"] and s.meshes[0].morph_names == ["B", "C"]
-    assert s.morph_sets[0].targets.tolist() == [1, 0, 1]
+    assert [m.name for m in s.meshes] == ["A", "B"] and s.meshes[1].morph_names == ["C"]
+    assert s.morph_sets[0].mesh == 1 and s.morph_sets[0].targets.tolist() == [0, -1, 0]
     save_x(s, tmp_path / "late2.x")
     s2 = kinema.load(tmp_path / "late2.x")
-    assert [m.name for m in s2.meshes] == ["A"] and s2.morph_sets[0].targets.tolist() == [1, 0, 1]
+    assert [m.name for m in s2.meshes] == ["A", "B"] and s2.morph_sets[0].targets.tolist() == [0, -1, 0]
