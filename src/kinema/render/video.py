@@ -15,6 +15,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import InputError
+from ..audio import load_sound
+from .mux import MUX_RATE, AudioMux
 
 __all__ = ["VIDEO_SUFFIXES", "IMAGE_SUFFIXES", "VideoWriter", "write_image", "write_video", "contact_sheet", "output_kind"]
 
@@ -56,10 +58,14 @@ class VideoWriter:
 
     ``size`` is ``(width, height)``; H.264 in yuv420p needs both even. Use as a context manager,
     or call :meth:`close` to finish the file.
+
+    ``audio`` (a sound file FFmpeg reads) is muxed as AAC: its sample 0 at the first frame's time,
+    cut at the video's length, repeated to fill it when ``audio_loop``. A GIF has no sound track:
+    ``audio`` is ignored there.
     """
 
     def __init__(self, path: str | os.PathLike[str], fps: float, size: tuple[int, int], *, crf: int = 20,
-                 preset: str = "medium") -> None:
+                 preset: str = "medium", audio: str | os.PathLike[str] | None = None, audio_loop: bool = False) -> None:
         self.path = Path(path)
         self.fps = float(fps)
         self.size = (int(size[0]), int(size[1]))
@@ -72,18 +78,23 @@ class VideoWriter:
         self.gif = suffix == ".gif"
         self._gif_frames: list = []
         self._container = None
+        self._audio: AudioMux | None = None
         if not self.gif:
             w, h = self.size
             if w % 2 or h % 2:
                 raise InputError(f"H.264 video needs an even width and height, got {w}x{h}", expected="e.g. 640x480")
             import av
 
+            # the sound is decoded first: a bad audio file must fail before the video file exists
+            sound = None if audio is None else load_sound(audio, rate=MUX_RATE)
             self._container = av.open(str(self.path), mode="w")
             rate = Fraction(self.fps).limit_denominator(1001)
             self._stream = self._container.add_stream("libx264", rate=rate)
             self._stream.width, self._stream.height = w, h
             self._stream.pix_fmt = "yuv420p"
             self._stream.options = {"crf": str(crf), "preset": preset}
+            # -- sound track (kinema.render.mux) --
+            self._audio = None if sound is None else AudioMux(self._container, sound, loop=audio_loop)
 
     def write(self, frame: U8) -> None:
         img = np.asarray(frame, dtype=np.uint8)[..., :3]
@@ -101,6 +112,8 @@ class VideoWriter:
             for packet in self._stream.encode(vf):
                 self._container.mux(packet)
         self.frames += 1
+        if not self.gif and self._audio is not None:
+            self._audio.write_until(self.frames / self.fps)
 
     def close(self) -> Path:
         if self.gif:
@@ -112,6 +125,8 @@ class VideoWriter:
         elif self._container is not None:
             for packet in self._stream.encode():
                 self._container.mux(packet)
+            if self._audio is not None:
+                self._audio.finish(self.frames / self.fps)
             self._container.close()
             self._container = None
         return self.path
