@@ -214,7 +214,7 @@ def gpu_morph(renderer: "Renderer", mesh: Mesh, weights: ArrayLike, bones: Array
     """Morph (then skin, with a ``bones`` palette) ``mesh`` on the GPU and read the result back.
 
     Returns model-space ``(positions, normals)`` per render vertex (``mesh.render_arrays()``
-    order), by transform feedback through ``morph_feedback.vert.glsl``.
+    order), by transform feedback through ``feedback.vert.glsl``.
     """
     g = renderer.mesh_gpu(mesh)
     mf = morph_frame(renderer, mesh, g, weights, method)

@@ -204,8 +204,6 @@ class Renderer:
                 prog = build_program(self.ctx, "mesh.vert.glsl", "mesh.frag.glsl", defines=tuple(defines))
                 _set(prog, "u_texture", 0)
                 _set(prog, "u_light_color", LIGHT_COLOR)
-            elif morph:  # morph (+ skin) by transform feedback
-                prog = build_program(self.ctx, "morph_feedback.vert.glsl", defines=tuple(defines), varyings=("out_position", "out_normal"))
             else:
                 prog = build_program(self.ctx, "feedback.vert.glsl", defines=tuple(defines), varyings=("out_position", "out_normal"))
             _set(prog, "u_palette", 1)

@@ -1,4 +1,4 @@
-// Morph targets on the GPU (included by mesh.vert and morph_feedback.vert; runs before skin()).
+// Morph targets on the GPU (included by mesh.vert and feedback.vert; runs before skin()).
 //
 // p = base + sum_k w_k * dP_k and n = normalize(base_n + sum_k w_k * dN_k): the CPU kernels of
 // kinema.morph.blend compute the same sums. Two ways to get the deltas:
