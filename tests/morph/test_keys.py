@@ -87,3 +87,13 @@ def test_weights_cross_fade() -> None:
     np.testing.assert_allclose(set_weights(ms, 2, 1200), [0.4, 0.6], atol=1e-7)
     # one weight row per time
     assert set_weights(ms, 2, np.array([0, 700, 1200])).shape == (3, 2)
+
+
+def test_key_weights_interpolate_to_the_segment_weights() -> None:
+    # one-hot rows per key, linearly interpolated between key times == set_weights (glTF LINEAR weights)
+    ms = _sets()[1]
+    kw = ms.key_weights(2)
+    np.testing.assert_array_equal(kw, [[0, 0], [1, 0], [0, 1], [1, 0]])
+    for t in (0, 250, 700, 1200, 1499):
+        lin = np.array([np.interp(t, ms.times, kw[:, j]) for j in range(2)])
+        np.testing.assert_allclose(set_weights(ms, 2, t), lin, atol=1e-6)

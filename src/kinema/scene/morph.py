@@ -71,6 +71,17 @@ class MorphAnimationSet:
     def length_seconds(self) -> float:
         return self.length / self.ticks_per_second
 
+    def key_weights(self, n_targets: int) -> NDArray[np.float32]:
+        """``(K, n_targets)`` weights at each key: one-hot on the key's target (zeros for the base).
+
+        Linear interpolation of these rows between key times is exactly the book's
+        ``lerp(source, target, s)`` -- a glTF ``weights`` channel with LINEAR sampling.
+        """
+        w = np.zeros((self.n_keys, n_targets), np.float32)
+        ok = (self.targets >= 0) & (self.targets < n_targets)
+        w[np.flatnonzero(ok), self.targets[ok]] = 1.0
+        return w
+
 
 def check_compatible(base: Mesh, target: Mesh, context: str = "") -> None:
     """Raise :class:`InputError` unless ``target`` has ``base``'s vertex count (book rule 2a)."""
