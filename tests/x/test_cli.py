@@ -26,7 +26,7 @@ def test_info_json_shape(capsys):
     assert len(d["frames"]) == 48 and all(0 <= fr["parent"] < i for i, fr in enumerate(d["frames"]) if i)
     (m,) = d["meshes"]
     assert m == {"name": "", "frame": 2, "vertices": 4432, "faces": 6841, "triangles": 6841, "materials": 1,
-                 "bones": m["bones"], "normals": True, "uvs": True}
+                 "bones": m["bones"], "normals": True, "uvs": True, "morph_targets": 0}
     assert len(m["bones"]) == 35 and "Bip01_R_UpperArm" in m["bones"]
     (s,) = d["animation_sets"]
     assert s["name"] == "" and s["ticks_per_second"] is None and len(s["animations"]) == 47
