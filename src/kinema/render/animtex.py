@@ -245,10 +245,13 @@ class AnimatedTextures:
         return self.cache.warnings
 
     def at(self, t: float, *, sync: bool | None = None) -> None:
-        """The time of the next frame drawn; ``sync`` waits for exact video frames (offline)."""
+        """The time of the frames drawn from now on; ``sync`` waits for exact video frames (offline)."""
         self.time = float(t)
         if sync is not None:
             self.sync = bool(sync)
+
+    def new_frame(self) -> None:
+        """Called by the renderer as each frame begins: videos update once per frame; unused ones go."""
         self.frame += 1
         self._sweep()
 
@@ -294,6 +297,8 @@ class AnimatedTextures:
             vt._stamp = self.frame
             vt.update(self.time, wait=self.sync)
             err = vt.decoder.error
+            if not err and vt.decoder.late:
+                err = f"{path}: a video frame was not decoded within 10 s; a nearby frame was shown"
             if err and err not in self._reported:
                 self._reported.add(err)
                 self.cache.warnings.append(err)

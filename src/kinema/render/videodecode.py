@@ -89,17 +89,18 @@ class VideoDecoder:
         self._tb = float(st.time_base) if st.time_base else 1.0 / fps
         self._start = float(st.start_time * st.time_base) if st.start_time is not None and st.time_base else 0.0
         n = int(st.frames or 0)
+        self.declared_frames = n  # the container's own count (0: none; then estimated from the duration)
         if n <= 0 and st.duration is not None and st.time_base:
             n = int(round(float(st.duration * st.time_base) * fps))
         if n <= 0 and self._container.duration:
             n = int(round(self._container.duration / 1e6 * fps))
         cc = st.codec_context
         self.info = VideoInfo(int(cc.width), int(cc.height), fps, max(n, 1), max(n, 1) / fps)
-        self.declared_frames = n
         self.error: str | None = None
         self.decoded = 0     # frames converted to RGBA (shown or buffered)
         self.skipped = 0     # frames decoded but never converted (dropped to catch up)
         self.seeks = 0
+        self.late = 0        # waits for an exact frame that timed out
         self._cond = threading.Condition()
         self._buffer: dict[int, VideoFrame] = {}
         self._want = 0
@@ -132,8 +133,10 @@ class VideoDecoder:
                 self._want = index
                 self._cond.notify_all()
             if wait:
-                self._cond.wait_for(lambda: index in self._buffer or self._done or self._closed
-                                    or (self._eof and index >= self.frames - 1), timeout=timeout)
+                ok = self._cond.wait_for(lambda: index in self._buffer or self._done or self._closed
+                                         or (self._eof and index >= self.frames - 1), timeout=timeout)
+                if not ok:
+                    self.late += 1  # offline rendering got a nearby frame instead (see AnimatedTextures)
             fr = self._buffer.get(index) or self._nearest(index)
             if fr is not None:
                 self._last = fr
@@ -169,6 +172,8 @@ class VideoDecoder:
         it = self._container.decode(self._stream)
         cursor = 0  # index of the next frame the decoder will give
         skip_limit = max(self.ahead, int(SKIP_LIMIT_SECONDS * self.info.fps))
+        # the frame the last seek was for (decode through to it, however far), how far before it it aimed
+        seek_for, back = None, 0
         try:
             while True:
                 with self._cond:
@@ -188,8 +193,9 @@ class VideoDecoder:
                 # Catch up by decoding through, or seek?
                 if want not in self._buffer:
                     ahead = (want - cursor) % self.frames if self.loop else want - cursor
-                    if not (0 <= ahead <= skip_limit):
+                    if not (0 <= ahead <= skip_limit) and seek_for != want:
                         it, cursor = self._seek(want), -1
+                        seek_for, back = want, 0
                         self._eof = False
                 try:
                     frame = next(it)
@@ -198,9 +204,17 @@ class VideoDecoder:
                         return
                     if self.loop:
                         it, cursor = self._seek(0), 0
+                        seek_for = None
                     continue
                 k = self._index(frame, cursor)
+                if cursor < 0 and seek_for is not None and k > seek_for and back < seek_for:
+                    # landed after the frame (some demuxers seek to the next key frame): aim earlier
+                    back = min(seek_for, max(2 * back, int(self.info.fps)))
+                    it = self._seek(seek_for - back)
+                    continue
                 cursor = k + 1
+                if k >= (seek_for if seek_for is not None else k + 1):
+                    seek_for = None  # arrived
                 self._furthest = max(self._furthest, k)
                 if k in window or k == want:
                     fr = self._convert(frame, k)
@@ -237,18 +251,20 @@ class VideoDecoder:
         return self._container.decode(st)
 
     def _at_end(self, cursor: int) -> bool:
-        """End of file: true when decoding stops (no loop, or a file shorter than it says)."""
+        """End of file: true when decoding stops for good (nothing decodes, or the file holds fewer
+        frames than its container says: truncated); else the count is corrected to what was found."""
         n_declared = self.declared_frames
         if self._furthest < 0:
             self._fail(f"{self.path}: no frame could be decoded (damaged file?)")
             return True
-        if cursor <= 0 or (n_declared and cursor < n_declared - 1):
+        if n_declared and (cursor <= 0 or cursor < n_declared - 1):
             self._fail(f"{self.path}: video ends after frame {self._furthest} of {n_declared} (truncated or damaged "
                        "file); showing the last good frame")
             return True
-        if cursor != self.frames:  # the container's count was off: trust what was decoded
+        end = max(cursor, self._furthest + 1)  # (a seek past the end of an estimated length: cursor < 0)
+        if end != self.frames:  # the estimate (or the container's count) was off: trust what was decoded
             with self._cond:
-                self.info = VideoInfo(self.info.width, self.info.height, self.info.fps, cursor, cursor / self.info.fps)
+                self.info = VideoInfo(self.info.width, self.info.height, self.info.fps, end, end / self.info.fps)
         if not self.loop:  # stay: a seek back may come
             with self._cond:
                 self._eof = True
