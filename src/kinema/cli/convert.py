@@ -33,8 +33,11 @@ def run(args: argparse.Namespace) -> int:
         raise InputError("output exists (use --force to overwrite)", path=out)
     if out.exists() and out.resolve() == src.resolve():
         raise InputError("output is the input file", path=out)
+    from ..outputs import atomic_output
+
     scene = kinema.load(src)
-    save_x(scene, out, format=args.format, float_size=args.float_size)
+    with atomic_output(out, force=args.force) as tmp:  # never a half-written OUT
+        save_x(scene, tmp, format=args.format, float_size=args.float_size)
     print(f"{src} -> {out} ({args.format}, {args.float_size}-bit floats): {len(scene.frames)} frames, "
           f"{len(scene.meshes)} meshes, {len(scene.animation_sets)} animation sets")
     return 0

@@ -31,6 +31,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--time", type=float, help="with a .png output: the one moment (seconds) to draw")
     p.add_argument("--skinning", choices=("cpu", "gpu"), help="where skinned meshes are skinned (default: the demo's)")
     p.add_argument("--samples", type=int, default=4, help="multisampling per pixel, 0 for none (default 4)")
+    p.add_argument("--anisotropy", type=float, help="anisotropic filtering 1-16 (default: 8 on a GPU, 1 = off on llvmpipe, where it costs 1.4-4x; docs/rendering.md)")
     p.add_argument("--skeleton", action="store_true", help="draw the skeleton over the meshes (headless)")
     p.add_argument("--force", action="store_true", help="overwrite an existing output file")
     # Driving the window without a user (tests under Xvfb):
@@ -65,6 +66,9 @@ def run(args: argparse.Namespace) -> int:
     size = parse_size(args.size)
     if args.samples < 0 or args.samples > 16:
         raise InputError(f"bad --samples {args.samples}", expected="0 to 16")
+    from .render import check_anisotropy
+
+    check_anisotropy(args)
     if args.time is not None and args.time < 0:
         raise InputError(f"bad --time {args.time}", expected="a moment >= 0 seconds")
     if args.data is not None and not args.data.is_dir():
@@ -89,6 +93,6 @@ def run(args: argparse.Namespace) -> int:
 
     frames = demos.run_headless(demo, duration, args.fps, progress=Progress(int(duration * args.fps), name, "frames"))
     out = args.poses or Path(f"{name}-poses.npz")
-    frames.save(out)
+    frames.save(out, force=args.force)
     print(f"{demo.title}: {len(frames.times)} frames from {demo.source}; poses written to {out}")
     return 0

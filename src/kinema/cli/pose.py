@@ -17,6 +17,7 @@ import sys
 from pathlib import Path
 
 from ..errors import InputError
+from ..outputs import atomic_output, check_writable
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -31,6 +32,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="how times past the end map into the set (default: book = wrap with period length+1)")
     p.add_argument("--json", action="store_true", help="print the combined frame matrices as JSON")
     p.add_argument("--vertices", type=Path, metavar="OUT.npy", help="save all meshes' posed positions as an (N, 3) .npy array")
+    p.add_argument("--force", action="store_true", help="overwrite an existing --vertices file")
     p.set_defaults(func=run)
 
 
@@ -45,6 +47,8 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"bad time {t}", expected="a finite number")
     if args.vertices is not None and args.vertices.suffix.lower() != ".npy":
         raise InputError("--vertices must name a .npy file", path=args.vertices)
+    if args.vertices is not None:
+        check_writable(args.vertices, force=args.force)
     scene = load(args.file)
     anim = SceneAnimator(scene, dtype=np.float64, warn=False)
     if args.set_name is not None or anim.clips:
@@ -60,7 +64,8 @@ def run(args: argparse.Namespace) -> int:
         pose = anim.rest_pose()
         label = "rest pose (the file has no animation sets)"
     if args.vertices is not None:
-        np.save(args.vertices, anim.posed_vertices(pose).astype(np.float64))
+        with atomic_output(args.vertices, force=args.force) as tmp:
+            np.save(tmp, anim.posed_vertices(pose).astype(np.float64))
     if args.json:
         frames: dict[str, list[float]] = {}
         for i, name in enumerate(anim.skeleton.names):

@@ -41,6 +41,7 @@ def add_scene_arguments(p: argparse.ArgumentParser) -> None:
                    help="'auto' (frame the model), or eye=X,Y,Z [target=X,Y,Z] [fov=DEG] [up=X,Y,Z], or orbit=YAW,PITCH[,DIST]")
     p.add_argument("--skinning", choices=("cpu", "gpu"), default="gpu", help="skin on the CPU or in the vertex shader (default gpu)")
     p.add_argument("--samples", type=int, default=4, help="multisampling per pixel, 0 for none (default 4)")
+    p.add_argument("--anisotropy", type=float, help="anisotropic filtering 1-16 (default: 8 on a GPU, 1 = off on llvmpipe, where it costs 1.4-4x; docs/rendering.md)")
     p.add_argument("--background", default="0,0,0.25", help="background colour R,G,B in 0..1 (default the book's 0,0,0.25) or an image file")
     p.add_argument("--unlit", action="store_true", help="no lighting: diffuse x texture (the book's default render state)")
     p.add_argument("--specular", action="store_true", help="specular highlights (D3D's SPECULARENABLE; off as in the book)")
@@ -108,6 +109,13 @@ def parse_background(text: str):
 def check_common(args: argparse.Namespace) -> None:
     if not 0 <= args.samples <= 16:
         raise InputError(f"bad --samples {args.samples}", expected="0 to 16")
+    check_anisotropy(args)
+
+
+def check_anisotropy(args: argparse.Namespace) -> None:
+    a = getattr(args, "anisotropy", None)
+    if a is not None and not 1.0 <= a <= 16.0:
+        raise InputError(f"bad --anisotropy {a:g}", expected="1 (off) to 16")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -169,7 +177,7 @@ def _run(args: argparse.Namespace) -> int:
     camera = parse_camera(args.camera, lo, hi, size[0] / size[1])
     dirs = [scene.source.parent] if getattr(scene, "source", None) else []
     renderer = Renderer(size, samples=args.samples, texture_dirs=dirs, lighting=not args.unlit, background_image=bg_image,
-                        anisotropy=8.0, shading=args.shading, specular=args.specular)
+                        anisotropy=args.anisotropy, shading=args.shading, specular=args.specular)
     overlays = Overlays(skeleton=args.skeleton, bounds=args.bounds, wireframe=args.wireframe, normals=args.normals, text=False)
 
     def snap(t: float):
@@ -178,20 +186,20 @@ def _run(args: argparse.Namespace) -> int:
     written = []
     if kind == "image":
         if args.sheet:
-            render_sheet(renderer, snap, times, out, overlays)
+            render_sheet(renderer, snap, times, out, overlays, force=args.force)
             written.append(("contact sheet", out))
         else:
-            render_still(renderer, snap(float(times[0])), out, overlays)
+            render_still(renderer, snap(float(times[0])), out, overlays, force=args.force)
             written.append(("picture", out))
     else:
         label = Path(args.file).name
         idx = set(np.unique(np.floor(np.arange(min(args.sheet_count, len(times))) * len(times) / min(args.sheet_count, len(times))).astype(int)).tolist()) if sheet_out else set()
         kept: dict[float, np.ndarray] = {}
         render_video(renderer, snap, times, args.fps, out, overlays, label=label,
-                     on_frame=lambda i, t, img: kept.__setitem__(t, img) if i in idx else None)
+                     on_frame=lambda i, t, img: kept.__setitem__(t, img) if i in idx else None, force=args.force)
         written.append(("video", out))
         if sheet_out is not None:
-            render_sheet(renderer, snap, times[sorted(idx)], sheet_out, overlays, images=kept)
+            render_sheet(renderer, snap, times[sorted(idx)], sheet_out, overlays, images=kept, force=args.force)
             written.append(("contact sheet", sheet_out))
     for w in renderer.textures.warnings:
         print(f"warning: {w}")

@@ -57,7 +57,7 @@ def run(args: argparse.Namespace) -> int:
     overlays = Overlays(skeleton=args.skeleton, bounds=args.bounds, wireframe=args.wireframe, normals=args.normals)
     dirs = [scene.source.parent] if getattr(scene, "source", None) else []
     try:
-        return run_window(app, size, f"{Path(args.file).name} - kinema view", samples=args.samples, script=script,
+        return run_window(app, size, f"{Path(args.file).name} - kinema view", samples=args.samples, script=script, anisotropy=args.anisotropy,
                           texture_dirs=dirs, shading=args.shading, lighting=not args.unlit, overlays=overlays,
                           background_image=bg_image, specular=args.specular, headless_hint=hint)
     except GLUnavailable as e:

@@ -126,8 +126,12 @@ class DemoFrames:
     times: np.ndarray
     data: dict[str, np.ndarray] = field(default_factory=dict)
 
-    def save(self, path: str | os.PathLike[str]) -> None:
-        np.savez_compressed(path, times=self.times, **self.data)
+    def save(self, path: str | os.PathLike[str], *, force: bool = False) -> None:
+        """Write an ``.npz`` (through :func:`kinema.outputs.atomic_output`: never half-written)."""
+        from ..outputs import atomic_output
+
+        with atomic_output(path, force=force) as tmp, open(tmp, "wb") as f:
+            np.savez_compressed(f, times=self.times, **self.data)
 
 
 def run_headless(

@@ -15,6 +15,7 @@ import numpy as np
 
 from ..demos import Demo, DemoFrames
 from ..errors import InputError
+from ..outputs import check_writable
 from .context import GLUnavailable
 from .offscreen import check_output, frame_times, free_name, render_sheet, render_video, render_still
 from .renderer import Overlays, Renderer
@@ -52,7 +53,8 @@ def _window(demo: Demo, args: argparse.Namespace, size: tuple[int, int]) -> int:
     script = None
     if _opt(args, "frames") is not None:
         script = Script.parse(int(args.frames), _opt(args, "keys"), _opt(args, "screenshot"))
-    return run_window(demo, size, f"{demo.title} - kinema", samples=int(_opt(args, "samples", 4)), script=script)
+    return run_window(demo, size, f"{demo.title} - kinema", samples=int(_opt(args, "samples", 4)), script=script,
+                      anisotropy=_opt(args, "anisotropy"))
 
 
 def _headless(demo: Demo, args: argparse.Namespace, size: tuple[int, int], duration: float, default_demo: bool) -> int:
@@ -69,12 +71,14 @@ def _headless(demo: Demo, args: argparse.Namespace, size: tuple[int, int], durat
         if default_demo and output_kind(video_path) == "video":
             sheet_path = check_output(video_path.with_name(video_path.stem + "-sheet.png"), force)
     kind = output_kind(video_path)
+    if _opt(args, "poses") is not None:
+        check_writable(_opt(args, "poses"), force=force)  # before rendering, not after
     if moment is not None and kind != "image":
         raise InputError("--time picks one moment: it needs a .png (or other image) output")
     if kind == "video" and video_path.suffix.lower() != ".gif" and (size[0] % 2 or size[1] % 2):
         raise InputError(f"H.264 video needs an even width and height, got {size[0]}x{size[1]}", expected="e.g. 640x480")
 
-    renderer = Renderer(size, samples=int(_opt(args, "samples", 4)), anisotropy=8.0,
+    renderer = Renderer(size, samples=int(_opt(args, "samples", 4)), anisotropy=_opt(args, "anisotropy"),
                         specular=bool(getattr(demo, "specular", False)))
     overlays = Overlays(skeleton=bool(_opt(args, "skeleton", False)))
     records: dict[str, list[np.ndarray]] = {}
@@ -89,12 +93,12 @@ def _headless(demo: Demo, args: argparse.Namespace, size: tuple[int, int], durat
     written: list[tuple[str, Path]] = []
     if kind == "image":
         if moment is not None:
-            render_still(renderer, snap(float(moment)), video_path, overlays)
+            render_still(renderer, snap(float(moment)), video_path, overlays, force=force)
             written.append(("picture", video_path))
             times = np.array([float(moment)])
         else:
             idx = _sheet_indices(len(times))
-            render_sheet(renderer, snap, times[idx], video_path, overlays)
+            render_sheet(renderer, snap, times[idx], video_path, overlays, force=force)
             times = times[idx]
             written.append(("contact sheet", video_path))
     else:
@@ -105,16 +109,16 @@ def _headless(demo: Demo, args: argparse.Namespace, size: tuple[int, int], durat
             if i in idx:
                 kept[t] = img
 
-        render_video(renderer, snap, times, fps, video_path, overlays, label=demo.name, on_frame=keep)
+        render_video(renderer, snap, times, fps, video_path, overlays, label=demo.name, on_frame=keep, force=force)
         written.append(("video", video_path))
         if sheet_path is not None:
             sel = times[sorted(idx)]
-            render_sheet(renderer, snap, sel, sheet_path, overlays, images=kept)
+            render_sheet(renderer, snap, sel, sheet_path, overlays, images=kept, force=force)
             written.append(("contact sheet", sheet_path))
     pose_path = _opt(args, "poses")
     if pose_path is not None and records:
         n = len(times)
-        DemoFrames(np.asarray(times), {k: np.stack(v[:n]) for k, v in records.items()}).save(pose_path)
+        DemoFrames(np.asarray(times), {k: np.stack(v[:n]) for k, v in records.items()}).save(pose_path, force=force)
         written.append(("poses", Path(pose_path)))
     for warning in renderer.textures.warnings:
         print(f"warning: {warning}")

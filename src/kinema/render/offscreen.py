@@ -2,24 +2,33 @@
 
 Shared by ``kinema render``, ``kinema demo --headless`` and the default demo. Files are never
 overwritten silently: an existing explicit output needs ``force``; default names get a free
-numbered variant (``walk-2.mp4``).
+numbered variant (``walk-2.mp4``). Every file is written through
+:func:`kinema.outputs.atomic_output`: it takes its name only once complete (``force`` replaces an
+old file only then), and an interrupted run leaves no file under the asked name.
 """
 
 from __future__ import annotations
 
 import os
+import sys
+import time
 from pathlib import Path
 from typing import Callable, Sequence
 
 import numpy as np
 
 from ..errors import InputError
+from ..outputs import atomic_output
 from ..progress import Progress
 from ..scene import Snapshot
 from .renderer import Overlays, Renderer
 from .video import VideoWriter, contact_sheet, output_kind, write_image
 
-__all__ = ["check_output", "free_name", "render_still", "render_video", "render_sheet", "sheet_times", "frame_times"]
+__all__ = ["check_output", "free_name", "render_still", "render_video", "render_sheet", "sheet_times", "frame_times",
+           "SLOW_FRAME_SECONDS"]
+
+#: :func:`render_video` warns (on stderr, naming the frame and its time) about a frame slower than this.
+SLOW_FRAME_SECONDS = 2.0
 
 
 def check_output(path: str | os.PathLike[str], force: bool) -> Path:
@@ -56,30 +65,44 @@ def sheet_times(duration: float, count: int = 12, start: float = 0.0) -> np.ndar
     return start + np.arange(count) * (duration / count)
 
 
-def render_still(renderer: Renderer, snapshot: Snapshot, path: Path, overlays: Overlays | None = None) -> Path:
-    return write_image(path, renderer.render_image(snapshot, overlays))
+def render_still(renderer: Renderer, snapshot: Snapshot, path: Path, overlays: Overlays | None = None, *,
+                 force: bool = False) -> Path:
+    image = renderer.render_image(snapshot, overlays)
+    with atomic_output(path, force=force) as tmp:
+        write_image(tmp, image)
+    return Path(path)
 
 
 def render_video(
     renderer: Renderer, snapshot_at: Callable[[float], Snapshot], times: Sequence[float], fps: float, path: Path,
     overlays: Overlays | None = None, *, label: str = "rendering", progress: bool = True,
-    on_frame: Callable[[int, float, np.ndarray], None] | None = None,
+    on_frame: Callable[[int, float, np.ndarray], None] | None = None, force: bool = False,
+    warn_after: float = SLOW_FRAME_SECONDS,
 ) -> Path:
-    """Render each moment of ``times`` and encode them to ``path`` (MP4/GIF)."""
+    """Render each moment of ``times`` and encode them to ``path`` (MP4/GIF).
+
+    A frame whose snapshot and drawing take more than ``warn_after`` seconds gets a warning on
+    stderr naming its index and time (a hang guard for users: llvmpipe once took 165 s on one).
+    """
     bar = Progress(len(times), label, "frames", enabled=progress)
-    with VideoWriter(path, fps, renderer.size) as writer, bar:
+    with atomic_output(path, force=force) as tmp, VideoWriter(tmp, fps, renderer.size) as writer, bar:
         for i, t in enumerate(times):
+            start = time.perf_counter()
             img = renderer.render_image(snapshot_at(float(t)), overlays)
+            took = time.perf_counter() - start
+            if took > warn_after:
+                print(f"\nwarning: frame {i} (t = {float(t):.3f} s) took {took:.1f} s to render", file=sys.stderr, flush=True)
             writer.write(img)
             if on_frame is not None:
                 on_frame(i, float(t), img)
             bar.update(i + 1)
-    return path
+    return Path(path)
 
 
 def render_sheet(
     renderer: Renderer, snapshot_at: Callable[[float], Snapshot], times: Sequence[float], path: Path,
     overlays: Overlays | None = None, *, images: dict[float, np.ndarray] | None = None, cols: int | None = None,
+    force: bool = False,
 ) -> Path:
     """A contact sheet of ``times`` (labelled ``t = 1.25 s``); ``images`` holds moments already rendered."""
     pics = []
@@ -87,4 +110,6 @@ def render_sheet(
         img = None if images is None else images.get(float(t))
         pics.append(img if img is not None else renderer.render_image(snapshot_at(float(t)), overlays))
     sheet = contact_sheet(pics, [f"t = {t:.2f} s" for t in times], cols=cols)
-    return write_image(path, sheet)
+    with atomic_output(path, force=force) as tmp:
+        write_image(tmp, sheet)
+    return Path(path)

@@ -30,7 +30,7 @@ from ..scene import Drawable, Material, Mesh, Snapshot, Sprite
 from .context import headless_context
 from .meshgpu import MeshGPU, palette_texels, world_normal_matrix
 from .glsl import build_program
-from .textures import TextureCache
+from .textures import TextureCache, default_anisotropy
 
 __all__ = ["Renderer", "Overlays", "LIGHT_COLOR", "SHADING"]
 
@@ -91,7 +91,8 @@ class Renderer:
     default render state (lighting off): colour = diffuse × texture. ``shading`` is "vertex"
     (D3D fixed-function Gouraud, default) or "pixel". ``specular`` turns on specular highlights
     (D3D's ``SPECULARENABLE``: off by default, and the book never turns it on). Textures are trilinear
-    mipmapped; ``anisotropy`` > 1 adds anisotropic filtering (sharper ground planes, slower on llvmpipe).
+    mipmapped; ``anisotropy`` > 1 adds anisotropic filtering (sharper ground planes, slower on llvmpipe);
+    ``None`` picks :func:`~kinema.render.textures.default_anisotropy` (8 on a GPU, off on llvmpipe).
     """
 
     def __init__(
@@ -103,7 +104,7 @@ class Renderer:
         texture_dirs: Iterable[str | Path] = (),
         lighting: bool = True,
         background_image: U8 | None = None,
-        anisotropy: float = 1.0,
+        anisotropy: float | None = 1.0,
         shading: str = "vertex",
         specular: bool = False,
     ) -> None:
@@ -114,6 +115,8 @@ class Renderer:
             raise ValueError(f"shading must be one of {SHADING}, got {shading!r}")
         self.shading = shading
         self.specular = specular
+        if anisotropy is None:  # issue #10: auto, safe on software rasterisers
+            anisotropy = default_anisotropy(self.ctx)
         self.textures = TextureCache(self.ctx, texture_dirs, anisotropy)
         self.stats = FrameStats()
         self._meshes: "weakref.WeakKeyDictionary[Mesh, MeshGPU]" = weakref.WeakKeyDictionary()

@@ -114,7 +114,7 @@ def check_display(headless_hint: str = "--headless -o OUT.mp4") -> str:
 
 class _Viewer:
     def __init__(self, app: App, size: tuple[int, int], title: str, *, samples: int, script: Script | None,
-                 texture_dirs=(), skinning_toggle=None) -> None:
+                 texture_dirs=(), skinning_toggle=None, anisotropy: float | None = None) -> None:
         import moderngl
         import pyglet
 
@@ -134,7 +134,7 @@ class _Viewer:
             self.window = pyglet.window.Window(width=size[0], height=size[1], caption=title, resizable=True)
         self.ctx = moderngl.create_context(require=330)
         fb = self.window.get_framebuffer_size()
-        self.renderer = Renderer(tuple(fb), ctx=self.ctx, samples=samples, texture_dirs=texture_dirs, anisotropy=8.0)
+        self.renderer = Renderer(tuple(fb), ctx=self.ctx, samples=samples, texture_dirs=texture_dirs, anisotropy=anisotropy)
         self.overlays = Overlays()
         self.playing = True
         self.speed = 1.0
@@ -258,7 +258,10 @@ class _Viewer:
         if path is None:
             n = len(self.screenshots) + 1
             path = Path(f"kinema-screenshot-{os.getpid()}-{n}.png")
-        write_image(path, self.grab())
+        from ..outputs import atomic_output
+
+        with atomic_output(path, force=True) as tmp:  # the scripted name is the test's; F12 names are new
+            write_image(tmp, self.grab())
         self.screenshots.append(path)
         return path
 
@@ -318,11 +321,11 @@ class _Viewer:
 def run_window(app: App, size: tuple[int, int] = (800, 600), title: str = "kinema", *, samples: int = 4,
                script: Script | None = None, texture_dirs=(), shading: str = "vertex", lighting: bool = True,
                overlays=None, background_image=None, specular: bool | None = None,
-               headless_hint: str = "--headless -o OUT.mp4") -> int:
+               headless_hint: str = "--headless -o OUT.mp4", anisotropy: float | None = None) -> int:
     """Open the window and play ``app`` until the user quits (or the script ends)."""
     check_display(headless_hint)
     try:
-        viewer = _Viewer(app, size, title, samples=samples, script=script, texture_dirs=texture_dirs)
+        viewer = _Viewer(app, size, title, samples=samples, script=script, texture_dirs=texture_dirs, anisotropy=anisotropy)
         viewer.renderer.shading = shading
         viewer.renderer.lighting = lighting
         viewer.renderer.specular = bool(getattr(app, "specular", False)) if specular is None else specular

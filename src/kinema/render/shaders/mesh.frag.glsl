@@ -19,12 +19,30 @@ uniform sampler2D u_texture;
 
 out vec4 f_color;
 
+// The texture lookup, with its footprint bounded (kinema issue #10). A sliver triangle under
+// multisampling gives the pixels shaded beside it (same 2x2 quad) extrapolated coordinates whose
+// differences reach 1e4 texture widths per pixel. llvmpipe's anisotropic filter (Heckbert's EWA)
+// picks the mip level from the footprint's minor axis (at least major / max anisotropy, at most
+// the last level) and visits every texel of the footprint's bounding box at that level, sized from
+// the coordinates' own differences: one frame of skeletalanimblend took 165 s. A footprint whose
+// minor axis exceeds one texture width per pixel, or whose major axis exceeds 16 (the largest
+// anisotropy), filters to the texture's mean (its last mip level) on any sampler, so such a quad
+// samples that level at one coordinate the whole quad shares; every other quad is unchanged.
+vec4 sample_texture(vec2 uv) {
+    vec2 dx = dFdx(uv), dy = dFdy(uv);
+    float rx = length(dx), ry = length(dy);
+    bool wide = !(max(rx, ry) <= 16.0 && min(rx, ry) <= 1.0);  // NaN too
+    // One lookup (both sides of a ?: would run): its coordinates are what llvmpipe differentiates;
+    // a wide quad's are all equal, and its LOD bias reaches the last level.
+    return texture(u_texture, wide ? vec2(0.5) : uv, wide ? 64.0 : 0.0);
+}
+
 void main() {
     if (u_flat) {
         f_color = u_flat_color;
         return;
     }
-    vec4 tex = u_textured ? texture(u_texture, v_uv) : vec4(1.0);
+    vec4 tex = u_textured ? sample_texture(v_uv) : vec4(1.0);
     vec4 lit;
     vec3 spec;
 #ifdef PER_PIXEL
