@@ -21,7 +21,7 @@ def test_every_demo_renders_its_whole_default_run_without_a_hung_frame(gl_contex
     """Every registered demo (book data when present, built-in otherwise), its whole default
     duration at 30 fps, 160x120, with the CLI's defaults (4 samples, anisotropy auto). Each demo
     first steps three frames untimed (numba compiles its kernels then: 88 s for the rag doll on a
-    loaded machine, once per cache). About 3 minutes on the shared 2-core machine for the 11
+    loaded machine, once per cache). About 65 s on the shared 2-core machine for the 11
     demos of wave 1 (2026-12-17), nearly all of it drawing; the registry grows, so does this."""
     from kinema.demos import registry
     from kinema.render.renderer import Renderer
