@@ -53,7 +53,8 @@ class SceneAnimator:
 
     Options: ``clamp`` (keep key interpolation in [0, 1]; ``False`` extrapolates before a track's
     first key, like the CD code), ``matrix_interpolation`` (``"lerp"``: D3DX element-wise;
-    ``"rigid"``: decomposed), ``normalize_rotations``, ``unknown_set`` (``"raise"`` a KeyError or
+    ``"rigid"``: decomposed), ``normalize_rotations`` (default: unit keys and slerp results;
+    ``False`` is the book's D3DX use of keys as stored), ``unknown_set`` (``"raise"`` a KeyError or
     ``"ignore"`` -- the book's silent no-op, giving the rest pose), ``dtype`` of skinned output,
     ``max_influences`` cap (heaviest kept, renormalised), ``backend`` for LBS.
     """
@@ -64,7 +65,7 @@ class SceneAnimator:
         *,
         clamp: bool = True,
         matrix_interpolation: Literal["lerp", "rigid"] = "lerp",
-        normalize_rotations: bool = False,
+        normalize_rotations: bool = True,
         unknown_set: Literal["raise", "ignore"] = "raise",
         dtype: type | np.dtype = np.float32,
         max_influences: int | None = None,

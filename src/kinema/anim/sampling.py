@@ -14,7 +14,10 @@ Sampling is the book's ``Update`` (CD ``cAnimationCollection::Update``):
 
 Options on top: ``clamp`` (default) keeps ``s`` in ``[0, 1]`` (the CD code extrapolates before the
 first key); ``matrix_interpolation="rigid"`` decomposes matrix keys into scale/rotation/translation
-so in-between poses stay rigid; ``normalize_rotations`` renormalises slerp results.
+so in-between poses stay rigid; ``normalize_rotations`` (default on) makes every rotation key a
+unit quaternion before slerp and renormalises the result, so a bone's rotation is a rotation
+(exporters write keys with norms down to 0.998; Irrlicht and glTF normalise them). ``False`` is
+the book's D3DX behaviour: keys and slerp results used as they are (a limb shrinks by the norm²).
 
 Time: the loop bounds of :func:`bound_ticks` -- ``"book"`` wraps with period ``length + 1`` only
 once ``T > length`` (T7: 5000 → 39), plus ``"repeat"``, ``"pingpong"``, ``"clamp"``/``"once"``.
@@ -160,6 +163,7 @@ class Clip:
     empty: list[str | None] = field(default_factory=list)
     targets: list[str] = field(default_factory=list)
     _rigid: tuple[F64, F64, F64] | None = field(default=None, repr=False)
+    _unit_rot: F64 | None = field(default=None, repr=False)
 
     @classmethod
     def from_set(
@@ -222,6 +226,12 @@ class Clip:
         m[self.joints] = True
         return m
 
+    def _unit_rotations(self) -> F64:
+        """The rotation keys as unit quaternions (computed once; a zero key becomes the identity)."""
+        if self._unit_rot is None:
+            self._unit_rot = quat.normalize(self.rotation.values)
+        return self._unit_rot
+
     def _rigid_keys(self) -> tuple[F64, F64, F64]:
         if self._rigid is None:
             vals = self.matrix.values
@@ -245,7 +255,7 @@ class Clip:
         *,
         clamp: bool = True,
         matrix_interpolation: Literal["lerp", "rigid"] = "lerp",
-        normalize_rotations: bool = False,
+        normalize_rotations: bool = True,
     ) -> F64:
         """Local matrices ``(..., A, 4, 4)`` of the clip's tracks at ``ticks`` (already bounded).
 
@@ -266,7 +276,7 @@ class Clip:
             m3[..., idx, 2, 2] = sc[..., 2]
         if len(self.rotation):
             k1, k2, s = self.rotation.search(t, clamp)
-            v = self.rotation.values
+            v = self._unit_rotations() if normalize_rotations else self.rotation.values
             q = quat.slerp(v[k1], v[k2], s, normalize=normalize_rotations)
             idx = self.rotation.tracks
             m3[..., idx, :, :] = m3[..., idx, :, :] @ mat4.rotation_quaternion(q)[..., :3, :3]
