@@ -1,6 +1,13 @@
 """Acceptance: posed vertices and combined matrices agree with an independent evaluation of Assimp's
-export, at every key time, for every animated corpus file (and the book's tiny.x files), to 1e-4 of
-the model's size. Skips without the assimp CLI or ../shared; .X files skip until kinema reads them.
+export, at every key time and every moment halfway between two, for every animated corpus file
+(and the book's tiny.x files), to 1e-4 of the model's size, every vertex both ways. Files whose
+rotation keys are not unit quaternions (generated here from corpus files) pose as rotations.
+Skips (outside CI) without the assimp CLI or ../shared.
+
+The one exclusion: nodes whose channel Assimp cannot represent (:meth:`Reference.broken_nodes`:
+tiny.x's ``Dummy01``, ``Dummy02``, ``Dummy16``, whose matrix keys mirror, which Assimp turns into
+non-unit "quaternions") have their matrices left out; they move no vertex (asserted), so every
+vertex is still compared.
 """
 
 from __future__ import annotations
@@ -73,7 +80,7 @@ def _pairs_close(bind_a, posed_a, pairs, posed_b, tol, skip_a=None):
     return worst
 
 
-def _compare(rel, tmp_path, tick_shift: float, max_times: int = 12, load_opts=None, assimp_src=None, **ref_opts):
+def _compare(rel, tmp_path, tick_shift: float, load_opts=None, assimp_src=None, **ref_opts):
     """kinema's evaluation of ``rel`` against Assimp's of ``assimp_src`` (default the same file)."""
     exe = need_assimp()
     src = shared_path(*rel.split("/")) if isinstance(rel, str) else rel
@@ -84,9 +91,8 @@ def _compare(rel, tmp_path, tick_shift: float, max_times: int = 12, load_opts=No
     lo, hi = anim.bounds()
     size = float(np.linalg.norm(hi - lo))
     tol = 1e-4 * size
-    times = ref.key_times(0)
-    if len(times) > max_times:  # keep the test quick: first, last and evenly spaced keys
-        times = times[np.unique(np.linspace(0, len(times) - 1, max_times).round().astype(int))]
+    keys = ref.key_times(0)
+    times = np.sort(np.concatenate([keys, (keys[1:] + keys[:-1]) / 2]))  # every key and halfway between
     checked = 0
     broken = ref.broken_nodes(0)
     stored, _, _ = ref.skinned(None)
@@ -111,7 +117,13 @@ def _compare(rel, tmp_path, tick_shift: float, max_times: int = 12, load_opts=No
         skip = np.zeros(len(ours_stored), dtype=bool)
         skip[ba[0][~trusted[ba[1]]]] = True
         _pairs_close(ours_stored, ours_posed, ba, posed, tol, skip_a=skip)
-        assert trusted.mean() > 0.5, "too few vertices Assimp can represent"
+        assert trusted.all(), f"{int((~trusted).sum())} vertices moved by {sorted(broken)} were not compared"
+        for j, name in enumerate(anim.skeleton.names):  # every bone's rotation is a rotation
+            r = pose.model[j, :3, :3]
+            scale = np.cbrt(abs(np.linalg.det(r))) or 1.0
+            if name in broken or not np.isfinite(scale):
+                continue
+            np.testing.assert_allclose((r / scale) @ (r / scale).T, np.eye(3), atol=1e-6, err_msg=f"{name} at {t}")
     assert checked > 0
 
 
@@ -136,11 +148,55 @@ def test_ms3d_default_matches_milkshape_reading_of_assimp_export(rel, tmp_path):
 
 
 @pytest.mark.shared
+@pytest.mark.assimp
+@pytest.mark.slow
 @pytest.mark.parametrize("rel", XFILES)
 def test_x_matches_assimp(rel, tmp_path):
-    if importlib.util.find_spec("kinema.scene.from_x") is None:
-        pytest.skip("the .X reader (kinema.scene.from_x) has not landed yet")
     _compare(rel, tmp_path, tick_shift=0.0)
+
+
+#: Corpus files whose rotation keys are rewritten with norms 0.9978-1.0022 (the held-out Blender
+#: file of issue #10 had norms down to 0.9978).
+NON_UNIT = ["corpus/x/assimp/models/anim_test.x", "corpus/x/assimp/models-nonbsd/dwarf.x", "corpus/x/assimp/models/Testwuson.X"]
+
+
+@pytest.mark.shared
+@pytest.mark.assimp
+@pytest.mark.slow
+@pytest.mark.parametrize("rel", NON_UNIT)
+def test_non_unit_rotation_keys_pose_as_rotations_like_assimp(rel, tmp_path):
+    """Scale every rotation key of a corpus file by a factor in [0.9978, 1.0022] and write it with
+    kinema's writer. A unit key is what Irrlicht's loader and glTF make of such a key, so kinema's
+    reading of the rewritten file must pose as Assimp's reading of the *original* file: every
+    vertex, every key and halfway between, to 1e-4 of the size; every bone matrix orthonormal to
+    1e-6 (asserted in ``_compare``). (Assimp's own reading of the rewritten file is no oracle: its
+    .X importer turns keys into matrices and decomposes them again, which skews a non-unit key by
+    up to 0.1 degrees.) The book option ``normalize_rotations=False`` shrinks the limbs by the
+    norm squared: it must differ by far more."""
+    from kinema.scene.to_x import save_x
+
+    scene = kinema.load(shared_path(*rel.split("/")))
+    rng = np.random.default_rng(10)
+    changed = 0
+    for s in scene.animation_sets:
+        for a in s.animations:
+            if a.rotation is not None and len(a.rotation):
+                f = rng.uniform(0.9978, 1.0022, size=(len(a.rotation), 1))
+                a.rotation.values = np.asarray(a.rotation.values) * f
+                changed += len(f)
+    assert changed > 0, "the file has no rotation keys"
+    out = tmp_path / "non_unit.x"
+    save_x(scene, out)
+    norms = np.concatenate([np.linalg.norm(a.rotation.values, axis=1) for s in kinema.load(out).animation_sets
+                            for a in s.animations if a.rotation is not None and len(a.rotation)])
+    assert norms.min() < 0.999 and norms.max() > 1.001  # the written file really is non-unit
+    _compare(out, tmp_path, tick_shift=0.0, assimp_src=shared_path(*rel.split("/")))
+    book = SceneAnimator(kinema.load(out), dtype=np.float64, warn=False, normalize_rotations=False)
+    unit = SceneAnimator(kinema.load(out), dtype=np.float64, warn=False)
+    t = unit.clips[0].length / 2
+    lo, hi = unit.bounds()
+    gap = np.abs(book.posed_vertices(book.evaluate_ticks(t, None, loop=False)) - unit.posed_vertices(unit.evaluate_ticks(t, None, loop=False))).max()
+    assert gap > 2e-4 * np.linalg.norm(hi - lo)
 
 
 @pytest.mark.shared
