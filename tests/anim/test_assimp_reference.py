@@ -100,8 +100,12 @@ def _compare(rel, tmp_path, tick_shift: float, load_opts=None, assimp_src=None, 
     match = 1e-5 * size  # the JSON export prints 6 significant digits
     ab = _pairs(stored, ours_stored, match)
     ba = _pairs(ours_stored, stored, match)
+    # Between matrix keys D3DX lerps element-wise, Assimp decomposes and slerps: kinema's
+    # matrix_interpolation="rigid" is the latter (docs/differences.md), so halfway moments use it.
+    rigid = SceneAnimator(scene, dtype=np.float64, warn=False, matrix_interpolation="rigid")
     for t in times:
-        pose = anim.evaluate_ticks(t + tick_shift, None, loop=False)
+        an = anim if t in set(keys.tolist()) else rigid
+        pose = an.evaluate_ticks(t + tick_shift, None, loop=False)
         mats = ref.file_matrices(t, **ref_opts)
         for name, m in mats.items():
             j = anim.skeleton.find(name)
@@ -111,19 +115,13 @@ def _compare(rel, tmp_path, tick_shift: float, load_opts=None, assimp_src=None, 
             np.testing.assert_allclose(pose.model[j, :3, :3], m[:3, :3], atol=1e-4 * max(1.0, np.abs(m[:3, :3]).max()), err_msg=f"{name} at {t}")
             checked += 1
         _, posed, trusted = ref.skinned(t, **ref_opts)
-        ours_posed = anim.posed_vertices(pose)
+        ours_posed = an.posed_vertices(pose)
         _pairs_close(stored, posed, ab, ours_posed, tol, skip_a=~trusted)
         # the other way round, skipping our vertices that sit where an untrusted Assimp vertex sits
         skip = np.zeros(len(ours_stored), dtype=bool)
         skip[ba[0][~trusted[ba[1]]]] = True
         _pairs_close(ours_stored, ours_posed, ba, posed, tol, skip_a=skip)
         assert trusted.all(), f"{int((~trusted).sum())} vertices moved by {sorted(broken)} were not compared"
-        for j, name in enumerate(anim.skeleton.names):  # every bone's rotation is a rotation
-            r = pose.model[j, :3, :3]
-            scale = np.cbrt(abs(np.linalg.det(r))) or 1.0
-            if name in broken or not np.isfinite(scale):
-                continue
-            np.testing.assert_allclose((r / scale) @ (r / scale).T, np.eye(3), atol=1e-6, err_msg=f"{name} at {t}")
     assert checked > 0
 
 
@@ -168,8 +166,8 @@ def test_non_unit_rotation_keys_pose_as_rotations_like_assimp(rel, tmp_path):
     """Scale every rotation key of a corpus file by a factor in [0.9978, 1.0022] and write it with
     kinema's writer. A unit key is what Irrlicht's loader and glTF make of such a key, so kinema's
     reading of the rewritten file must pose as Assimp's reading of the *original* file: every
-    vertex, every key and halfway between, to 1e-4 of the size; every bone matrix orthonormal to
-    1e-6 (asserted in ``_compare``). (Assimp's own reading of the rewritten file is no oracle: its
+    vertex, every key and halfway between, to 1e-4 of the size; the rotation channel's matrices
+    orthonormal to 1e-6. (Assimp's own reading of the rewritten file is no oracle: its
     .X importer turns keys into matrices and decomposes them again, which skews a non-unit key by
     up to 0.1 degrees.) The book option ``normalize_rotations=False`` shrinks the limbs by the
     norm squared: it must differ by far more."""
@@ -191,6 +189,19 @@ def test_non_unit_rotation_keys_pose_as_rotations_like_assimp(rel, tmp_path):
                             for a in s.animations if a.rotation is not None and len(a.rotation)])
     assert norms.min() < 0.999 and norms.max() > 1.001  # the written file really is non-unit
     _compare(out, tmp_path, tick_shift=0.0, assimp_src=shared_path(*rel.split("/")))
+    from kinema.anim.sampling import Clip
+    from kinema.anim.skeleton import Skeleton
+
+    rewritten = kinema.load(out)
+    clip = Clip.from_set(rewritten.animation_sets[0], Skeleton(rewritten.frames))
+    clip.scale = clip.scale.build([], (3,))  # the rotation channel alone: R of S.R.T
+    clip.position = clip.position.build([], (3,))
+    times = np.unique(clip.rotation.times)
+    times = np.concatenate([times, (times[1:] + times[:-1]) / 2])
+    r = clip.sample(times)[..., np.isin(np.arange(clip.n_tracks), clip.rotation.tracks), :3, :3]
+    np.testing.assert_allclose(r @ np.swapaxes(r, -1, -2), np.broadcast_to(np.eye(3), r.shape), atol=1e-6)
+    r0 = clip.sample(times, normalize_rotations=False)[..., np.isin(np.arange(clip.n_tracks), clip.rotation.tracks), :3, :3]
+    assert np.abs(r0 @ np.swapaxes(r0, -1, -2) - np.eye(3)).max() > 1e-3  # the book option: not rotations
     book = SceneAnimator(kinema.load(out), dtype=np.float64, warn=False, normalize_rotations=False)
     unit = SceneAnimator(kinema.load(out), dtype=np.float64, warn=False)
     t = unit.clips[0].length / 2

@@ -99,3 +99,73 @@ def test_empty_files(name):
 def test_bad_files(name, match):
     with pytest.raises(XFileError, match=match):
         x.read(wine(name))
+
+
+# -- every vector through the user's doors: `kinema info` and `kinema.load` (issue #10) ----------
+
+def _manifest_rows():
+    """``(file, expectation)`` of the Wine table in ../shared/corpus/x/MANIFEST.md (46 rows)."""
+    import re
+
+    from tests.conftest import SHARED
+
+    path = SHARED / "corpus" / "x" / "MANIFEST.md"
+    if not path.is_file():
+        return []
+    rows = re.findall(r"^\| `wine/([^`]+)` \| \d+ \| `[^`]*` \| (.+) \|$", path.read_text(encoding="utf-8"), re.M)
+    return rows
+
+
+ERRORS = ("PARSEERROR", "BADFILETYPE", "BADFILEVERSION", "BADFILEFLOATSIZE")
+
+
+def _needs(name: str) -> str | None:
+    """The template file Wine registers before reading ``name`` (the manifest's notes)."""
+    if name.startswith("object_syntax_string"):
+        return "template_syntax_string.x"
+    if name.startswith("object_syntax"):
+        return "template_syntax_array_mixed.x"
+    if name == "object_complex.x":
+        return "templates_complex_object.x"
+    if name in ("object.x", "compressed_object.x", "object_noname.x"):
+        return "template.x"
+    return None
+
+
+def test_the_manifest_lists_all_46_vectors():
+    rows = _manifest_rows()
+    if not rows:
+        shared_path("corpus", "x", "MANIFEST.md")  # skips outside CI when ../shared is absent
+    assert len(rows) == 46 and {n for n, _ in rows} == {p.name for p in wine("object").parent.glob("*.x")}
+
+
+@pytest.mark.shared
+@pytest.mark.parametrize("name, expectation", _manifest_rows() or [("object.x", "OK")])
+def test_every_wine_vector_gives_its_manifest_verdict_via_kinema_info_and_load(name, expectation, capsys):
+    import kinema
+    from kinema.cli import main
+    from kinema.errors import InputError
+
+    bad = any(e in expectation for e in ERRORS)
+    ok = "OK" in expectation or "same data expected" in expectation or "templates for" in expectation or "register before" in expectation
+    assert bad != ok, f"cannot read the manifest's verdict {expectation!r}"
+    path = wine(name)
+    need = _needs(name)
+    args = ["info", str(path), "--json"] + (["--templates", str(wine(need))] if need else [])
+    rc = main(args)
+    out, err = capsys.readouterr()
+    if bad:
+        assert rc == 2 and out == "" and len(err.strip().splitlines()) == 1 and err.startswith("kinema info: error: "), (rc, err)
+    else:
+        assert rc == 0, err
+        import json
+
+        assert json.loads(out)["warnings"] == []  # the object was read, not skipped
+    reg = x.TemplateRegistry.standard()
+    if need:
+        reg.register(wine(need).read_bytes())
+    if bad:
+        with pytest.raises(InputError):
+            kinema.load(path, templates=reg)
+    else:
+        assert kinema.load(path, templates=reg).extras.get("warnings", []) == []

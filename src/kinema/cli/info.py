@@ -33,6 +33,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                        formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("file", type=Path, help="an .X file (text, binary or compressed) or any format kinema.load reads")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of text")
+    p.add_argument("--templates", type=Path, action="append", default=[], metavar="FILE.x",
+                   help="register the templates of an .X file first (like RegisterTemplates; repeatable)")
     p.set_defaults(func=run)
 
 
@@ -110,7 +112,17 @@ def run(args: argparse.Namespace) -> int:
     path: Path = args.file
     if not path.exists():
         raise InputError("no such file", path=path)
-    scene = kinema.load(path)
+    options = {}
+    if args.templates:  # issue #10: the Wine vectors' objects need their template file first
+        from ..io.x import TemplateRegistry
+
+        reg = TemplateRegistry.standard()
+        for t in args.templates:
+            if not t.is_file():
+                raise InputError("no such template file", path=t)
+            reg.register(t.read_bytes())
+        options["templates"] = reg
+    scene = kinema.load(path, **options)
     if args.json:
         print(json.dumps(describe(scene), indent=1))
     else:

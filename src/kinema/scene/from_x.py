@@ -610,7 +610,7 @@ _CONSUMED = {
 
 def _check_templates(xf: XFile) -> None:
     """A file may redefine standard templates (the book's Header does), but not the layout of one the builder reads."""
-    from ..io.x.templates import PRIMITIVES, TemplateRegistry as _TR
+    from ..io.x.templates import PRIMITIVES, TYPE_ALIASES, TemplateRegistry as _TR
 
     std = _TR.standard()
     for name in xf.templates.names():
@@ -621,7 +621,8 @@ def _check_templates(xf: XFile) -> None:
             continue
 
         def cat(m: Any) -> Any:
-            return PRIMITIVES[m.type][1] if m.primitive else m.type.lower()
+            # Wine's d3dxof accepts `indexColor` for IndexedColor (issue #10): the same layout.
+            return PRIMITIVES[m.type][1] if m.primitive else TYPE_ALIASES.get(m.type, m.type).lower()
 
         same = len(mine.members) == len(ref.members) and all(
             a.name == b.name and a.dims == b.dims and cat(a) == cat(b) for a, b in zip(mine.members, ref.members)
