@@ -92,6 +92,15 @@ def test_mesh_face_normals_t3_10():
     np.testing.assert_allclose(n[0], [0, 0.707107, 0.707107], atol=1e-6)
     np.testing.assert_allclose(n[4], [0, -1, 0], atol=1e-9)
     np.testing.assert_allclose(n[5], [0, 1, 0], atol=1e-9)
+    # kinema's area-weighted vertex normals, worked by hand from the raw cross products:
+    # vertex 1 sums (0,200,200) + (-200,0,-200) + (0,-400,0) = (-200,-200,0); the apex's four
+    # side faces (0,200,200), (200,0,-200), (0,-200,200), (-200,0,-200) cancel (the book's
+    # pyramid lists a diagonal), which gives a zero normal, not NaN.
+    from kinema.scene.mesh import vertex_normals
+
+    vn = vertex_normals(m.positions, m.triangles)
+    np.testing.assert_allclose(vn[1], [-0.5 ** 0.5, -0.5 ** 0.5, 0], atol=1e-12)
+    np.testing.assert_allclose(vn[0], [0, 0, 0], atol=1e-12)
 
 
 def test_mesh_validation_errors():
@@ -149,9 +158,28 @@ def test_builtin_character_meets_the_foundation_bar():
         np.testing.assert_allclose(mesh.skin.offsets[b] @ model[s.frames.find(name)], np.eye(4), atol=1e-12)
     _, _, rep = mesh.skin.packed(mesh.n_vertices)
     assert rep.unnormalized == 0 and rep.unweighted == 0
-    # Every face is wound clockwise-outward: normals point away from the bone axis centre.
-    r = mesh.render_arrays()
-    assert len(r.triangles) == mesh.n_triangles
+    # Every face is wound clockwise-outward: with D3D's face normal cross(p1-p0, p2-p0), each
+    # connected part (a closed limb shell) has a positive signed volume, sum p0.(p1 x p2) / 6
+    # (an inward-wound part would have a negative one).
+    tri = mesh.triangles
+    parent = np.arange(mesh.n_vertices)
+
+    def root(i):
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    for t0, t1, t2 in tri:
+        for u, v in ((t0, t1), (t1, t2)):
+            ru, rv = root(u), root(v)
+            if ru != rv:
+                parent[ru] = rv
+    part = np.array([root(i) for i in tri[:, 0]])
+    p = mesh.positions[tri]
+    vol = np.einsum("fk,fk->f", p[:, 0], np.cross(p[:, 1], p[:, 2])) / 6.0
+    volumes = np.bincount(np.unique(part, return_inverse=True)[1], weights=vol)
+    assert len(volumes) >= 10 and (volumes > 0).all(), f"parts with inward winding: {np.flatnonzero(volumes <= 0)}"
 
 
 def test_stage_has_ground_and_textured_prop():

@@ -145,7 +145,16 @@ def test_demos_on_book_data():
     assert np.all(np.isfinite(frames.data["robot"]))
 
 
-def test_view_matrix_matches_d3dx(builtin):
+def test_cinematic_camera_looks_at_its_target(builtin):
+    """D3DXMatrixLookAtLH, checked by what it must do: the eye goes to the origin, the target onto
+    +Z at its distance, and world up stays in the view's upper y-z half-plane."""
     d = demos.get("cinematic")(None)
-    cam = d.cinematic.camera(3.0)
-    np.testing.assert_allclose(cam.view(), mat4.look_at_lh(cam.eye, cam.target, (0, 1, 0)))
+    for t in (0.0, 3.0, 7.5):
+        cam = d.cinematic.camera(t)
+        v = cam.view()
+        np.testing.assert_allclose(np.r_[cam.eye, 1.0] @ v, (0, 0, 0, 1), atol=1e-9)
+        dist = float(np.linalg.norm(np.asarray(cam.target) - cam.eye))
+        np.testing.assert_allclose(np.r_[cam.target, 1.0] @ v, (0, 0, dist, 1), atol=1e-6 * max(1.0, dist))
+        up = np.r_[0.0, 1.0, 0.0, 0.0] @ v
+        assert abs(up[0]) < 1e-9 and up[1] > 0
+        np.testing.assert_allclose(v[:3, :3] @ v[:3, :3].T, np.eye(3), atol=1e-12)

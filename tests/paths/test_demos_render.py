@@ -1,8 +1,6 @@
-"""Route and Cinematic rendered to MP4 and decoded with PyAV (skips without kinema.render or EGL)."""
+"""Route and Cinematic rendered to MP4 and decoded with PyAV (kinema.render must import; EGL too under CI)."""
 
-import importlib
-import importlib.util
-
+import av
 import numpy as np
 import pytest
 
@@ -12,20 +10,15 @@ pytestmark = pytest.mark.gl
 
 
 def _render():
-    if importlib.util.find_spec("kinema.render") is None:
-        pytest.skip("needs kinema.render")
-    try:
-        render = importlib.import_module("kinema.render")
-        ok, why = render.gl_available()
-    except (ImportError, AttributeError) as e:  # the renderer is not (fully) there yet
-        pytest.skip(f"kinema.render not usable: {e}")
+    from kinema import render
+
+    ok, why = render.gl_available()
     if not ok:
-        pytest.skip(f"no headless OpenGL: {why}")
+        pytest.skip(f"no headless OpenGL: {why}")  # not on the CI allow-list: fails under CI
     return render
 
 
 def _decode(path):
-    av = pytest.importorskip("av")
     with av.open(str(path)) as f:
         return [fr.to_ndarray(format="rgb24") for fr in f.decode(video=0)]
 
@@ -54,8 +47,6 @@ def test_cli_demo_headless_mp4(tmp_path, monkeypatch, name):
     """``kinema demo route --headless -o route.mp4`` (and cinematic), short."""
     monkeypatch.delenv("KINEMA_BOOK_DATA", raising=False)
     _render()
-    if importlib.util.find_spec("kinema.render.demo_runner") is None:
-        pytest.skip("needs kinema.render.demo_runner")
     from kinema.cli import main
 
     out = tmp_path / f"{name}.mp4"

@@ -40,7 +40,8 @@ def test_t2_6_bezier_points():
     np.testing.assert_allclose(b.point(0.25), (-13.671875, 30.859375, 0), atol=TOL)
     np.testing.assert_allclose(b.point(0.5), (15.625, 15.625, 0), atol=TOL)
     np.testing.assert_allclose(b.point(0.75), (30.859375, -13.671875, 0), atol=TOL)
-    np.testing.assert_allclose(bezier_point(*P, [0.25, 0.5]), b.point([0.25, 0.5]))
+    # the batched function: the same hand-worked values (spec T2.6), not b.point again
+    np.testing.assert_allclose(bezier_point(*P, [0.25, 0.5]), [(-13.671875, 30.859375, 0), (15.625, 15.625, 0)], atol=TOL)
 
 
 def test_t2_7_bezier_book_length_and_distance():

@@ -6,10 +6,7 @@ import pytest
 from conftest import shared_path
 from kinema.errors import InputError
 
-x = pytest.importorskip("kinema.io.x")
-if not hasattr(x, "read"):
-    pytest.skip("needs the .X reader (kinema.io.x.read)", allow_module_level=True)
-
+from kinema.io import x  # noqa: E402  (kinema's own module: it imports or the test fails)
 from kinema.paths import BezierPath, StraightPath  # noqa: E402
 from kinema.paths.xroute import (  # noqa: E402
     PATH_GUID,

@@ -16,7 +16,7 @@ BG = np.array([0, 0, 64])  # the book's clear colour RGB(0, 0, 64), kinema rende
 
 
 def decode(path):
-    av = pytest.importorskip("av")
+    import av  # a dependency of kinema: it imports or the test fails
     with av.open(str(path)) as f:
         return [fr.to_ndarray(format="rgb24") for fr in f.decode(video=0)]
 

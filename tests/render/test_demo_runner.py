@@ -16,7 +16,7 @@ SMALL = ["--duration", "0.4", "--fps", "5", "--size", "96x64", "--samples", "0"]
 
 
 def decode(path):
-    av = pytest.importorskip("av")
+    import av  # a dependency of kinema: it imports or the test fails
     with av.open(str(path)) as f:
         return [fr.to_ndarray(format="rgb24") for fr in f.decode(video=0)]
 

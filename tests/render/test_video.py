@@ -19,7 +19,7 @@ def frames(n, w=64, h=48):
 
 
 def test_mp4_decodes_to_the_frames_written():
-    av = pytest.importorskip("av")
+    import av  # a dependency of kinema: it imports or the test fails
     import tempfile
     from pathlib import Path
 

@@ -29,7 +29,7 @@ def xvfb(gl_context):  # no Mesa, no window either: skip with the EGL reason
         number = f.readline().strip()
     if not number:
         proc.kill()
-        pytest.skip("Xvfb did not start")
+        pytest.fail("Xvfb is installed but did not start")
     yield f":{number}"
     proc.terminate()
     proc.wait(timeout=10)
@@ -38,10 +38,8 @@ def xvfb(gl_context):  # no Mesa, no window either: skip with the EGL reason
 def run(display, *args, timeout=120):
     env = {**os.environ, "DISPLAY": display}
     env.pop("WAYLAND_DISPLAY", None)
-    r = subprocess.run([sys.executable, *args], capture_output=True, text=True, env=env, timeout=timeout)
-    if r.returncode == 2 and "cannot open a window" in r.stderr:
-        pytest.skip(f"Xvfb runs but has no OpenGL 3.3 window (GLX): {r.stderr.strip()}")
-    return r
+    # A window that cannot open is a failure (the caller asserts the return code), never a skip.
+    return subprocess.run([sys.executable, *args], capture_output=True, text=True, env=env, timeout=timeout)
 
 
 def shot(path):

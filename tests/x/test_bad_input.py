@@ -167,16 +167,26 @@ def test_cli_prints_one_line_and_exits_2(tmp_path):
     for args in (["info", str(bad)], ["info", "--json", str(bad)], ["convert", str(bad), str(tmp_path / "o.x")]):
         r = subprocess.run([sys.executable, "-m", "kinema", *args], capture_output=True, text=True)
         assert r.returncode == 2, r.stderr
-        assert r.stdout == "" and r.stderr.count("\n") == 1 and "bad.x:1:" in r.stderr or "bad.x:2:" in r.stderr
+        assert r.stdout == "", r.stdout
+        assert r.stderr.count("\n") == 1 and r.stderr.startswith(f"kinema {args[0]}: error: "), r.stderr
+        col = len(b"Frame F { FrameTransformMatrix { ") + 1  # where the 2-value matrix starts, line 2
+        assert f"bad.x:2:{col}:" in r.stderr and "16 values" in r.stderr, r.stderr
         assert "Traceback" not in r.stderr
 
 
 def test_memory_stays_bounded_for_huge_claims():
     # 1 MB of '{' is a million tokens at most; counts are checked before arrays are built
+    import tracemalloc
+
     data = TXT + b"Mesh { 4000000000; " + b"1," * 100 + b"}"
-    e = err(data)
+    tracemalloc.start()
+    try:
+        e = err(data)
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
     assert "claims" in str(e)
-    assert np.dtype(np.float64).itemsize * 4000000000 > 16 * len(data)  # what a naive allocation would cost
+    assert peak < 16 * 2**20, f"parsing a {len(data)}-byte file peaked at {peak / 2**20:.0f} MiB"  # 4e9 vectors would be 96 GB
 
 
 def test_regressions_found_by_fuzzing():
