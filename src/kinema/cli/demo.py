@@ -31,7 +31,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--time", type=float, help="with a .png output: the one moment (seconds) to draw")
     p.add_argument("--skinning", choices=("cpu", "gpu"), help="where skinned meshes are skinned (default: the demo's)")
     p.add_argument("--samples", type=int, default=4, help="multisampling per pixel, 0 for none (default 4)")
-    p.add_argument("--anisotropy", type=float, help="anisotropic filtering 1-16 (default: 8 on a GPU, 1 = off on llvmpipe, where it costs 1.4-4x; docs/rendering.md)")
+    p.add_argument("--anisotropy", type=float, help="anisotropic filtering 1-16 (default: 8 on a GPU, 1 = off on llvmpipe, where it costs 1.4-4x: docs/rendering.md)")
     p.add_argument("--skeleton", action="store_true", help="draw the skeleton over the meshes (headless)")
     p.add_argument("--force", action="store_true", help="overwrite an existing output file")
     # Driving the window without a user (tests under Xvfb):

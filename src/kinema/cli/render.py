@@ -41,7 +41,7 @@ def add_scene_arguments(p: argparse.ArgumentParser) -> None:
                    help="'auto' (frame the model), or eye=X,Y,Z [target=X,Y,Z] [fov=DEG] [up=X,Y,Z], or orbit=YAW,PITCH[,DIST]")
     p.add_argument("--skinning", choices=("cpu", "gpu"), default="gpu", help="skin on the CPU or in the vertex shader (default gpu)")
     p.add_argument("--samples", type=int, default=4, help="multisampling per pixel, 0 for none (default 4)")
-    p.add_argument("--anisotropy", type=float, help="anisotropic filtering 1-16 (default: 8 on a GPU, 1 = off on llvmpipe, where it costs 1.4-4x; docs/rendering.md)")
+    p.add_argument("--anisotropy", type=float, help="anisotropic filtering 1-16 (default: 8 on a GPU, 1 = off on llvmpipe, where it costs 1.4-4x: docs/rendering.md)")
     p.add_argument("--background", default="0,0,0.25", help="background colour R,G,B in 0..1 (default the book's 0,0,0.25) or an image file")
     p.add_argument("--unlit", action="store_true", help="no lighting: diffuse x texture (the book's default render state)")
     p.add_argument("--specular", action="store_true", help="specular highlights (D3D's SPECULARENABLE; off as in the book)")
