@@ -35,8 +35,10 @@ def xvfb(gl_context):  # no Mesa, no window either: skip with the EGL reason
     proc.wait(timeout=10)
 
 
-def run(display, *args, timeout=120):
+def run(display, *args, timeout=120, state=None):
     env = {**os.environ, "DISPLAY": display}
+    if state is not None:
+        env["KINEMA_WINDOW_STATE"] = str(state)
     env.pop("WAYLAND_DISPLAY", None)
     # A window that cannot open is a failure (the caller asserts the return code), never a skip.
     return subprocess.run([sys.executable, *args], capture_output=True, text=True, env=env, timeout=timeout)
@@ -55,11 +57,37 @@ def model_pixels(img):
 
 
 def test_view_builtin_character_in_a_window(xvfb, tmp_path):
+    """Each scripted key's effect, read from the window's per-frame state log
+    (``KINEMA_WINDOW_STATE``): keys of frame F act before frame F is drawn."""
+    import json
+
     out = tmp_path / "view.png"
-    keys = "2:k,3:space,4:space,5:b,6:w,7:w,8:g,9:tab,10:1,11:2,12:],13:n,14:n"
+    log = tmp_path / "state.jsonl"
+    keys = "2:k,3:space,5:space,6:b,7:w,8:w,9:g,10:tab,11:1,12:2,13:[,14:n,15:n,16:.,18:-,19:l"
     r = run(xvfb, "-m", "kinema", "view", "builtin:character", "--size", "320x240", "--samples", "0",
-            "--frames", "16", "--keys", keys, "--screenshot", str(out))
+            "--frames", "21", "--keys", keys, "--screenshot", str(out), state=log)
     assert r.returncode == 0, r.stderr
+    s = [json.loads(line) for line in log.read_text().splitlines()]
+    assert [x["frame"] for x in s] == list(range(21))
+    dt = [round(b["t"] - a["t"], 9) for a, b in zip(s, s[1:])]  # dt[i]: what frame i+1 advanced
+    step = 1 / 30
+    assert not s[1]["skeleton"] and all(x["skeleton"] for x in s[2:])  # k: skeleton on
+    assert dt[2] == 0 and dt[3] == 0 and not s[3]["playing"] and not s[4]["playing"]  # space: time stops
+    assert s[5]["playing"] and dt[4] == pytest.approx(step)  # space again: it runs on
+    assert not s[5]["bounds"] and s[6]["bounds"]  # b: bounding boxes
+    assert s[7]["wireframe"] and not s[8]["wireframe"]  # w twice: on, off
+    assert "CPU skinning" in s[8]["help"] or "GPU skinning" in s[8]["help"]
+    assert s[8]["help"].split(" skinning")[0][-3:] != s[9]["help"].split(" skinning")[0][-3:]  # g: the other skinning
+    assert "(1/2)" in s[9]["help"] and "(2/2)" in s[10]["help"]  # tab: the next set
+    anim = [x["help"].split(": ", 1)[1].split(",")[0] for x in s]  # "set walk (1/2)" / "blend a 0.50 + b 0.50"
+    assert anim[11].startswith("set ") and "(1/2)" in anim[11]  # 1: set 1 alone in the blend
+    assert anim[12].startswith("blend ") and anim[12].count("0.50") == 2  # 2: two sets blended equally
+    w = [float(v) for v in anim[13].split() if v.replace(".", "").isdigit()]
+    assert w == pytest.approx([1 / 1.9, 0.9 / 1.9], abs=0.006)  # [: the selected set's weight 1 -> 0.9
+    assert s[14]["normals"] and not s[15]["normals"]  # n twice
+    assert s[16]["speed"] == 2 and dt[15] == pytest.approx(2 * step)  # .: twice as fast
+    assert s[18]["speed"] == 1 and dt[17] == pytest.approx(step)  # - (or ,): back to normal
+    assert s[18]["lighting"] and not s[19]["lighting"]  # l: lighting off
     img = shot(out)
     assert img.shape == (240, 320, 3)
     mask = model_pixels(img)

@@ -252,6 +252,22 @@ class _Viewer:
         self.renderer.render(snap, self.overlays, extra_text=self.help_text(), wrap_text=not self.show_help)
         self.renderer.blit_to(self.ctx.screen)
 
+    def _log_state(self) -> None:
+        """Scripted runs with ``KINEMA_WINDOW_STATE=FILE``: one JSON line per drawn frame (time,
+        play state, speed, overlays, lighting, the app's help line), so tests can check what
+        each scripted key did (issue #10)."""
+        path = os.environ.get("KINEMA_WINDOW_STATE")
+        if self.script is None or not path:
+            return
+        import json
+
+        ov = self.overlays
+        state = {"frame": self.frames, "t": self.t, "playing": self.playing, "speed": self.speed,
+                 "skeleton": ov.skeleton, "bounds": ov.bounds, "wireframe": ov.wireframe, "normals": ov.normals,
+                 "lighting": self.renderer.lighting, "specular": self.renderer.specular, "help": self.app.help_line()}
+        with open(path, "a", encoding="utf-8") as f:
+            f.write(json.dumps(state) + "\n")
+
     def save_screenshot(self, path: Path | None) -> Path:
         from .video import write_image
 
@@ -301,6 +317,7 @@ class _Viewer:
             self.window.switch_to()
             self.draw()
             self.window.flip()
+            self._log_state()
             self.frames += 1
             if self.script is not None and self.frames >= self.script.frames:
                 if self.script.screenshot is not None:
