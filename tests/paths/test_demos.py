@@ -43,6 +43,12 @@ def test_registered_and_headless(builtin, name):
     assert snap.drawables and np.all(np.isfinite(snap.camera.view()))
     for v in frames.data.values():
         assert np.all(np.isfinite(v.astype(float)))
+    # The book's cameras look at their target: it projects to the middle of the screen, in front.
+    for t in (0.0, 0.5, 0.9):
+        cam = d.snapshot(t).camera
+        clip = np.r_[cam.target, 1.0] @ cam.view() @ cam.projection(4 / 3)
+        assert clip[3] > 0
+        np.testing.assert_allclose(clip[:2] / clip[3], 0, atol=1e-9)
 
 
 def test_timedanim_poses_are_the_keys(builtin):

@@ -94,3 +94,19 @@ def test_demo_walks_then_goes_limp_keeping_its_motion(tmp_path):
     d.snapshot(4.0)
     assert d.world.bodies.x[d.doll.bodies[0], 1] < 0.5  # it fell
     assert np.isfinite(d.world.bodies.state()).all()
+
+
+def test_the_dropped_doll_ends_lying_on_the_ground(tmp_path):
+    """The book's Ragdoll demo (ch. 7): dropped with a spin through the spheres, the doll comes to
+    rest on the ground. After the demo's whole default run every body's centre is above the
+    ground plane (y = 0) and below 0.4 m (lying, not standing: the hips start above 1 m), and
+    nothing moves faster than 5 cm/s."""
+    d = RagdollDemo(tmp_path)
+    start = d.world.bodies.x[d.doll.bodies, 1].max()
+    for t in np.arange(0.0, d.duration + 1e-9, 1 / 30):
+        d.snapshot(float(t))
+    x = d.world.bodies.x[d.doll.bodies]
+    v = d.world.bodies.v[d.doll.bodies]
+    assert start > 1.0
+    assert 0.0 < x[:, 1].min() and x[:, 1].max() < 0.4, x[:, 1]
+    assert np.abs(v).max() < 0.05
