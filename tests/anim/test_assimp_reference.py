@@ -12,7 +12,6 @@ vertex is still compared.
 
 from __future__ import annotations
 
-import importlib.util
 
 import numpy as np
 import pytest
@@ -214,8 +213,6 @@ def test_non_unit_rotation_keys_pose_as_rotations_like_assimp(rel, tmp_path):
 @pytest.mark.parametrize("rel", MS3D)
 def test_ms3d_converted_to_x_reads_the_same_in_assimp(rel, tmp_path):
     """``kinema convert in.ms3d out.x``: Assimp's reading of the written .X equals kinema's of the .ms3d."""
-    if importlib.util.find_spec("kinema.scene.to_x") is None:
-        pytest.skip("the .X writer has not landed yet")
     from kinema.cli import main
 
     import subprocess

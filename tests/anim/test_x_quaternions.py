@@ -1,14 +1,11 @@
 """T10: the .X rotation-key convention, through kinema.load on a small text fixture."""
 
-import importlib.util
-
 import numpy as np
 import pytest
 
 import kinema
 from kinema.anim import SceneAnimator
 
-pytestmark = pytest.mark.skipif(importlib.util.find_spec("kinema.scene.from_x") is None, reason="needs the .X reader")
 
 T10 = """xof 0303txt 0032
 Frame Bone {

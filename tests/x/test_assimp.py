@@ -133,14 +133,23 @@ def _assimp_keys(d: dict) -> list[list[tuple[str, int, int, int]]]:
     return out
 
 
+#: Files assimp refuses ("no frames or meshes it understands"): the book's route file (only Route
+#: and Path objects) and the speech files (only phoneme data). Asserted, not skipped: kinema
+#: reads them and assimp must still refuse them, or the list is stale.
+ASSIMP_REFUSES = {"book/cd/Chap02/Data/route.x", "book/cd/Chap11/Data/speech1.x", "book/cd/Chap11/Data/speech2.x"}
+
+
 @pytest.mark.parametrize("path", VALID, ids=_id)
 def test_agrees_with_assimp(path, tmp_path):
     need_assimp()
     scene = kinema.load(path)
     jiv = any(int(m.face_sizes.sum()) >= 65535 for m in scene.meshes)  # assimp's JSON export breaks bone weights beyond 16 bits
     d = _assimp_json(path, tmp_path, jiv)
-    if d is None:
-        pytest.skip("assimp cannot read this file (no frames or meshes it understands)")
+    if _id(path) in ASSIMP_REFUSES:
+        assert d is None, f"assimp now reads {_id(path)}: compare it (remove it from ASSIMP_REFUSES)"
+        assert not scene.meshes and not scene.animation_sets
+        return
+    assert d is not None, "assimp cannot read this file"
     nodes = _kinema_nodes(scene)
     assert nodes == _assimp_nodes(d["rootnode"])
     assimp_bones = {b["name"] for m in d.get("meshes", []) for b in m.get("bones", [])}

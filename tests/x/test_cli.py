@@ -78,21 +78,12 @@ def test_convert(capsys, tmp_path):
     assert rc == 2 and ".x" in err
 
 
-def test_convert_ms3d_if_supported(capsys, tmp_path):
-    """Any format kinema.load reads converts (MilkShape lands with another engineer's loader)."""
-    import importlib.util
-
-    if importlib.util.find_spec("kinema.scene.from_ms3d") is None:
-        pytest.skip("the MS3D loader is not there yet")
+def test_convert_ms3d(capsys, tmp_path):
+    """Any format kinema.load reads converts to .X (the corpus' first MilkShape file)."""
     corpus = shared_path("corpus", "ms3d")
     files = sorted(corpus.rglob("*.ms3d"))
-    if not files:
-        pytest.skip("no .ms3d files in the corpus")
+    assert files, f"no .ms3d files under {corpus}"
     src = files[0]
-    try:
-        kinema.load(src)
-    except kinema.InputError:
-        pytest.skip(f"{src.name} does not load with the current MS3D loader")
     out = tmp_path / "m.x"
     rc, _, err = run(capsys, "convert", str(src), str(out))
     assert rc == 0, err
