@@ -10,7 +10,8 @@ What becomes what:
   indices, ``MeshTextureCoords``, ``MeshVertexColors``, ``VertexDuplicationIndices``,
   ``MeshMaterialList`` with inline and referenced ``Material`` s, ``TextureFilename`` (also
   spelled ``TextureFileName``) resolved relative to the file, case-insensitively when the exact
-  name is missing; ``DeclData``/``FVFData`` normals and uvs where the mesh has none of its own;
+  name is missing; ``DeclData``/``FVFData`` normals and uvs where the mesh has none of its own,
+  DeclData tangents/binormals and every further texture coordinate set (``Mesh.uv_sets``);
 - ``XSkinMeshHeader`` + ``SkinWeights`` -> :class:`Skin`;
 - ``AnimationSet``/``Animation``/``AnimationKey`` (types 0-4; 3 and 4 are matrices),
   ``AnimationOptions``, ``AnimTicksPerSecond`` -> :class:`AnimationSet` s;
@@ -235,6 +236,8 @@ class _Builder:
         dup = None
         n_orig = None
         decl_normals = decl_uvs = decl_colors = None
+        decl_extra: dict = {}  # issue #10: tangents, binormals, uv sets 1.. of DeclData/FVFData
+        more_uvs: list[np.ndarray] = []
         for c in obj.children:
             tgt = _target(c)
             if tgt is None:
@@ -256,7 +259,10 @@ class _Builder:
                 uv = _numeric(tgt.values.get("textureCoords"), 2)
                 if len(uv) != nv:
                     raise xf.error(f"{label}: {len(uv)} texture coordinates for {nv} vertices", tgt, expected=f"{nv}")
-                uvs = uv
+                if uvs is None:
+                    uvs = uv
+                else:  # a second (third...) MeshTextureCoords: the next texture coordinate set
+                    more_uvs.append(uv)
             elif tn == "meshvertexcolors":
                 vc = tgt.values.get("vertexColors")
                 col = np.ones((nv, 4))
@@ -293,9 +299,9 @@ class _Builder:
                 else:
                     self.warn(f"{label}: VertexDuplicationIndices do not match the vertices; ignored", tgt)
             elif tn == "decldata":
-                decl_normals, decl_uvs, decl_colors = self.decl_data(tgt, nv, label)
+                decl_normals, decl_uvs, decl_colors = self.decl_data(tgt, nv, label, decl_extra)
             elif tn == "fvfdata":
-                decl_normals, decl_uvs, decl_colors = self.fvf_data(tgt, nv, label)
+                decl_normals, decl_uvs, decl_colors = self.fvf_data(tgt, nv, label, decl_extra)
         if normals is None and decl_normals is not None:
             normals, normal_idx = decl_normals, flat.astype(np.int32)
         if uvs is None and decl_uvs is not None:
@@ -311,10 +317,13 @@ class _Builder:
             )
             if header is not None and int(header.values.get("nBones", len(skin_names))) != len(skin_names):
                 self.warn(f"{label}: XSkinMeshHeader says {header.values.get('nBones')} bones, {len(skin_names)} SkinWeights found", header)
+        extra_sets = decl_extra.get("uv_sets", {})
+        uv_sets = more_uvs or [extra_sets[k] for k in sorted(extra_sets)]
         try:
             return Mesh(
                 obj.name or "", positions, sizes, flat, face_materials, materials, frame, normals, normal_idx,
                 uvs, colors, skin, dup, n_orig,
+                tangents=decl_extra.get("tangents"), binormals=decl_extra.get("binormals"), uv_sets=uv_sets,
             )
         except XFileError:
             raise
@@ -405,7 +414,10 @@ class _Builder:
             cur = cur / real
         return cur if _is_file(cur) else None
 
-    def decl_data(self, obj: XObject, nv: int, label: str) -> tuple[np.ndarray | None, np.ndarray | None, np.ndarray | None]:
+    def decl_data(self, obj: XObject, nv: int, label: str, extra: dict | None = None) -> tuple[np.ndarray | None, np.ndarray | None, np.ndarray | None]:
+        """Normals, uv set 0 and colours of a DeclData; ``extra`` receives ``tangents``,
+        ``binormals`` and ``uv_sets`` ``{usage index: (V, 2)}`` for the sets after 0."""
+        extra = {} if extra is None else extra
         elems = obj.values.get("Elements")
         data = np.asarray(obj.values.get("data", np.zeros(0)), dtype=np.uint32)
         if elems is None or nv == 0:
@@ -435,9 +447,16 @@ class _Builder:
             elif usage == 10 and typ == 4 and ui == 0 and colors is None:  # COLOR0, D3DCOLOR (BGRA bytes)
                 b = raw[:, off : off + 4].astype(np.float64) / 255.0
                 colors = b[:, [2, 1, 0, 3]]
+            elif usage == 5 and typ == 1 and ui > 0:  # TEXCOORDn, FLOAT2 (issue #10)
+                extra.setdefault("uv_sets", {}).setdefault(ui, raw[:, off : off + 8].copy().view("<f4").astype(np.float64))
+            elif usage in (6, 7) and typ == 2 and ui == 0:  # TANGENT, BINORMAL: FLOAT3 (issue #10)
+                extra.setdefault("tangents" if usage == 6 else "binormals", raw[:, off : off + 12].copy().view("<f4").astype(np.float64))
         return normals, uvs, colors
 
-    def fvf_data(self, obj: XObject, nv: int, label: str) -> tuple[np.ndarray | None, np.ndarray | None, np.ndarray | None]:
+    def fvf_data(self, obj: XObject, nv: int, label: str, extra: dict | None = None) -> tuple[np.ndarray | None, np.ndarray | None, np.ndarray | None]:
+        """Normals, texture set 0 and the diffuse colour of an FVFData; ``extra["uv_sets"]``
+        receives the two-component texture sets after the first."""
+        extra = {} if extra is None else extra
         fvf = int(obj.values.get("dwFVF", 0))
         data = np.asarray(obj.values.get("data", np.zeros(0)), dtype=np.uint32)
         if nv == 0:
@@ -468,6 +487,8 @@ class _Builder:
                 normals = block.copy().view("<f4").astype(np.float64)
             elif what == "tex0" and n == 2:
                 uvs = block.copy().view("<f4").astype(np.float64)
+            elif what.startswith("tex") and n == 2:  # texture sets 1.. (issue #10)
+                extra.setdefault("uv_sets", {})[int(what[3:])] = block.copy().view("<f4").astype(np.float64)
             elif what == "diffuse":
                 b = block.copy().view(np.uint8).reshape(nv, 4).astype(np.float64) / 255.0
                 colors = b[:, [2, 1, 0, 3]]

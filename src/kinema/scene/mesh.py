@@ -234,6 +234,13 @@ class Mesh:
     morph_deltas: NDArray[np.float32] | None = None
     morph_normal_deltas: NDArray[np.float32] | None = None
     morph_names: list[str] = field(default_factory=list)
+    #: Per-vertex data beyond the first uv set (issue #10), file vertex order, ``None``/empty when
+    #: absent: ``tangents``/``binormals`` ``(V, 3)`` (DeclData TANGENT/BINORMAL) and ``uv_sets``,
+    #: the texture coordinate sets after ``uvs`` (a second ``MeshTextureCoords``, DeclData
+    #: TEXCOORD1.., FVFData's second texture set...), each ``(V, 2)``.
+    tangents: F64 | None = None
+    binormals: F64 | None = None
+    uv_sets: list[F64] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         self.positions = np.asarray(self.positions, dtype=np.float64).reshape(-1, 3)
