@@ -93,7 +93,7 @@ def _headless(demo: Demo, args: argparse.Namespace, size: tuple[int, int], durat
     written: list[tuple[str, Path]] = []
     if kind == "image":
         if moment is not None:
-            render_still(renderer, snap(float(moment)), video_path, overlays, force=force)
+            render_still(renderer, snap(float(moment)), video_path, overlays, time=float(moment), force=force)
             written.append(("picture", video_path))
             times = np.array([float(moment)])
         else:
@@ -109,7 +109,8 @@ def _headless(demo: Demo, args: argparse.Namespace, size: tuple[int, int], durat
             if i in idx:
                 kept[t] = img
 
-        render_video(renderer, snap, times, fps, video_path, overlays, label=demo.name, on_frame=keep, force=force)
+        render_video(renderer, snap, times, fps, video_path, overlays, label=demo.name, on_frame=keep,
+                     audio=demo.audio_track(), audio_loop=demo.audio_loop, force=force)
         written.append(("video", video_path))
         if sheet_path is not None:
             sel = times[sorted(idx)]

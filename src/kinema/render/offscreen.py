@@ -65,8 +65,9 @@ def sheet_times(duration: float, count: int = 12, start: float = 0.0) -> np.ndar
     return start + np.arange(count) * (duration / count)
 
 
-def render_still(renderer: Renderer, snapshot: Snapshot, path: Path, overlays: Overlays | None = None, *,
-                 force: bool = False) -> Path:
+def render_still(renderer: Renderer, snapshot: Snapshot, path: Path, overlays: Overlays | None = None,
+                 time: float = 0.0, *, force: bool = False) -> Path:
+    renderer.animated.at(time, sync=True)  # video textures: the frame for this moment
     image = renderer.render_image(snapshot, overlays)
     with atomic_output(path, force=force) as tmp:
         write_image(tmp, image)
@@ -76,18 +77,22 @@ def render_still(renderer: Renderer, snapshot: Snapshot, path: Path, overlays: O
 def render_video(
     renderer: Renderer, snapshot_at: Callable[[float], Snapshot], times: Sequence[float], fps: float, path: Path,
     overlays: Overlays | None = None, *, label: str = "rendering", progress: bool = True,
-    on_frame: Callable[[int, float, np.ndarray], None] | None = None, force: bool = False,
+    on_frame: Callable[[int, float, np.ndarray], None] | None = None,
+    audio: Path | None = None, audio_loop: bool = False, force: bool = False,
     warn_after: float = SLOW_FRAME_SECONDS,
 ) -> Path:
     """Render each moment of ``times`` and encode them to ``path`` (MP4/GIF).
 
+    ``audio`` (e.g. ``Demo.audio_track()``) is muxed in, starting with the first frame (see VideoWriter).
     A frame whose snapshot and drawing take more than ``warn_after`` seconds gets a warning on
     stderr naming its index and time (a hang guard for users: llvmpipe once took 165 s on one).
     """
     bar = Progress(len(times), label, "frames", enabled=progress)
-    with atomic_output(path, force=force) as tmp, VideoWriter(tmp, fps, renderer.size) as writer, bar:
+    with atomic_output(path, force=force) as tmp, \
+            VideoWriter(tmp, fps, renderer.size, audio=audio, audio_loop=audio_loop) as writer, bar:
         for i, t in enumerate(times):
             start = time.perf_counter()
+            renderer.animated.at(float(t), sync=True)  # video textures: the frame for t, exactly
             img = renderer.render_image(snapshot_at(float(t)), overlays)
             took = time.perf_counter() - start
             if took > warn_after:
@@ -108,7 +113,10 @@ def render_sheet(
     pics = []
     for t in times:
         img = None if images is None else images.get(float(t))
-        pics.append(img if img is not None else renderer.render_image(snapshot_at(float(t)), overlays))
+        if img is None:
+            renderer.animated.at(float(t), sync=True)  # video textures: the frame for t
+            img = renderer.render_image(snapshot_at(float(t)), overlays)
+        pics.append(img)
     sheet = contact_sheet(pics, [f"t = {t:.2f} s" for t in times], cols=cols)
     with atomic_output(path, force=force) as tmp:
         write_image(tmp, sheet)
