@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-pytestmark = pytest.mark.gl
+# (The `gl` marker of every test here is applied by tests/conftest.py: a pytestmark in a
+# conftest.py has no effect.)
 
 
 @pytest.fixture(scope="session")

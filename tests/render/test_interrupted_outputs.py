@@ -42,14 +42,20 @@ def _wait_for_frames(proc: subprocess.Popen, folder: Path, timeout: float = 120.
     raise AssertionError("the render wrote no frames in time")
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("old", [False, True], ids=["new", "over-an-old-file"])
-def test_ctrl_c_removes_the_temporary_and_exits_130_with_one_line(tmp_path, old):
+def _render_mid_way(tmp_path: Path, old: bool) -> tuple[Path, subprocess.Popen, Path]:
+    """``(out, process, temporary)``: a render of out.mp4 (over an old file with --force when
+    ``old``), caught once its temporary file holds frames."""
     out = tmp_path / "out.mp4"
     if old:
         out.write_bytes(OLD)
     proc = _start_render(out, *(["--force"] if old else []))
-    part = _wait_for_frames(proc, tmp_path)
+    return out, proc, _wait_for_frames(proc, tmp_path)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("old", [False, True], ids=["new", "over-an-old-file"])
+def test_ctrl_c_removes_the_temporary_and_exits_130_with_one_line(tmp_path, old):
+    out, proc, part = _render_mid_way(tmp_path, old)
     assert part.name.startswith(".out.") and part.suffix == ".mp4"
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=60)
@@ -64,11 +70,7 @@ def test_ctrl_c_removes_the_temporary_and_exits_130_with_one_line(tmp_path, old)
 @pytest.mark.slow
 @pytest.mark.parametrize("old", [False, True], ids=["new", "over-an-old-file"])
 def test_sigkill_leaves_nothing_under_the_asked_name(tmp_path, old):
-    out = tmp_path / "out.mp4"
-    if old:
-        out.write_bytes(OLD)
-    proc = _start_render(out, *(["--force"] if old else []))
-    part = _wait_for_frames(proc, tmp_path)
+    out, proc, part = _render_mid_way(tmp_path, old)
     proc.kill()
     proc.communicate(timeout=60)
     assert proc.returncode == -signal.SIGKILL
