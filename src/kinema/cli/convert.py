@@ -39,5 +39,6 @@ def run(args: argparse.Namespace) -> int:
     with atomic_output(out, force=args.force) as tmp:  # never a half-written OUT
         save_x(scene, tmp, format=args.format, float_size=args.float_size)
     print(f"{src} -> {out} ({args.format}, {args.float_size}-bit floats): {len(scene.frames)} frames, "
-          f"{len(scene.meshes)} meshes, {len(scene.animation_sets)} animation sets")
+          f"{len(scene.meshes)} meshes, {len(scene.animation_sets)} animation sets"
+          + (f", {len(scene.morph_sets)} morph sets" if scene.morph_sets else ""))
     return 0

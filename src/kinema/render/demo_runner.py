@@ -54,7 +54,7 @@ def _window(demo: Demo, args: argparse.Namespace, size: tuple[int, int]) -> int:
     if _opt(args, "frames") is not None:
         script = Script.parse(int(args.frames), _opt(args, "keys"), _opt(args, "screenshot"))
     return run_window(demo, size, f"{demo.title} - kinema", samples=int(_opt(args, "samples", 4)), script=script,
-                      anisotropy=_opt(args, "anisotropy"))
+                      anisotropy=_opt(args, "anisotropy", getattr(demo, "anisotropy", None)))
 
 
 def _headless(demo: Demo, args: argparse.Namespace, size: tuple[int, int], duration: float, default_demo: bool) -> int:
@@ -78,7 +78,9 @@ def _headless(demo: Demo, args: argparse.Namespace, size: tuple[int, int], durat
     if kind == "video" and video_path.suffix.lower() != ".gif" and (size[0] % 2 or size[1] % 2):
         raise InputError(f"H.264 video needs an even width and height, got {size[0]}x{size[1]}", expected="e.g. 640x480")
 
-    renderer = Renderer(size, samples=int(_opt(args, "samples", 4)), anisotropy=_opt(args, "anisotropy"),
+    # --anisotropy, else the demo's own (a demo may lower it), else auto (off on llvmpipe: issue #10)
+    aniso = _opt(args, "anisotropy", getattr(demo, "anisotropy", None))
+    renderer = Renderer(size, samples=int(_opt(args, "samples", 4)), anisotropy=None if aniso is None else float(aniso),
                         specular=bool(getattr(demo, "specular", False)))
     overlays = Overlays(skeleton=bool(_opt(args, "skeleton", False)))
     records: dict[str, list[np.ndarray]] = {}
