@@ -114,8 +114,11 @@ def test_an_interrupted_sheet_convert_or_pose_leaves_no_file(tmp_path, monkeypat
     import kinema.render.offscreen as offscreen
     import kinema.scene.to_x as to_x
 
-    def half_then_interrupt(path, *a, **k):
-        Path(path).write_bytes(b"half")
+    def half_then_interrupt(path, *a, **k):  # a file name or an open file
+        if hasattr(path, "write"):
+            path.write(b"half")
+        else:
+            Path(path).write_bytes(b"half")
         raise KeyboardInterrupt
 
     monkeypatch.setattr(offscreen, "write_image", half_then_interrupt)
