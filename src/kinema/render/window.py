@@ -119,7 +119,7 @@ def check_display(headless_hint: str = "--headless -o OUT.mp4") -> str:
 
 class _Viewer:
     def __init__(self, app: App, size: tuple[int, int], title: str, *, samples: int, script: Script | None,
-                 texture_dirs=(), skinning_toggle=None) -> None:
+                 texture_dirs=(), skinning_toggle=None, anisotropy: float | None = None) -> None:
         import moderngl
         import pyglet
 
@@ -139,7 +139,7 @@ class _Viewer:
             self.window = pyglet.window.Window(width=size[0], height=size[1], caption=title, resizable=True)
         self.ctx = moderngl.create_context(require=330)
         fb = self.window.get_framebuffer_size()
-        self.renderer = Renderer(tuple(fb), ctx=self.ctx, samples=samples, texture_dirs=texture_dirs, anisotropy=8.0)
+        self.renderer = Renderer(tuple(fb), ctx=self.ctx, samples=samples, texture_dirs=texture_dirs, anisotropy=anisotropy)
         self.overlays = Overlays()
         # -- time: follows the app's audio_track() while it plays (kinema.audio.Timeline) --
         self.timeline = _timeline(app, script)
@@ -257,13 +257,32 @@ class _Viewer:
         self.renderer.render(snap, self.overlays, extra_text=self.help_text(), wrap_text=not self.show_help)
         self.renderer.blit_to(self.ctx.screen)
 
+    def _log_state(self) -> None:
+        """Scripted runs with ``KINEMA_WINDOW_STATE=FILE``: one JSON line per drawn frame (time,
+        play state, speed, overlays, lighting, the app's help line), so tests can check what
+        each scripted key did (issue #10)."""
+        path = os.environ.get("KINEMA_WINDOW_STATE")
+        if self.script is None or not path:
+            return
+        import json
+
+        ov = self.overlays
+        state = {"frame": self.frames, "t": self.t, "playing": self.playing, "speed": self.speed,
+                 "skeleton": ov.skeleton, "bounds": ov.bounds, "wireframe": ov.wireframe, "normals": ov.normals,
+                 "lighting": self.renderer.lighting, "specular": self.renderer.specular, "help": self.app.help_line()}
+        with open(path, "a", encoding="utf-8") as f:
+            f.write(json.dumps(state) + "\n")
+
     def save_screenshot(self, path: Path | None) -> Path:
         from .video import write_image
 
         if path is None:
             n = len(self.screenshots) + 1
             path = Path(f"kinema-screenshot-{os.getpid()}-{n}.png")
-        write_image(path, self.grab())
+        from ..outputs import atomic_output
+
+        with atomic_output(path, force=True) as tmp:  # the scripted name is the test's; F12 names are new
+            write_image(tmp, self.grab())
         self.screenshots.append(path)
         return path
 
@@ -302,6 +321,7 @@ class _Viewer:
             self.window.switch_to()
             self.draw()
             self.window.flip()
+            self._log_state()
             self.frames += 1
             if self.script is not None and self.frames >= self.script.frames:
                 if self.script.screenshot is not None:
@@ -353,11 +373,11 @@ def _timeline(app: Any, script: Script | None) -> Any:
 def run_window(app: App, size: tuple[int, int] = (800, 600), title: str = "kinema", *, samples: int = 4,
                script: Script | None = None, texture_dirs=(), shading: str = "vertex", lighting: bool = True,
                overlays=None, background_image=None, specular: bool | None = None,
-               headless_hint: str = "--headless -o OUT.mp4") -> int:
+               headless_hint: str = "--headless -o OUT.mp4", anisotropy: float | None = None) -> int:
     """Open the window and play ``app`` until the user quits (or the script ends)."""
     check_display(headless_hint)
     try:
-        viewer = _Viewer(app, size, title, samples=samples, script=script, texture_dirs=texture_dirs)
+        viewer = _Viewer(app, size, title, samples=samples, script=script, texture_dirs=texture_dirs, anisotropy=anisotropy)
         viewer.renderer.shading = shading
         viewer.renderer.lighting = lighting
         viewer.renderer.specular = bool(getattr(app, "specular", False)) if specular is None else specular
