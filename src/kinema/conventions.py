@@ -23,6 +23,14 @@ exact and needs no mirroring of the scene:
 **Right-handed column-vector tools** (Assimp's JSON export, glTF, Blender): a file point ``p``
 is ``(x, y, -z)`` of theirs and a file matrix is ``S · Aᵀ · S`` with ``S = diag(1, 1, -1, 1)``
 (:func:`matrix_from_rh_columns`, :func:`points_from_rh`). Triangle winding reverses.
+
+**glTF 2.0** (:mod:`kinema.scene.to_gltf`, :mod:`kinema.scene.from_gltf`) uses exactly that map,
+applied once on export and once on import: points and normals ``(x, y, z) → (x, y, -z)``, node
+and inverse-bind matrices ``S · Mᵀ · S``, quaternions ``(x, y, z, w) → (-x, -y, z, w)``
+(:func:`quaternion_to_rh`: the mirror ``S`` turns a rotation by θ about ``a`` into one by -θ about
+``S a``), scales unchanged, and each triangle's last two indices swapped
+(:func:`triangles_to_rh`): the mirror keeps a triangle clockwise on screen, and glTF's front
+faces are counter-clockwise, so swapping keeps the same faces in front ("winding preserved").
 """
 
 from __future__ import annotations
@@ -40,6 +48,10 @@ __all__ = [
     "matrix_to_rh_columns",
     "points_from_rh",
     "points_to_rh",
+    "quaternion_from_rh",
+    "quaternion_to_rh",
+    "triangles_to_rh",
+    "trs_to_rh",
 ]
 
 #: Row-vector matrix taking D3D clip coordinates (z in [0, w]) to GL clip coordinates (z in [-w, w]).
@@ -86,3 +98,29 @@ def points_from_rh(p: ArrayLike) -> NDArray[np.float64]:
 def points_to_rh(p: ArrayLike) -> NDArray[np.float64]:
     """kinema points → right-handed ``(x, y, -z)`` (same map)."""
     return points_from_rh(p)
+
+
+def quaternion_to_rh(q: ArrayLike) -> NDArray[np.float64]:
+    """kinema quaternions ``(x, y, z, w)`` (row-vector LH, ``mat4.rotation_quaternion``) → glTF's
+    ``(x, y, z, w)`` (column-vector RH): ``(-x, -y, z, w)``. The map is its own inverse."""
+    q = np.array(q, dtype=np.float64)
+    q[..., :2] *= -1.0
+    return q
+
+
+def quaternion_from_rh(q: ArrayLike) -> NDArray[np.float64]:
+    """glTF quaternions → kinema's (same map as :func:`quaternion_to_rh`)."""
+    return quaternion_to_rh(q)
+
+
+def triangles_to_rh(triangles: ArrayLike) -> NDArray[np.int64]:
+    """Triangle indices ``(T, 3)`` with the last two swapped, so front faces stay in front after
+    the mirror (D3D fronts are clockwise, glTF's counter-clockwise). Its own inverse."""
+    t = np.array(triangles)
+    return t[..., [0, 2, 1]]
+
+
+def trs_to_rh(scale: ArrayLike, rotation: ArrayLike, translation: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """A kinema ``S · R(q) · T`` (row-vector, :func:`kinema.math.mat4.compose`) as glTF's
+    ``scale``, ``rotation``, ``translation`` (``T · R · S`` in column vectors, right-handed)."""
+    return np.array(scale, dtype=np.float64), quaternion_to_rh(rotation), points_to_rh(translation)

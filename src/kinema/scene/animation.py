@@ -15,7 +15,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..errors import InputError
 
-__all__ = ["KeyTrack", "Animation", "AnimationSet", "KEY_TYPES"]
+__all__ = ["KeyTrack", "Animation", "AnimationSet", "MorphWeights", "KEY_TYPES"]
 
 #: .X ``AnimationKey.keyType`` → (track name, values per key). 3 is a matrix key too (MS docs).
 KEY_TYPES: dict[int, tuple[str, int]] = {0: ("rotation", 4), 1: ("scale", 3), 2: ("position", 3), 3: ("matrix", 16), 4: ("matrix", 16)}
@@ -78,6 +78,21 @@ class Animation:
         return any(len(t) for t in self.tracks().values())
 
 
+# --- morph weight tracks (glTF import/export, #17) ---------------------------------------------
+@dataclass(eq=False)
+class MorphWeights:
+    """Morph-target weights of one mesh over time: ``weights.values`` is ``(K, T)`` for the mesh's
+    ``T`` targets (glTF's ``weights`` channel; a .X MorphAnimationSet can land here too)."""
+
+    mesh: str
+    weights: KeyTrack
+
+    @property
+    def end(self) -> float:
+        return self.weights.end
+# --- end morph weight tracks --------------------------------------------------------------------
+
+
 @dataclass(eq=False)
 class AnimationSet:
     """A named clip (.X ``AnimationSet``): animations of several frames sharing one timeline."""
@@ -85,11 +100,13 @@ class AnimationSet:
     name: str | None
     animations: list[Animation] = field(default_factory=list)
     ticks_per_second: float | None = None
+    #: morph weight tracks (#17); frames' tracks stay in ``animations``
+    morph: list[MorphWeights] = field(default_factory=list)
 
     @property
     def length(self) -> float:
         """Largest key time of any key in the set (the book's set length, in ticks)."""
-        return max((a.end for a in self.animations), default=0.0)
+        return max([a.end for a in self.animations] + [m.end for m in self.morph], default=0.0)
 
     def duration(self, default_ticks_per_second: float | None = None) -> float:
         """Length in seconds, using the set's ticks per second or the given default."""

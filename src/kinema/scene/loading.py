@@ -31,6 +31,7 @@ FORMATS: list[Format] = [
     Format("ms3d", "MilkShape 3D", lambda b: b[:10] == b"MS3D000000", "kinema.scene.from_ms3d:load_ms3d"),
     Format("md2", "Quake 2 MD2", lambda b: b[:4] == b"IDP2", "kinema.scene.from_md2:load_md2"),
     Format("gltf", "glTF 2.0 binary", lambda b: b[:4] == b"glTF", "kinema.scene.from_gltf:load_gltf"),
+    Format("gltf-json", "glTF 2.0 JSON", lambda b: b.lstrip(b"\xef\xbb\xbf \t\r\n")[:1] == b"{", "kinema.scene.from_gltf:load_gltf"),
 ]
 
 
@@ -54,7 +55,7 @@ def load(path: str | PathLike[str], **options: Any) -> Scene:
         shown = head[:8]
         raise InputError(
             "unrecognised file format", path=path, offset=0,
-            expected="an .X header 'xof ', 'MS3D000000', 'IDP2' or 'glTF'", found=repr(shown) if shown else "an empty file",
+            expected="an .X header 'xof ', 'MS3D000000', 'IDP2', 'glTF' or a glTF JSON '{'", found=repr(shown) if shown else "an empty file",
         )
     module, func = fmt.loader.split(":")
     try:

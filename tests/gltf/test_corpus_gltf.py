@@ -1,0 +1,115 @@
+"""Every loadable corpus and CD model exported to .glb: Khronos-valid, read back by assimp with the
+expected counts, and re-imported by kinema posing within 1e-4 (relative to the model's size) of
+the source at every key time of every animation set."""
+
+from __future__ import annotations
+
+import re
+import subprocess
+
+import numpy as np
+import pytest
+
+import kinema
+from tests.conftest import need_assimp
+from tests.gltf.corpus import REPO, export_all, model_files, validate
+from tests.gltf.poses import compare
+
+pytestmark = pytest.mark.shared
+
+FILES = model_files()
+IDS = [str(p).split("shared/", 1)[-1] for p in FILES]
+
+
+def _documented_codes() -> set[str]:
+    text = (REPO / "docs" / "gltf.md").read_text()
+    return set(re.findall(r"^\|\s*`([A-Z0-9_]+)`", text, re.M))
+
+
+@pytest.fixture(scope="module")
+def exported(tmp_path_factory):
+    if not FILES:
+        pytest.skip("needs ../shared (corpus and book CD)")
+    items = export_all(tmp_path_factory.mktemp("glb"))
+    return {str(e.source): e for e in items}
+
+
+@pytest.fixture(scope="module")
+def reports(exported):
+    outs = [e.output for e in exported.values() if e.output is not None]
+    return validate(outs)
+
+
+def _get(exported, path):
+    e = exported[str(path)]
+    if e.output is None:
+        pytest.skip(f"not loadable by kinema (its negative test covers it): {e.load_error}")
+    return e
+
+
+def test_the_corpus_is_there_and_mostly_loadable(exported):
+    loadable = [e for e in exported.values() if e.output is not None]
+    assert len(loadable) >= 90, len(loadable)
+    # formats: .X in its encodings and MilkShape at least
+    assert {e.scene.format for e in loadable} >= {"txt", "bin", "bzip", "tzip"}
+    assert any(p.suffix.lower() == ".ms3d" for p in (e.source for e in loadable))
+
+
+@pytest.mark.parametrize("path", FILES, ids=IDS)
+def test_validator_finds_no_errors(exported, reports, path):
+    e = _get(exported, path)
+    rep = reports[str(e.output)]
+    errors = [(m["code"], m["pointer"], m["message"]) for m in rep["messages"] if m["severity"] == 0]
+    assert rep["errors"] == 0, errors[:5]
+    undocumented = {m["code"] for m in rep["messages"] if m["severity"] in (1, 2)} - _documented_codes()
+    assert not undocumented, f"validator warnings/infos missing from docs/gltf.md: {undocumented}"
+
+
+def _assimp_counts(exe: str, f) -> dict[str, int]:
+    r = subprocess.run([exe, "info", str(f), "--raw"], capture_output=True, text=True, timeout=120)  # raw: no mesh joining
+    assert r.returncode == 0, r.stderr[-500:]
+    return {k: int(re.search(rf"^{k}:\s+(\d+)", r.stdout, re.M).group(1)) for k in ("Nodes", "Meshes", "Bones", "Animations")}
+
+
+def _expected_counts(scene, doc) -> dict[str, int]:
+    """What assimp should see, from the *source* scene: a node per frame plus the nodes the
+    exporter documents (extra meshes of a frame, frameless meshes, frameless bones, one root);
+    a mesh per used material of every mesh with triangles (assimp splits primitives); per such
+    mesh every joint of its skin (assimp gives each primitive the whole skin); a set per
+    animation set with a key on a frame. Assimp adds its own root when the scene has several."""
+    g = doc.gltf
+    nodes = len(g.nodes) + (1 if len(g.scenes[0].nodes or []) != 1 else 0)
+    assert len(g.nodes) >= len(scene.frames)
+    meshes = bones = 0
+    for m in scene.meshes:
+        if not m.n_triangles:
+            continue
+        subsets = len(np.unique(m.triangle_materials))
+        meshes += subsets
+        if m.is_skinned:
+            n_bone_frames = len({scene.frames.find(b) if scene.frames.find(b) is not None else ("missing", b) for b in m.skin.bone_names})
+            idx, w, _ = m.skin.packed(m.n_vertices)
+            extra = int((w.sum(axis=1) <= 0).any())
+            bones += subsets * (n_bone_frames + extra)
+    sets = sum(1 for s in scene.animation_sets if any(a.has_keys and scene.frames.find(a.target) is not None for a in s.animations))
+    return {"Nodes": nodes, "Meshes": meshes, "Bones": bones, "Animations": sets}
+
+
+@pytest.mark.assimp
+@pytest.mark.parametrize("path", FILES, ids=IDS)
+def test_assimp_reads_the_glb_with_the_same_counts(exported, path):
+    exe = need_assimp()
+    e = _get(exported, path)
+    if not e.scene.meshes and not len(e.scene.frames):
+        pytest.skip("an empty scene: assimp refuses files without meshes or nodes")
+    got = _assimp_counts(exe, e.output)
+    assert got == _expected_counts(e.scene, e.doc)
+
+
+@pytest.mark.parametrize("path", FILES, ids=IDS)
+def test_reimport_poses_like_the_source(exported, path):
+    e = _get(exported, path)
+    back = kinema.load(e.output)
+    r = compare(e.scene, back, e.doc.node_names, sheared=e.doc.sheared)
+    tol = 1e-4 * max(1.0, r["scale"])
+    assert r["matrix"] <= tol and r["vertex"] <= tol, r
