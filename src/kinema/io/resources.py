@@ -13,7 +13,7 @@ import os
 from os import PathLike
 from pathlib import Path
 
-__all__ = ["inside_roots", "refusal"]
+__all__ = ["inside_roots", "refusal", "find_texture"]
 
 
 def inside_roots(path: str | PathLike[str], roots: list[Path]) -> Path | None:
@@ -29,3 +29,41 @@ def refusal(name: str, what: str = "texture") -> str:
     """The warning for a ``name`` that reaches outside the allowed folders."""
     return (f"{what} {name!r} lies outside the input folder and was not read "
             f"(name its folder with --texture-dir to allow it)")
+
+
+def _is_absolute(name: str) -> bool:
+    return name.startswith(("/", "\\")) or (len(name) > 1 and name[1] == ":")
+
+
+def find_texture(name: str, found: Path | None, roots: list[Path]) -> tuple[Path | None, str | None]:
+    """Where texture ``name`` may be read from: ``(path, None)``, or ``(None, warning)``.
+
+    ``found`` is where the model's loader resolved it (``None`` if it did not). When it lies
+    inside ``roots`` it is used; otherwise the name (absolute, or relative to each root, then its
+    base name in each root -- ``--texture-dir`` works as a search path) is looked for inside the
+    roots. A name that reaches outside them, by ``..``, an absolute path or a symbolic link, is
+    refused with a warning naming ``--texture-dir``; nothing outside is opened.
+    """
+    if found is not None:
+        real = inside_roots(found, roots)
+        if real is not None:
+            return real, None
+    norm = name.replace("\\", "/")
+    rel = Path(norm)
+    candidates: list[Path] = []
+    if _is_absolute(name):
+        if not (len(norm) > 1 and norm[1] == ":"):
+            candidates.append(rel)
+    else:
+        candidates += [r / rel for r in roots]
+    candidates += [r / rel.name for r in roots]
+    escaped = found is not None or _is_absolute(name) or ".." in rel.parts
+    for c in candidates:
+        real = inside_roots(c, roots)
+        if real is not None and real.is_file():
+            return real, None
+        if c.exists():
+            escaped = True
+    if escaped:
+        return None, refusal(name)
+    return None, f"texture {name!r} not found"

@@ -39,7 +39,7 @@ from numpy.typing import NDArray
 from .. import conventions as cv
 from ..errors import InputError
 from ..io.gltf import BufferBuilder
-from ..io.resources import inside_roots, refusal
+from ..io.resources import find_texture
 from ..math import mat4
 from ..outputs import atomic_output, check_writable
 from ..timing import DEFAULT_TICKS_PER_SECOND
@@ -260,29 +260,29 @@ class _Builder:
     # -- materials and textures ----------------------------------------------------------------
     def image(self, mat: Material, label: str) -> int | None:
         key: object
+        path: Path | None = None
         if mat.image is not None:
             key = id(mat.image)
-        elif mat.texture_path is not None:
-            key = str(mat.texture_path)
+        elif mat.texture or mat.texture_path is not None:
+            if self.roots is None:
+                path = mat.texture_path
+                why = None if path is not None else f"texture {mat.texture!r} not found"
+            else:
+                path, why = find_texture(mat.texture or str(mat.texture_path), mat.texture_path, self.roots)
+            if path is None:
+                self.warnings.append(f"{label}: {why}; material written without it")
+                return None
+            key = str(path)
         else:
-            if mat.texture:
-                self.warnings.append(f"{label}: texture {mat.texture!r} not found; material written without it")
             return None
         if key in self._image_of:
             return self._image_of[key]
-        idx: int | None = None
         try:
             if mat.image is not None:
                 data, mime = _encode_array(mat.image), "image/png"
             else:
-                assert mat.texture_path is not None
-                roots = self.roots
-                real = inside_roots(mat.texture_path, roots) if roots is not None else mat.texture_path
-                if real is None:
-                    self.warnings.append(f"{label}: " + refusal(mat.texture or str(mat.texture_path)))
-                    self._image_of[key] = None
-                    return None
-                data, mime = _encode_texture(Path(real))
+                assert path is not None
+                data, mime = _encode_texture(path)
         except (OSError, ValueError, SyntaxError) as e:  # Pillow's errors for unreadable images
             self.warnings.append(f"{label}: texture {mat.texture!r} could not be read ({e}); material written without it")
             self._image_of[key] = None

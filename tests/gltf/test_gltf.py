@@ -1,0 +1,255 @@
+"""glTF export and import on hand-built scenes: coordinates, morph targets and weight animations,
+skins with more than 4 influences, materials, textures, and the untrusted-texture rule."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pygltflib
+import pytest
+from PIL import Image
+
+import kinema
+from kinema import conventions as cv
+from kinema.anim import SceneAnimator
+from kinema.errors import InputError
+from kinema.math import mat4, quat
+from kinema.scene import Material
+from kinema.scene.to_gltf import pbr_material, save_gltf
+from tests.gltf import gltf_eval
+from tests.gltf.corpus import validate
+from tests.gltf.scenes import morph_scene, quad_mesh, skin_scene, textured_scene
+
+
+def _errors(path: Path) -> list:
+    rep = validate([path])[str(path)]
+    return [m for m in rep["messages"] if m["severity"] == 0]
+
+
+# -- conventions ------------------------------------------------------------------------------
+
+def test_quaternion_map_matches_the_matrix_map():
+    rng = np.random.default_rng(1)
+    q = quat.normalize(rng.normal(size=(50, 4)))
+    a = cv.matrix_to_rh_columns(mat4.rotation_quaternion(q))  # S · Mᵀ · S, column vectors
+    qr = cv.quaternion_to_rh(q)
+    for k in range(50):
+        np.testing.assert_allclose(gltf_eval.quat_matrix(*qr[k]), a[k, :3, :3], atol=1e-12)
+    np.testing.assert_allclose(cv.quaternion_from_rh(qr), q)
+
+
+def test_trs_map_composes_to_the_matrix_map():
+    s, q, t = np.array([1.0, 2.0, 0.5]), quat.from_axis_angle([1, 2, 3], 0.7), np.array([4.0, -5.0, 6.0])
+    m = mat4.compose(s, q, t)  # kinema row-vector S·R·T
+    gs, gq, gt = cv.trs_to_rh(s, q, t)
+    np.testing.assert_allclose(gltf_eval.trs(gt, gq, gs), cv.matrix_to_rh_columns(m), atol=1e-12)
+
+
+def test_winding_keeps_front_faces_in_front():
+    # D3D: a triangle is front when clockwise seen by a viewer looking along +z (from -z), i.e.
+    # its normal cross(b-a, c-a) points at -z (towards the viewer). In glTF (right-handed,
+    # counter-clockwise fronts) the front normal cross(b-a, c-a) must point at the same viewer,
+    # who now sits at +z after the mirror.
+    p = np.array([[0, 0, 0], [0, 1, 0], [1, 0, 0]], float)  # clockwise from -z
+    n_lh = np.cross(p[1] - p[0], p[2] - p[0])
+    assert n_lh[2] < 0
+    q = cv.points_to_rh(p)[cv.triangles_to_rh(np.array([[0, 1, 2]]))[0]]
+    n_rh = np.cross(q[1] - q[0], q[2] - q[0])
+    assert n_rh[2] > 0  # towards +z, where the mirrored viewer is
+
+
+# -- materials --------------------------------------------------------------------------------
+
+def test_pbr_mapping_numbers():
+    m = pbr_material(Material("a", diffuse=[0.5, 0.25, 1.0, 0.5], power=30.0, specular=[1, 1, 1], emissive=[0.1, 2.0, 0.0]))
+    assert m["baseColorFactor"] == [0.5, 0.25, 1.0, 0.5] and m["alphaMode"] == "BLEND"
+    assert m["roughnessFactor"] == pytest.approx(0.5)  # (2 / 32) ** 0.25
+    assert m["emissiveFactor"] == [0.1, 1.0, 0.0] and m["metallicFactor"] == 0.0
+    assert pbr_material(Material("b", power=30.0, specular=[0, 0, 0]))["roughnessFactor"] == 1.0
+    assert pbr_material(Material("c", power=0.0, specular=[1, 1, 1]))["roughnessFactor"] == 1.0
+    assert pbr_material(Material("d"))["alphaMode"] == "OPAQUE"
+
+
+# -- morph targets ----------------------------------------------------------------------------
+
+def test_morph_targets_and_weight_animation(tmp_path):
+    out = tmp_path / "m.glb"
+    save_gltf(morph_scene(), out)
+    assert _errors(out) == []
+    g = pygltflib.GLTF2().load(str(out))
+    gm = g.meshes[0]
+    assert len(gm.primitives[0].targets) == 2 and gm.extras["targetNames"] == ["bulge", "lift"] and gm.weights == [0.0, 0.0]
+    ch = [c for c in g.animations[0].channels if c.target.path == "weights"]
+    assert len(ch) == 1 and g.nodes[ch[0].target.node].mesh == 0
+    # at 1 s (tick 10 at 10 ticks/s) the weights are (1, 0.25): corner (1, 1, 0) + 1 · (0, 0, 0.5)
+    # + 0.25 · (0, 1, 0) = (1, 1.25, 0.5) left-handed, on a frame translated by (1, 2, 3):
+    # (2, 3.25, 3.5) left-handed = (2, 3.25, -3.5) in glTF.
+    v = gltf_eval.mesh_vertices(g, ch[0].target.node, 0, 1.0)
+    corner = np.argmin(np.linalg.norm(v - [2.0, 3.25, -3.5], axis=1))
+    np.testing.assert_allclose(v[corner], [2.0, 3.25, -3.5], atol=1e-6)
+    # the weights halfway between keys 1 and 2 (1.5 s): (0.75, 0.625)
+    np.testing.assert_allclose(gltf_eval.sample(g, g.animations[0], ch[0], 1.5), [0.75, 0.625], atol=1e-6)
+    back = kinema.load(out)
+    m = back.meshes[0]
+    assert m.morph_names == ["bulge", "lift"]
+    src = morph_scene().meshes[0]
+    ra = src.render_arrays()
+    np.testing.assert_allclose(m.morph_deltas, src.morph_deltas[:, ra.source], atol=1e-7)
+    mw = back.animation_sets[0].morph[0]
+    assert mw.mesh == m.name
+    np.testing.assert_allclose(mw.weights.values, [[0.0, 0.0], [1.0, 0.25], [0.5, 1.0]])
+    np.testing.assert_allclose(mw.weights.times, [0.0, 10.0, 20.0], atol=1e-5)
+
+
+# -- skins ------------------------------------------------------------------------------------
+
+def test_skin_with_six_influences_matches_an_independent_evaluator(tmp_path):
+    scene = skin_scene(6)
+    out = tmp_path / "s.glb"
+    doc = save_gltf(scene, out)
+    assert _errors(out) == []
+    g = pygltflib.GLTF2().load(str(out))
+    prim = g.meshes[0].primitives[0]
+    assert prim.attributes.JOINTS_1 is not None and prim.attributes.WEIGHTS_1 is not None and getattr(prim.attributes, "JOINTS_2", None) is None
+    w = np.concatenate([gltf_eval.accessor(g, prim.attributes.WEIGHTS_0), gltf_eval.accessor(g, prim.attributes.WEIGHTS_1)], axis=1)
+    np.testing.assert_allclose(w.sum(axis=1), 1.0, atol=1e-7)
+    # 6 bones + the mesh frame's joint for the unweighted vertex; the mesh frame b0 is a bone
+    # too (offset ≠ I: it sits at x = 0.5), so the unweighted vertex gets a child joint of b0
+    # with an identity inverse bind matrix
+    assert len(g.skins[0].joints) == 7
+    anim = SceneAnimator(scene, dtype=np.float64, warn=False)
+    mesh_node = next(i for i, n in enumerate(g.nodes) if n.mesh is not None)
+    ra = scene.meshes[0].render_arrays()
+    for tick in (0.0, 50.0, 100.0, 75.0):
+        mine = anim.posed_vertices(anim.evaluate_ticks(tick, "bend", loop="clamp"))[ra.source]
+        theirs = gltf_eval.mesh_vertices(g, mesh_node, 0, tick / 100.0)
+        np.testing.assert_allclose(theirs, cv.points_to_rh(mine), atol=1e-5)
+    assert not doc.warnings
+
+
+def test_skin_roundtrip_through_kinema(tmp_path):
+    from tests.gltf.poses import compare
+
+    scene = skin_scene(6)
+    out = tmp_path / "s.gltf"
+    doc = save_gltf(scene, out)
+    assert (tmp_path / "s.bin").is_file()
+    r = compare(scene, kinema.load(out), doc.node_names)
+    assert r["matrix"] < 1e-6 and r["vertex"] < 1e-6 and r["times"] == 3
+
+
+# -- textures and the untrusted-input rule ------------------------------------------------------
+
+def _bmp(path: Path, color=(255, 0, 0)) -> Path:
+    Image.new("RGB", (4, 2), color).save(path, format="BMP")
+    return path
+
+
+def test_bmp_texture_embedded_as_png(tmp_path):
+    tex = _bmp(tmp_path / "skin.bmp")
+    out = tmp_path / "t.glb"
+    doc = save_gltf(textured_scene("skin.bmp", tex), out, texture_roots=[tmp_path])
+    assert _errors(out) == [] and not doc.warnings
+    g = pygltflib.GLTF2().load(str(out))
+    img = g.images[0]
+    assert img.mimeType == "image/png" and img.bufferView is not None
+    back = kinema.load(out)
+    im = back.meshes[0].materials[0].image
+    assert im.shape == (2, 4, 4) and tuple(im[0, 0]) == (255, 0, 0, 255)
+
+
+def test_gltf_side_files_are_named_after_the_output(tmp_path):
+    tex = _bmp(tmp_path / "evil name; rm -rf.bmp")
+    out_dir = tmp_path / "out"
+    out_dir.mkdir()
+    out = out_dir / "model.gltf"
+    save_gltf(textured_scene("evil name; rm -rf.bmp", tex), out, texture_roots=[tmp_path])
+    assert sorted(p.name for p in out_dir.iterdir()) == ["model.bin", "model.gltf", "model_0.png"]
+    assert _errors(out) == []
+    with pytest.raises(InputError, match="--force"):
+        save_gltf(textured_scene("evil name; rm -rf.bmp", tex), out, texture_roots=[tmp_path])
+    back = kinema.load(out)
+    assert back.meshes[0].materials[0].texture_path.name == "model_0.png"
+
+
+def _model_naming(tmp_path: Path, texture: str) -> Path:
+    d = tmp_path / "a" / "b"
+    d.mkdir(parents=True)
+    x = d / "m.x"
+    x.write_text(
+        "xof 0303txt 0032\nMesh quad {4; 0;0;0;, 0;1;0;, 1;1;0;, 1;0;0;; 2; 3;0,1,2;, 3;0,2,3;;\n"
+        " MeshTextureCoords { 4; 0;1;, 0;0;, 1;0;, 1;1;; }\n"
+        f' MeshMaterialList {{ 1; 2; 0, 0; Material {{ 1;1;1;1;; 0; 0;0;0;; 0;0;0;; TextureFilename {{ "{texture}"; }} }} }}\n}}\n'
+    )
+    return x
+
+
+@pytest.mark.parametrize("how", ["dotdot", "absolute"])
+def test_texture_outside_the_input_folder_is_never_read(tmp_path, capsys, how):
+    from kinema.cli import main
+
+    secret = tmp_path / "secret.png"
+    Image.new("RGB", (3, 3), (1, 2, 3)).save(secret)
+    name = "../../secret.png" if how == "dotdot" else str(secret)
+    x = _model_naming(tmp_path, name)
+    out = tmp_path / "out.glb"
+    opened: list[str] = []
+
+    def hook(event, args):
+        if event == "open" and args and isinstance(args[0], (str, bytes, Path)) and "secret" in str(args[0]):
+            opened.append(str(args[0]))
+
+    sys.addaudithook(hook)
+    rc = main(["convert", str(x), str(out)])
+    err = capsys.readouterr().err
+    assert rc == 0 and out.is_file()
+    assert "--texture-dir" in err and "secret.png" in err
+    assert opened == []  # the file was never opened
+    g = pygltflib.GLTF2().load(str(out))
+    assert g.images == [] and b"\x01\x02\x03" not in out.read_bytes()
+    assert _errors(out) == []
+    # named with --texture-dir, the same texture is allowed (and now read)
+    rc = main(["convert", str(x), str(out), "--force", "--texture-dir", str(tmp_path)])
+    assert rc == 0 and len(pygltflib.GLTF2().load(str(out)).images) == 1 and opened
+
+
+def test_symlink_out_of_the_folder_is_refused(tmp_path):
+    secret = _bmp(tmp_path / "secret.bmp")
+    d = tmp_path / "models"
+    d.mkdir()
+    (d / "skin.bmp").symlink_to(secret)
+    doc = save_gltf(textured_scene("skin.bmp", d / "skin.bmp"), tmp_path / "o.glb", texture_roots=[d])
+    assert any("--texture-dir" in w for w in doc.warnings)
+    assert pygltflib.GLTF2().load(str(tmp_path / "o.glb")).images == []
+
+
+# -- import errors ----------------------------------------------------------------------------
+
+def test_bad_gltf_is_one_line_error(tmp_path, capsys):
+    from kinema.cli import main
+
+    bad = tmp_path / "bad.glb"
+    bad.write_bytes(b"glTF\x02\x00\x00\x00\x10\x00\x00\x00garbage")
+    assert main(["info", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "bad.glb" in err
+    js = tmp_path / "bad.gltf"
+    js.write_text('{"asset": {"version": "2.0"}, "nodes": [{"children": [5]}]}')
+    assert main(["info", str(js)]) == 2
+    assert "child 5 does not exist" in capsys.readouterr().err
+
+
+def test_mesh_without_triangles_and_empty_scene(tmp_path):
+    from kinema.scene import FrameHierarchy, Scene
+
+    s = Scene(FrameHierarchy.empty(), [quad_mesh(frame=None)], [])
+    s.meshes.append(type(s.meshes[0])("points", np.zeros((2, 3)), [], []))
+    out = tmp_path / "p.glb"
+    doc = save_gltf(s, out)
+    assert any("no triangles" in w for w in doc.warnings) and _errors(out) == []
+    empty = tmp_path / "e.glb"
+    save_gltf(Scene(), empty)
+    assert _errors(empty) == []
+    assert len(kinema.load(empty).meshes) == 0
