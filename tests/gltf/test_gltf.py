@@ -253,3 +253,22 @@ def test_mesh_without_triangles_and_empty_scene(tmp_path):
     save_gltf(Scene(), empty)
     assert _errors(empty) == []
     assert len(kinema.load(empty).meshes) == 0
+
+
+@pytest.mark.gl
+@pytest.mark.shared
+def test_rendered_glb_looks_like_the_source(tmp_path, capsys):
+    """tiny.x and its .glb (texture converted DDS -> PNG and embedded), drawn at 1 s of its set."""
+    from kinema.cli import main
+    from tests.conftest import shared_path
+
+    src = shared_path("corpus", "x", "dxsdk", "Media", "Tiny", "tiny.x")
+    glb = tmp_path / "tiny.glb"
+    assert main(["convert", str(src), str(glb)]) == 0
+    for f, png in ((src, tmp_path / "x.png"), (glb, tmp_path / "g.png")):
+        assert main(["render", str(f), "-o", str(png), "--size", "160x120", "--time", "1", "--samples", "0"]) == 0
+    a = np.asarray(Image.open(tmp_path / "x.png").convert("RGB"), dtype=float)
+    b = np.asarray(Image.open(tmp_path / "g.png").convert("RGB"), dtype=float)
+    drawn = np.abs(a - [0, 0, 64]).sum(axis=2) > 30
+    assert drawn.mean() > 0.03  # the character is there
+    assert np.abs(a - b).mean() < 1.0 and (np.abs(a - b).max(axis=2) > 40).mean() < 0.005

@@ -117,6 +117,11 @@ def _finite(a: NDArray, what: str, warnings: list[str], fill: float = 0.0) -> ND
     return a
 
 
+def _compose_many(s: NDArray, q: NDArray, t: NDArray) -> NDArray:
+    """``mat4.compose`` for ``(K, ·)`` arrays of scales, quaternions and translations."""
+    return mat4.scaling(s) @ mat4.rotation_quaternion(q) @ mat4.translation(t)
+
+
 def _encode_texture(path: Path) -> tuple[bytes, str]:
     """The file's bytes when it is a PNG or JPEG, else a PNG encoding of it (Pillow)."""
     from PIL import Image
@@ -230,6 +235,18 @@ class _Builder:
                 return None
         q = q / np.linalg.norm(q)
         return s, q, t
+
+    def _decompose_keys(self, mats: NDArray, label: str) -> tuple[NDArray, NDArray, NDArray]:
+        """Batched :meth:`_decompose` of ``(K, 4, 4)`` keys (non-finite keys become the identity)."""
+        mats = np.where(np.all(np.isfinite(mats), axis=(1, 2))[:, None, None], mats, np.eye(4))
+        rows = np.linalg.norm(mats[:, :3, :3], axis=2)
+        if np.any(rows == 0.0):
+            mats = mats.copy()
+            k, r = np.nonzero(rows == 0.0)
+            mats[k, r, r] = 1e-6
+            self.warnings.append(f"{label}: {len(set(k.tolist()))} keys with a zero scale written with scale 1e-6")
+        s, q, t = mat4.decompose(mats)
+        return s, q / np.linalg.norm(q, axis=1, keepdims=True), t
 
     def ensure_root(self) -> int:
         """The identity root everything hangs under (added on first need)."""
@@ -552,17 +569,9 @@ class _Builder:
                 self.warnings.append(f"{label}: matrix keys together with scale/rotation/position keys; only the matrix keys are written")
             times, kept = self._times(a.matrix.times, tps)
             mats = np.asarray(a.matrix.values, dtype=np.float64).reshape(-1, 4, 4)[kept]
-            s = np.empty((len(mats), 3))
-            q = np.empty((len(mats), 4))
-            t = np.empty((len(mats), 3))
-            worst = 0.0
-            for k, m in enumerate(mats):
-                trs = self._decompose(m, f"{label} key {k}") if np.all(np.isfinite(m)) else None
-                if trs is None:
-                    trs = (np.ones(3), np.array([0.0, 0, 0, 1]), np.zeros(3))
-                s[k], q[k], t[k] = trs
-                worst = max(worst, float(np.abs(mat4.compose(*trs) - m).max()))
-            if worst > 1e-5:
+            s, q, t = self._decompose_keys(mats, label)
+            worst = float(np.abs(_compose_many(s, q, t) - mats).max(initial=0.0))
+            if worst > 1e-5 * max(1.0, float(np.abs(mats).max(initial=0.0))):
                 self.warnings.append(f"{label}: matrix keys shear (up to {worst:.3g} off a scale-rotate-translate); written as their nearest S·R·T")
             tracks = {"scale": (times, s), "rotation": (times, q), "translation": (times, t)}
         else:
