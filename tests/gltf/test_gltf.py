@@ -272,3 +272,25 @@ def test_rendered_glb_looks_like_the_source(tmp_path, capsys):
     drawn = np.abs(a - [0, 0, 64]).sum(axis=2) > 30
     assert drawn.mean() > 0.03  # the character is there
     assert np.abs(a - b).mean() < 1.0 and (np.abs(a - b).max(axis=2) > 40).mean() < 0.005
+
+
+def test_gltf_image_uri_escaping_the_folder_is_refused(tmp_path):
+    """A .gltf whose image URI climbs out of its folder converts without that image."""
+    import json
+
+    secret = _bmp(tmp_path / "secret.bmp", (9, 9, 9))
+    d = tmp_path / "in"
+    d.mkdir()
+    tex = _bmp(d / "skin.bmp")
+    src = d / "m.gltf"
+    save_gltf(textured_scene("skin.bmp", tex), src, texture_roots=[d])
+    doc = json.loads(src.read_text())
+    Image.open(secret).save(tmp_path / "secret.png")
+    doc["images"][0]["uri"] = "../secret.png"
+    src.write_text(json.dumps(doc))
+    scene = kinema.load(src)
+    assert scene.meshes[0].materials[0].texture == "../secret.png"  # viewing may still show it
+    out = tmp_path / "o.glb"
+    res = save_gltf(scene, out, texture_roots=[d])
+    assert any("--texture-dir" in w and "../secret.png" in w for w in res.warnings)
+    assert pygltflib.GLTF2().load(str(out)).images == []

@@ -9,7 +9,6 @@ pygltflib does the JSON and GLB container work (``GLTF2.save_binary``, ``save_js
 
 from __future__ import annotations
 
-import os
 from os import PathLike
 from pathlib import Path
 

@@ -8,7 +8,8 @@ What goes where (``docs/gltf.md`` has the full table and every validator message
 * **Meshes → meshes**, one primitive per material subset, all primitives of a mesh sharing one
   set of vertex attributes (D3DX-style split vertices, :meth:`Mesh.render_arrays`): ``POSITION``,
   ``NORMAL``, ``TEXCOORD_0``, ``COLOR_0``, ``JOINTS_n``/``WEIGHTS_n`` and morph targets.
-  A mesh sits on its frame's node (further meshes of that frame on child nodes).
+  A static mesh sits on its frame's node (further meshes of that frame on child nodes); a
+  skinned mesh on a root node of its own (glTF, like D3DX, ignores a skinned mesh's node).
 * **Materials**: D3D diffuse/specular/power/emissive → PBR metallic-roughness, see
   :func:`pbr_material`. Textures are embedded (``.glb``) or written beside the ``.gltf`` as
   ``<output stem>_<n>.png|jpg``; BMP, DDS, TGA (anything but PNG/JPEG) are converted to PNG.
@@ -38,6 +39,7 @@ from numpy.typing import NDArray
 
 from .. import conventions as cv
 from ..errors import InputError
+from ..io.dds import decode_uncompressed
 from ..io.gltf import BufferBuilder
 from ..io.resources import find_texture
 from ..math import mat4
@@ -127,6 +129,9 @@ def _encode_texture(path: Path) -> tuple[bytes, str]:
     from PIL import Image
 
     data = path.read_bytes()
+    fast = decode_uncompressed(data)
+    if fast is not None:
+        return _encode_array(fast), "image/png"
     with Image.open(io.BytesIO(data)) as im:
         if im.format in ("PNG", "JPEG"):
             return data, "image/png" if im.format == "PNG" else "image/jpeg"
