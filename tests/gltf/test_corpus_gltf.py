@@ -76,7 +76,7 @@ def _expected_counts(scene, doc) -> dict[str, int]:
     exporter documents (extra meshes of a frame, frameless meshes, frameless bones, one root);
     a mesh per used material of every mesh with triangles (assimp splits primitives); per such
     mesh every joint of its skin (assimp gives each primitive the whole skin); a set per
-    animation set with a key on a frame. Assimp adds its own root when the scene has several."""
+    animation set with a key on a frame, and one per morph set with keys. Assimp adds its own root when the scene has several."""
     g = doc.gltf
     nodes = len(g.nodes) + (1 if len(g.scenes[0].nodes or []) != 1 else 0)
     assert len(g.nodes) >= len(scene.frames)
@@ -92,6 +92,7 @@ def _expected_counts(scene, doc) -> dict[str, int]:
             extra = int((w.sum(axis=1) <= 0).any())
             bones += subsets * (n_bone_frames + extra)
     sets = sum(1 for s in scene.animation_sets if any(a.has_keys and scene.frames.find(a.target) is not None for a in s.animations))
+    sets += sum(1 for ms in scene.morph_sets if ms.n_keys and scene.meshes[ms.mesh].n_triangles)  # one animation per morph set
     return {"Nodes": nodes, "Meshes": meshes, "Bones": bones, "Animations": sets}
 
 
@@ -110,6 +111,8 @@ def test_assimp_reads_the_glb_with_the_same_counts(exported, path):
 def test_reimport_poses_like_the_source(exported, path):
     e = _get(exported, path)
     back = kinema.load(e.output)
-    r = compare(e.scene, back, e.doc.node_names, sheared=e.doc.sheared)
+    r = compare(e.scene, back, e.doc.node_names, sheared=e.doc.sheared, mesh_nodes=e.doc.mesh_nodes)
     tol = 1e-4 * max(1.0, r["scale"])
-    assert r["matrix"] <= tol and r["vertex"] <= tol, r
+    assert r["matrix"] <= tol and r["vertex"] <= tol and r["morph"] <= tol, r
+    assert r["sets"] == sum(1 for s in e.scene.animation_sets if any(a.has_keys for a in s.animations)) + sum(
+        1 for ms in e.scene.morph_sets if ms.mesh in e.doc.mesh_nodes)

@@ -136,7 +136,7 @@ def test_skin_roundtrip_through_kinema(tmp_path):
     out = tmp_path / "s.gltf"
     doc = save_gltf(scene, out)
     assert (tmp_path / "s.bin").is_file()
-    r = compare(scene, kinema.load(out), doc.node_names)
+    r = compare(scene, kinema.load(out), doc.node_names, mesh_nodes=doc.mesh_nodes)
     assert r["matrix"] < 1e-6 and r["vertex"] < 1e-6 and r["times"] == 3
 
 

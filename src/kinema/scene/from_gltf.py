@@ -17,7 +17,9 @@ left-handed row-vector map of :mod:`kinema.conventions`:
 * animations → animation sets: times × ticks-per-second (``extras.ticksPerSecond``, written by
   kinema, else :data:`kinema.timing.DEFAULT_TICKS_PER_SECOND`); a node with only some channels
   gets its rest value for the others as one key (a kinema track replaces the whole matrix);
-  ``weights`` channels → :class:`~kinema.scene.animation.MorphWeights`.
+  ``weights`` channels that show one target (or none) at every key → key-framed morph sets
+  (:class:`~kinema.scene.morph.MorphAnimationSet`, played by :mod:`kinema.morph`), other weight
+  channels → :class:`~kinema.scene.animation.MorphWeights` of their set (kept, not played).
 """
 
 from __future__ import annotations
@@ -39,6 +41,7 @@ from ..timing import DEFAULT_TICKS_PER_SECOND
 from .animation import Animation, AnimationSet, KeyTrack, MorphWeights
 from .frames import FrameHierarchy
 from .mesh import Material, Mesh, Skin
+from .morph import BASE, MorphAnimationSet
 from .scene import Scene
 
 __all__ = ["load_gltf"]
@@ -169,10 +172,24 @@ def load_gltf(path: str | PathLike[str]) -> Scene:
             mesh_names.append(m.name)
     for m, n in zip(meshes, _unique(mesh_names)):
         m.name = n
-    sets = [_animation(g, acc, a, k, frame_of, names, mesh_of_node, meshes, warnings) for k, a in enumerate(g.animations)]
+    sets: list[AnimationSet] = []
+    morph_sets: list[MorphAnimationSet] = []
+    for k, a in enumerate(g.animations):
+        aset = _animation(g, acc, a, k, frame_of, names, mesh_of_node, meshes, warnings)
+        # weight tracks that show one target (or the base) at each key are key-framed morph sets,
+        # which kinema plays; others stay free weight tracks of their set
+        for mw in list(aset.morph):
+            ms = _as_morph_set(aset.name or f"animation{k}", mw, meshes, aset.ticks_per_second or DEFAULT_TICKS_PER_SECOND)
+            if ms is not None:
+                morph_sets.append(ms)
+                aset.morph.remove(mw)
+        if aset.animations or aset.morph:
+            sets.append(aset)
     tps = next((s.ticks_per_second for s in sets if s.ticks_per_second), None)
+    with open(path, "rb") as fh:
+        binary = fh.read(4) == b"glTF"
     scene = Scene(frames=frames, meshes=meshes, animation_sets=sets, ticks_per_second=tps, source=path,
-                  format="glb" if path.read_bytes()[:4] == b"glTF" else "gltf", name=path.stem)
+                  format="glb" if binary else "gltf", name=path.stem, morph_sets=morph_sets)
     scene.extras["warnings"] = warnings
     return scene
 
@@ -298,6 +315,20 @@ def _mesh(g, acc, node, node_index: int, frame_of: dict[int, int], names: list[s
         else:
             mesh.skin = Skin(bone_names, offsets, [], [], [])
     return mesh
+
+
+def _as_morph_set(name: str, mw: MorphWeights, meshes: list[Mesh], tps: float) -> MorphAnimationSet | None:
+    w = np.asarray(mw.weights.values, dtype=np.float64)
+    if w.ndim != 2 or not len(w):
+        return None
+    ones = np.isclose(w, 1.0, atol=1e-6)
+    zeros = np.abs(w) <= 1e-6
+    if not np.all(ones | zeros) or np.any(ones.sum(axis=1) > 1):
+        return None
+    mesh = next(i for i, m in enumerate(meshes) if m.name == mw.mesh)
+    targets = np.where(ones.any(axis=1), ones.argmax(axis=1), BASE)
+    names = [meshes[mesh].morph_names[t] if t >= 0 and t < len(meshes[mesh].morph_names) else meshes[mesh].name for t in targets]
+    return MorphAnimationSet(name, mesh, mw.weights.times, targets, key_names=names, ticks_per_second=tps)
 
 
 def _animation(g, acc, a, k: int, frame_of: dict[int, int], names: list[str], mesh_of_node: dict[int, int], meshes: list[Mesh], warnings: list[str]) -> AnimationSet:  # type: ignore[no-untyped-def]

@@ -21,8 +21,10 @@ What goes where (``docs/gltf.md`` has the full table and every validator message
 * **Animations**: one per animation set; every animated node gets all three channels (a .X track
   *replaces* the frame's matrix, so a missing channel is the identity, written as one key);
   matrix keys are decomposed into scale/rotation/translation (a shearing key cannot be: it is
-  written as its nearest S·R·T with a warning). Times are ticks / ticks-per-second. Morph weight
-  tracks (:class:`~kinema.scene.animation.MorphWeights`) become ``weights`` channels.
+  written as its nearest S·R·T with a warning). Times are ticks / ticks-per-second. Morph sets
+  (:class:`~kinema.scene.morph.MorphAnimationSet`: .X MorphAnimationSets, MD2 frame runs) become
+  animations of one ``weights`` channel, one-hot at each key; free weight tracks
+  (:class:`~kinema.scene.animation.MorphWeights`) become ``weights`` channels of their set.
 * Coordinates: the one left-handed row-vector → right-handed map of :mod:`kinema.conventions`.
 """
 
@@ -47,6 +49,7 @@ from ..outputs import atomic_output, check_writable
 from ..timing import DEFAULT_TICKS_PER_SECOND
 from .animation import Animation
 from .mesh import Material, Mesh, vertex_normals
+from .morph import MorphAnimationSet
 from .scene import Scene
 
 __all__ = ["GltfDocument", "scene_to_gltf", "save_gltf", "pbr_material", "output_files"]
@@ -67,6 +70,8 @@ class GltfDocument:
     node_names: list[str] = field(default_factory=list)
     #: frames whose matrix sheared: their node holds the nearest S·R·T (descendants stay exact)
     sheared: list[int] = field(default_factory=list)
+    #: scene mesh index → the node holding it (meshes without triangles are absent)
+    mesh_nodes: dict[int, int] = field(default_factory=dict)
 
 
 def pbr_material(mat: Material) -> dict:
@@ -567,6 +572,28 @@ class _Builder:
                 self.g.animations.append(anim)
             else:
                 self.warnings.append(f"{label}: no animated frame; not written")
+        for ms in self.scene.morph_sets:
+            self.morph_set(ms)
+
+    def morph_set(self, ms: MorphAnimationSet) -> None:
+        """A key-framed morph set (key k shows target ``targets[k]``; kinema.morph lerps between
+        consecutive keys) as a ``weights`` channel: one-hot weights at every key, which glTF's
+        linear interpolation turns into the same lerp between the two targets."""
+        label = f"morph set {ms.name!r}"
+        if ms.mesh not in self.mesh_node or not ms.n_keys:
+            self.warnings.append(f"{label}: {'no keys' if not ms.n_keys else 'its mesh was not written'}; not written")
+            return
+        n = self.scene.meshes[ms.mesh].n_morph_targets
+        tps = float(ms.ticks_per_second)
+        times, kept = self._times(ms.times, tps)
+        w = np.zeros((len(kept), n))
+        tg = ms.targets[kept]
+        ok = (tg >= 0) & (tg < n)
+        w[np.flatnonzero(ok), tg[ok]] = 1.0
+        anim = pygltflib.Animation(name=ms.name or None, extras={"ticksPerSecond": tps, "kinemaMorphSet": True})
+        k = self._sampler(anim, times, w.reshape(-1))
+        anim.channels.append(pygltflib.AnimationChannel(sampler=k, target=pygltflib.AnimationChannelTarget(node=self.mesh_node[ms.mesh], path="weights")))
+        self.g.animations.append(anim)
 
     def channels(self, anim: pygltflib.Animation, node: int, a: Animation, tps: float, label: str) -> None:
         if a.matrix is not None and len(a.matrix):
@@ -631,7 +658,7 @@ class _Builder:
         blob = self.buf.finish() if self.buf.size else b""
         if not blob:
             self.g.buffers = []
-        return GltfDocument(self.g, blob, self.side_images, self.warnings, list(range(len(self.scene.frames))), [n.name for n in self.g.nodes], self.sheared)
+        return GltfDocument(self.g, blob, self.side_images, self.warnings, list(range(len(self.scene.frames))), [n.name for n in self.g.nodes], self.sheared, dict(self.mesh_node))
 
 
 def scene_to_gltf(scene: Scene, *, texture_roots: list[Path] | None = None, embed: bool = True, stem: str = "model") -> GltfDocument:
