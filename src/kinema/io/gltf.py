@@ -42,13 +42,35 @@ class BufferBuilder:
         self.gltf = gltf
         self.chunks: list[bytes] = []
         self.size = 0
+        self._group: tuple[int, int] | None = None  # (bufferView, its start) while a group is open
 
-    def view(self, data: bytes, target: int | None = None) -> int:
-        """Append ``data`` (4-byte aligned) as a new buffer view; returns its index."""
+    def begin_group(self) -> None:
+        """Accessors until :meth:`end_group` share one buffer view (fewer JSON objects: an
+        animation's many small key arrays); only for data without a buffer-view target."""
+        self.end_group()
+        self._pad()
+        self.gltf.bufferViews.append(pygltflib.BufferView(buffer=0, byteOffset=self.size, byteLength=0))
+        self._group = (len(self.gltf.bufferViews) - 1, self.size)
+
+    def end_group(self) -> None:
+        if self._group is not None:
+            view, start = self._group
+            self._group = None
+            if self.size == start and view == len(self.gltf.bufferViews) - 1:
+                self.gltf.bufferViews.pop()  # nothing was added: no empty view (invalid glTF)
+            else:
+                self.gltf.bufferViews[view].byteLength = self.size - start
+
+    def _pad(self) -> None:
         pad = (-self.size) % 4
         if pad:
             self.chunks.append(b"\0" * pad)
             self.size += pad
+
+    def view(self, data: bytes, target: int | None = None) -> int:
+        """Append ``data`` (4-byte aligned) as a new buffer view; returns its index."""
+        self.end_group()
+        self._pad()
         self.gltf.bufferViews.append(pygltflib.BufferView(buffer=0, byteOffset=self.size, byteLength=len(data), target=target))
         self.chunks.append(bytes(data))
         self.size += len(data)
@@ -68,7 +90,14 @@ class BufferBuilder:
             raise TypeError(f"no glTF component type for {a2.dtype}")
         type = type or _TYPE_OF[a2.shape[1]]
         data = np.ascontiguousarray(a2, dtype=dtype)
-        acc = pygltflib.Accessor(bufferView=self.view(data.tobytes(), target), componentType=_COMPONENT_OF[dtype],
+        if self._group is not None and target is None:
+            self._pad()
+            view, offset = self._group[0], self.size - self._group[1]
+            self.chunks.append(data.tobytes())
+            self.size += data.nbytes
+        else:
+            view, offset = self.view(data.tobytes(), target), None
+        acc = pygltflib.Accessor(bufferView=view, byteOffset=offset or None, componentType=_COMPONENT_OF[dtype],
                                  count=len(data), type=type, normalized=normalized or None)
         if bounds and len(data):
             acc.min = [float(x) if dtype.kind == "f" else int(x) for x in data.min(axis=0)]
@@ -78,6 +107,7 @@ class BufferBuilder:
 
     def finish(self) -> bytes:
         """The whole buffer (padded to 4 bytes), recorded as buffer 0's length."""
+        self.end_group()
         pad = (-self.size) % 4
         blob = b"".join(self.chunks) + b"\0" * pad
         if not self.gltf.buffers:

@@ -171,12 +171,15 @@ class _Builder:
         self.root_node: int | None = None
         self.sheared: list[int] = []
         self.skinned_roots: list[int] = []
+        self._changed = False
 
     # -- nodes ---------------------------------------------------------------------------------
     def nodes(self) -> None:
         fr = self.scene.frames
         self.names = _unique_names(list(fr.names), "frame")
         self.residual: list[NDArray | None] = [None] * len(fr)
+        # every frame's S·R·T at once (a frame whose matrix a shearing parent changes is redone alone)
+        self._trs = self._decompose_keys(np.asarray(fr.local, dtype=np.float64), "frames", warn=False) if len(fr) else None
         for i in range(len(fr)):
             node = pygltflib.Node(name=self.names[i])
             m = np.asarray(fr.local[i], dtype=np.float64)
@@ -187,7 +190,9 @@ class _Builder:
                     self.warnings.append(f"{label}: animated under a shearing frame; its world matrix misses the parent's shear")
                 else:
                     m = m @ self.residual[p]
-            n = self._set_transform(node, m, label, animated=self._animated(i))
+                    self._changed = True
+            n = self._set_transform(node, m, label, animated=self._animated(i), index=i)
+            self._changed = False
             if n is not None and not self._animated(i):
                 # glTF nodes hold only S·R·T: M = R · N, and the residual R moves into the
                 # frame's children and static meshes, so everything below keeps its world place
@@ -201,15 +206,19 @@ class _Builder:
     def _animated(self, frame: int) -> bool:
         return frame in self.animated_frames
 
-    def _set_transform(self, node: pygltflib.Node, m: NDArray, label: str, animated: bool) -> NDArray | None:
-        """Write ``m`` as the node's S·R·T; returns that S·R·T when it differs from ``m`` (shear)."""
+    def _set_transform(self, node: pygltflib.Node, m: NDArray, label: str, animated: bool, index: int | None = None) -> NDArray | None:
+        """Write ``m`` as the node's S·R·T; returns that S·R·T when it differs from ``m`` (shear).
+        ``index``: the frame whose batched decomposition (``self._trs``) ``m`` is, unless changed."""
         m = np.asarray(m, dtype=np.float64)
         if not np.all(np.isfinite(m)):
             self.warnings.append(f"{label}: non-finite matrix written as the identity")
             return None
-        if np.allclose(m, np.eye(4), atol=0.0):
+        if np.array_equal(m, np.eye(4)):
             return None
-        trs = self._decompose(m, label)
+        if index is not None and not self._changed and self._trs is not None and np.all(np.linalg.norm(m[:3, :3], axis=1) > 0):
+            trs = (self._trs[0][index], self._trs[1][index], self._trs[2][index])
+        else:
+            trs = self._decompose(m, label)
         if trs is None:
             self.warnings.append(f"{label}: matrix cannot be split into scale/rotation/translation; written as the identity")
             return None
@@ -222,11 +231,11 @@ class _Builder:
                                  + ("" if animated else ", its children and meshes the rest"))
             self.sheared.append(int(len(self.g.nodes)))
         s, q, t = cv.trs_to_rh(*trs)
-        if not np.allclose(s, 1.0, rtol=0, atol=1e-7):
+        if np.abs(s - 1.0).max() > 1e-7:
             node.scale = [float(x) for x in s]
-        if not np.allclose(q, [0, 0, 0, 1], rtol=0, atol=1e-8):
+        if np.abs(q - (0.0, 0.0, 0.0, 1.0)).max() > 1e-8:
             node.rotation = [float(x) for x in q]
-        if not np.allclose(t, 0.0, rtol=0, atol=0):
+        if np.any(t != 0.0):
             node.translation = [float(x) for x in t]
         return n if sheared else None
 
@@ -246,7 +255,7 @@ class _Builder:
         q = q / np.linalg.norm(q)
         return s, q, t
 
-    def _decompose_keys(self, mats: NDArray, label: str) -> tuple[NDArray, NDArray, NDArray]:
+    def _decompose_keys(self, mats: NDArray, label: str, warn: bool = True) -> tuple[NDArray, NDArray, NDArray]:
         """Batched :meth:`_decompose` of ``(K, 4, 4)`` keys (non-finite keys become the identity)."""
         mats = np.where(np.all(np.isfinite(mats), axis=(1, 2))[:, None, None], mats, np.eye(4))
         rows = np.linalg.norm(mats[:, :3, :3], axis=2)
@@ -254,7 +263,8 @@ class _Builder:
             mats = mats.copy()
             k, r = np.nonzero(rows == 0.0)
             mats[k, r, r] = 1e-6
-            self.warnings.append(f"{label}: {len(set(k.tolist()))} keys with a zero scale written with scale 1e-6")
+            if warn:
+                self.warnings.append(f"{label}: {len(set(k.tolist()))} keys with a zero scale written with scale 1e-6")
         s, q, t = mat4.decompose(mats)
         return s, q / np.linalg.norm(q, axis=1, keepdims=True), t
 
@@ -563,10 +573,12 @@ class _Builder:
                 if j in by_node:
                     self.warnings.append(f"{label}: two animations of frame {a.target!r}; the last is written (kinema plays the last)")
                 by_node[j] = a
+            self.buf.begin_group()
             for j, a in by_node.items():
                 self.channels(anim, j, a, tps, f"{label}, frame {a.target!r}")
             for mw in getattr(aset, "morph", []):
                 self.weight_channel(anim, mw, tps, label)
+            self.buf.end_group()
             if anim.channels:
                 anim.extras = {"ticksPerSecond": tps}
                 self.g.animations.append(anim)
