@@ -5,7 +5,9 @@ every encoding, MilkShape; byte-identical copies once). kinema's figure is in-pr
 ``kinema.load`` + ``kinema.scene.to_gltf.save_gltf`` (textures embedded) after one warm-up
 pass, single-threaded; assimp's is one ``assimp export`` process per file (its process start is
 part of what a user of the CLI pays; ``assimp export`` also runs its default post-processing).
-Both write to a temporary folder; the best of ``reps`` passes over all files is kept.
+Both write to a temporary folder; the best of ``reps`` passes over all files is kept. When the
+Khronos validator is installed (``.ci/node_modules``) the notes give its error count over each
+side's outputs.
 ``ratio`` > 1 means kinema converts more files per second.
 """
 
@@ -40,6 +42,22 @@ def corpus_files() -> list[Path]:
         seen.add(h)
         out.append(p)
     return out
+
+
+def validator_errors(paths: list[Path]) -> int | None:
+    """Total Khronos glTF-Validator errors over ``paths`` (None when Node.js or the validator is absent)."""
+    import json
+
+    repo = Path(__file__).resolve().parents[1]
+    node = shutil.which("node")
+    if node is None or not (repo / ".ci" / "node_modules" / "gltf-validator").is_dir():
+        return None
+    total = 0
+    for i in range(0, len(paths), 40):
+        r = subprocess.run([node, str(repo / "tools" / "gltf_validate.js"), *map(str, paths[i:i + 40])], capture_output=True, text=True, timeout=600)
+        for line in r.stdout.splitlines():
+            total += max(0, json.loads(line)["errors"])
+    return total
 
 
 def run(quick: bool = False) -> list[Result]:
@@ -78,8 +96,10 @@ def run(quick: bool = False) -> list[Result]:
         k = min(kinema_pass() for _ in range(reps))
         a = min(assimp_pass() for _ in range(reps)) if exe else None
         size = sum(p.stat().st_size for p in both) / 1e6
+        errs = validator_errors([tmp / f"k{i}.glb" for i in range(len(both))]), validator_errors([tmp / f"a{i}.glb" for i in range(len(both))])
         note = (f"{len(both)} files both convert ({size:.1f} MB; kinema converts {len(ok_kinema)}, assimp {len(ok_assimp)} of {len(files)}), "
-                f"best of {reps}: kinema {k:.2f} s" + (f", assimp {a:.2f} s" if a is not None else ", assimp missing"))
+                f"best of {reps}: kinema {k:.2f} s" + (f", assimp {a:.2f} s" if a is not None else ", assimp missing")
+                + ("" if errs[0] is None else f"; Khronos validator errors in the outputs: kinema {errs[0]}, assimp {errs[1]}"))
         return [Result("convert_glb_corpus", len(both) / k, "files/s", peer="assimp export -fglb2",
                        peer_value=None if a is None else len(both) / a, notes=note)]
     finally:

@@ -31,5 +31,5 @@ async function one(file) {
       rc = 1;
     }
   }
-  process.exit(rc);
+  process.exitCode = rc;  // not process.exit(): that would cut a long report off unflushed
 })();

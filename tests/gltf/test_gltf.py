@@ -294,3 +294,50 @@ def test_gltf_image_uri_escaping_the_folder_is_refused(tmp_path):
     res = save_gltf(scene, out, texture_roots=[d])
     assert any("--texture-dir" in w and "../secret.png" in w for w in res.warnings)
     assert pygltflib.GLTF2().load(str(out)).images == []
+
+
+@pytest.mark.assimp
+@pytest.mark.shared
+def test_reads_assimps_glb_of_tiny(tmp_path):
+    """Another writer's glTF: assimp's own .glb export of tiny.x. Its rest pose (skinned) has the
+    bounds of the source; its animation keys are NaN (an assimp bug the validator reports by the
+    thousand), and kinema skips those channels with a warning instead of playing NaN."""
+    import subprocess
+
+    from tests.conftest import need_assimp, shared_path
+
+    exe = need_assimp()
+    src = shared_path("corpus", "x", "dxsdk", "Media", "Tiny", "tiny.x")
+    glb = tmp_path / "assimp_tiny.glb"
+    subprocess.run([exe, "export", str(src), str(glb), "-fglb2"], check=True, capture_output=True, timeout=120)
+    back = kinema.load(glb)
+    a = SceneAnimator(kinema.load(src), dtype=np.float64, warn=False)
+    b = SceneAnimator(back, dtype=np.float64, warn=False)
+    (la, ha), (lb, hb) = a.bounds(), b.bounds()
+    np.testing.assert_allclose(lb, la, atol=1e-3 * np.abs(la).max())
+    np.testing.assert_allclose(hb, ha, atol=1e-3 * np.abs(ha).max())
+    assert any("non-finite key times" in w for w in back.extras["warnings"])
+    assert all(np.all(np.isfinite(t.times)) for s in back.animation_sets for an in s.animations for t in an.tracks().values())
+
+
+@pytest.mark.shared
+def test_info_and_pose_take_the_glb(tmp_path, capsys):
+    import json
+
+    from kinema.cli import main
+    from tests.conftest import shared_path
+
+    src = shared_path("corpus", "x", "assimp", "models", "anim_test.x")
+    glb = tmp_path / "a.glb"
+    assert main(["convert", str(src), str(glb)]) == 0
+    capsys.readouterr()
+    assert main(["info", str(glb)]) == 0
+    assert "pCylinder1" in capsys.readouterr().out
+    poses = []
+    for f in (src, glb):
+        assert main(["pose", str(f), "--time", "0.35", "--json", "--loop", "clamp"]) == 0
+        poses.append(json.loads(capsys.readouterr().out)["frames"])
+    shared = set(poses[0]) & set(poses[1])
+    assert len(shared) >= 4
+    for name in shared:
+        np.testing.assert_allclose(poses[1][name], poses[0][name], atol=1e-4)

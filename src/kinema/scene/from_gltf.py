@@ -346,6 +346,12 @@ def _animation(g, acc, a, k: int, frame_of: dict[int, int], names: list[str], me
         times = acc(smp.input).astype(np.float64).reshape(-1)
         vals = acc(smp.output).astype(np.float64)
         vals = vals.reshape(len(vals), -1) if vals.ndim > 1 else vals.reshape(-1, 1)
+        if not (np.all(np.isfinite(times)) and np.all(np.isfinite(vals))):
+            warnings.append(f"{label}: channel {c.target.path!r} of node {c.target.node} has non-finite key times or values; skipped")
+            continue
+        if len(times) > 1 and np.any(np.diff(times) <= 0):
+            warnings.append(f"{label}: channel {c.target.path!r} of node {c.target.node}: key times do not increase; skipped")
+            continue
         interp = smp.interpolation or "LINEAR"
         if interp == "CUBICSPLINE":
             vals = vals.reshape(len(times), 3, -1)[:, 1]
