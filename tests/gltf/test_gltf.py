@@ -341,3 +341,22 @@ def test_info_and_pose_take_the_glb(tmp_path, capsys):
     assert len(shared) >= 4
     for name in shared:
         np.testing.assert_allclose(poses[1][name], poses[0][name], atol=1e-4)
+
+
+@pytest.mark.shared
+def test_glb_back_to_x_keeps_whole_ticks_and_poses(tmp_path):
+    """.x → .glb → .x: key times come back as the whole ticks .X needs (float32 seconds are a few
+    ulps off), and the second .x poses like the first."""
+    from kinema.scene.to_x import save_x
+    from tests.conftest import shared_path
+    from tests.gltf.poses import compare
+
+    src = kinema.load(shared_path("corpus", "x", "assimp", "models", "anim_test.x"))
+    save_gltf(src, tmp_path / "a.glb")
+    back = kinema.load(tmp_path / "a.glb")
+    ticks = np.concatenate([t.times for s in back.animation_sets for a in s.animations for t in a.tracks().values()])
+    assert np.array_equal(ticks, np.round(ticks))
+    save_x(back, tmp_path / "b.x")
+    again = kinema.load(tmp_path / "b.x")
+    r = compare(src, again, list(src.frames.names))
+    assert r["matrix"] < 1e-4 and r["vertex"] < 1e-4 and r["sets"] == 1

@@ -317,6 +317,14 @@ def _mesh(g, acc, node, node_index: int, frame_of: dict[int, int], names: list[s
     return mesh
 
 
+def _snap_ticks(times: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Ticks computed from float32 seconds land a few ulps off the whole ticks a .X file (or
+    kinema's exporter) had: when every key is that close to a whole tick, snap them all."""
+    r = np.round(times)
+    tol = 1e-4 + 4 * np.finfo(np.float32).eps * np.abs(times)
+    return r if np.all(np.abs(times - r) <= tol) else times
+
+
 def _as_morph_set(name: str, mw: MorphWeights, meshes: list[Mesh], tps: float) -> MorphAnimationSet | None:
     w = np.asarray(mw.weights.values, dtype=np.float64)
     if w.ndim != 2 or not len(w):
@@ -358,7 +366,7 @@ def _animation(g, acc, a, k: int, frame_of: dict[int, int], names: list[str], me
             warnings.append(f"{label}: cubic-spline keys played linearly")
         elif interp == "STEP":
             warnings.append(f"{label}: step keys played linearly")
-        ticks = times * tps
+        ticks = _snap_ticks(times * tps)
         path = c.target.path
         if path == "weights":
             node = c.target.node
