@@ -39,9 +39,22 @@ def test_local_cluster_matches_sequential_conversion(tmp_path, capsys):
     corpus = shared_path("corpus")
     pattern = str(corpus / "**" / "*")
     jobs = [j for j in plan([pattern], tmp_path / "seq", ".glb")]
-    # the corpus holds images and notes too: the batch tries every file and reports the non-models
+    import psutil
+
+    me = psutil.Process()
+    before = {p.pid for p in me.children(recursive=True)}
+    # the glob also matches pictures and notes: only models are taken (broken ones too, to be reported)
     rc = main(["batch", "convert", pattern, "--to", "glb", "-o", str(tmp_path / "par"), "--workers", "2"])
     out = capsys.readouterr()
+    deadline = time.time() + 30
+
+    def left() -> set[int]:  # workers and nannies; multiprocessing's resource tracker lives as long as this process, by design
+        return {p.pid for p in me.children(recursive=True)
+                if p.is_running() and p.status() != psutil.STATUS_ZOMBIE and "resource_tracker" not in " ".join(p.cmdline())} - before
+
+    while left():
+        assert time.time() < deadline, "the local cluster left processes behind"
+        time.sleep(0.2)
     rows = _rows(out.out)
     assert rc == 2 and len(rows) == len(jobs) > 80
     assert "batch convert:" in out.err and "100%" in out.err  # the progress bar

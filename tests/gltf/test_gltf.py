@@ -360,3 +360,16 @@ def test_glb_back_to_x_keeps_whole_ticks_and_poses(tmp_path):
     again = kinema.load(tmp_path / "b.x")
     r = compare(src, again, list(src.frames.names))
     assert r["matrix"] < 1e-4 and r["vertex"] < 1e-4 and r["sets"] == 1
+
+
+@pytest.mark.shared
+def test_tiny_as_gltf_with_its_texture_beside_it(tmp_path):
+    from tests.conftest import shared_path
+
+    src = shared_path("corpus", "x", "dxsdk", "Media", "Tiny", "tiny.x")
+    out = tmp_path / "tiny.gltf"
+    doc = save_gltf(kinema.load(src), out, texture_roots=[src.parent])
+    assert not doc.warnings and _errors(out) == []
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["tiny.bin", "tiny.gltf", "tiny_0.png"]
+    png = np.asarray(Image.open(tmp_path / "tiny_0.png"))
+    assert np.array_equal(png, np.asarray(Image.open(src.parent / "Tiny_skin.dds")))  # DDS -> PNG, pixel for pixel
