@@ -65,8 +65,10 @@ def test_validator_finds_no_errors(exported, reports, path):
     assert not undocumented, f"validator warnings/infos missing from docs/gltf.md: {undocumented}"
 
 
-def _assimp_counts(exe: str, f) -> dict[str, int]:
+def _assimp_counts(exe: str, f, must: bool = True) -> dict[str, int] | None:
     r = subprocess.run([exe, "info", str(f), "--raw"], capture_output=True, text=True, timeout=120)  # raw: no mesh joining
+    if not must and (r.returncode != 0 or "Nodes:" not in r.stdout):
+        return None
     assert r.returncode == 0, r.stderr[-500:]
     return {k: int(re.search(rf"^{k}:\s+(\d+)", r.stdout, re.M).group(1)) for k in ("Nodes", "Meshes", "Bones", "Animations")}
 
@@ -105,6 +107,13 @@ def test_assimp_reads_the_glb_with_the_same_counts(exported, path):
         pytest.skip("an empty scene: assimp refuses files without meshes or nodes")
     got = _assimp_counts(exe, e.output)
     assert got == _expected_counts(e.scene, e.doc)
+    # and, independently of kinema, against assimp's own reading of the .X source: the same
+    # material subsets and animation sets (not for files whose morph-target meshes kinema folds
+    # into their base mesh; node and bone counts differ by each assimp importer's conventions)
+    if e.scene.format in ("txt", "bin", "tzip", "bzip") and not e.scene.morph_sets:
+        ref = _assimp_counts(exe, e.source, must=False)
+        if ref is not None:
+            assert (got["Meshes"], got["Animations"]) == (ref["Meshes"], ref["Animations"]), (got, ref)
 
 
 @pytest.mark.parametrize("path", FILES, ids=IDS)
