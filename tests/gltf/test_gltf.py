@@ -373,3 +373,36 @@ def test_tiny_as_gltf_with_its_texture_beside_it(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["tiny.bin", "tiny.gltf", "tiny_0.png"]
     png = np.asarray(Image.open(tmp_path / "tiny_0.png"))
     assert np.array_equal(png, np.asarray(Image.open(src.parent / "Tiny_skin.dds")))  # DDS -> PNG, pixel for pixel
+
+
+def _md2(skin: str) -> bytes:
+    """A one-triangle, two-frame MD2 naming ``skin`` (layout: header, skins, st, tris, frames)."""
+    import struct
+
+    skins = skin.encode().ljust(64, b"\0")
+    st = struct.pack("<6h", 0, 0, 64, 0, 0, 32)
+    tris = struct.pack("<6H", 0, 1, 2, 0, 1, 2)
+    frames = b"".join(struct.pack("<6f", 0.1, 0.1, 0.1, 0, 0, 0) + n.ljust(16, b"\0") + bytes([10, 0, 0, 0, 0, 10, 0, 0, 0, 0, 10 + f, 0])
+                      for f, n in enumerate((b"run1", b"run2")))
+    ofs_skins = 68
+    ofs_st = ofs_skins + len(skins)
+    ofs_tris = ofs_st + len(st)
+    ofs_frames = ofs_tris + len(tris)
+    end = ofs_frames + len(frames)
+    head = struct.pack("<17i", 0x32504449, 8, 64, 32, 40 + 12, 1, 3, 3, 1, 0, 2, ofs_skins, ofs_st, ofs_tris, ofs_frames, end, end)
+    return head + skins + st + tris + frames
+
+
+def test_md2_skin_path_outside_the_folder_is_never_read(tmp_path, capsys):
+    from kinema.cli import main
+
+    Image.new("RGB", (4, 4), (7, 7, 7)).save(tmp_path / "secret.png")
+    d = tmp_path / "a" / "b"
+    d.mkdir(parents=True)
+    (d / "m.md2").write_bytes(_md2("../../secret.png"))
+    out = tmp_path / "m.glb"
+    assert main(["convert", str(d / "m.md2"), str(out)]) == 0
+    assert "--texture-dir" in capsys.readouterr().err
+    g = pygltflib.GLTF2().load(str(out))
+    assert g.images == [] and _errors(out) == []
+    assert len(g.animations) == 1  # the run1/run2 frames: one morph set
