@@ -119,6 +119,7 @@ def test_skin_with_six_influences_matches_an_independent_evaluator(tmp_path):
     # too (offset ≠ I: it sits at x = 0.5), so the unweighted vertex gets a child joint of b0
     # with an identity inverse bind matrix
     assert len(g.skins[0].joints) == 7
+    assert [n.name for n in g.nodes if n.name == "root"] == []  # one common root already (b0): no extra root
     anim = SceneAnimator(scene, dtype=np.float64, warn=False)
     mesh_node = next(i for i, n in enumerate(g.nodes) if n.mesh is not None)
     ra = scene.meshes[0].render_arrays()

@@ -47,7 +47,7 @@ from ..io.resources import find_texture
 from ..math import mat4
 from ..outputs import atomic_output, check_writable
 from ..timing import DEFAULT_TICKS_PER_SECOND
-from .animation import Animation
+from .animation import Animation, MorphWeights
 from .mesh import Material, Mesh, vertex_normals
 from .morph import MorphAnimationSet
 from .scene import Scene
@@ -172,6 +172,7 @@ class _Builder:
         self.sheared: list[int] = []
         self.skinned_roots: list[int] = []
         self._changed = False
+        self.extra_parent: dict[int, int] = {}  # parent of each node added beyond the frames
 
     # -- nodes ---------------------------------------------------------------------------------
     def nodes(self) -> None:
@@ -278,6 +279,8 @@ class _Builder:
 
     def _root_of(self, node: int) -> int:
         fr = self.scene.frames
+        while node in self.extra_parent:
+            node = self.extra_parent[node]
         while node < len(fr) and fr.parents[node] >= 0:
             node = int(fr.parents[node])
         return node
@@ -292,6 +295,7 @@ class _Builder:
             self.top.append(k)
         else:
             self.g.nodes[parent].children.append(k)
+            self.extra_parent[k] = parent
         return k
 
     # -- materials and textures ----------------------------------------------------------------
@@ -576,7 +580,7 @@ class _Builder:
             self.buf.begin_group()
             for j, a in by_node.items():
                 self.channels(anim, j, a, tps, f"{label}, frame {a.target!r}")
-            for mw in getattr(aset, "morph", []):
+            for mw in aset.morph:
                 self.weight_channel(anim, mw, tps, label)
             self.buf.end_group()
             if anim.channels:
@@ -640,16 +644,16 @@ class _Builder:
             k = self._sampler(anim, times, vals)
             anim.channels.append(pygltflib.AnimationChannel(sampler=k, target=pygltflib.AnimationChannelTarget(node=node, path=path)))
 
-    def weight_channel(self, anim: pygltflib.Animation, mw: object, tps: float, label: str) -> None:
-        mesh_index = next((i for i, m in enumerate(self.scene.meshes) if m.name == mw.mesh), None)  # type: ignore[attr-defined]
+    def weight_channel(self, anim: pygltflib.Animation, mw: MorphWeights, tps: float, label: str) -> None:
+        mesh_index = next((i for i, m in enumerate(self.scene.meshes) if m.name == mw.mesh), None)
         if mesh_index is None or mesh_index not in self.mesh_node:
-            self.warnings.append(f"{label}: morph weights of mesh {mw.mesh!r} (no such mesh written); not written")  # type: ignore[attr-defined]
+            self.warnings.append(f"{label}: morph weights of mesh {mw.mesh!r} (no such mesh written); not written")
             return
         mesh = self.scene.meshes[mesh_index]
-        tr = mw.weights  # type: ignore[attr-defined]
+        tr = mw.weights
         vals = np.asarray(tr.values, dtype=np.float64).reshape(len(tr), -1)
         if vals.shape[1] != mesh.n_morph_targets:
-            self.warnings.append(f"{label}: morph weights of {mw.mesh!r} have {vals.shape[1]} values per key for {mesh.n_morph_targets} targets; not written")  # type: ignore[attr-defined]
+            self.warnings.append(f"{label}: morph weights of {mw.mesh!r} have {vals.shape[1]} values per key for {mesh.n_morph_targets} targets; not written")
             return
         times, kept = self._times(tr.times, tps)
         k = self._sampler(anim, times, vals[kept].reshape(-1))
