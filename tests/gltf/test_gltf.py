@@ -407,3 +407,27 @@ def test_md2_skin_path_outside_the_folder_is_never_read(tmp_path, capsys):
     g = pygltflib.GLTF2().load(str(out))
     assert g.images == [] and _errors(out) == []
     assert len(g.animations) == 1  # the run1/run2 frames: one morph set
+
+
+def test_key_framed_morph_set_round_trip(tmp_path):
+    """A book-style morph set (key k shows one target, lerp between keys) becomes one-hot weights;
+    glTF's weight lerp halfway between keys 1 and 2 is (0.5, 0.5): half of each target."""
+    from kinema.morph.animator import MorphAnimator
+    from kinema.scene import MorphAnimationSet
+
+    scene = morph_scene()
+    scene.animation_sets = []
+    scene.morph_sets = [MorphAnimationSet("wave", 0, [0, 1000, 2000], [-1, 0, 1], key_names=["quad", "bulge", "lift"])]
+    out = tmp_path / "w.glb"
+    save_gltf(scene, out)
+    assert _errors(out) == []
+    g = pygltflib.GLTF2().load(str(out))
+    an = g.animations[0]
+    assert an.name == "wave" and [c.target.path for c in an.channels] == ["weights"]
+    np.testing.assert_allclose(gltf_eval.sample(g, an, an.channels[0], 1.5), [0.5, 0.5], atol=1e-7)
+    np.testing.assert_allclose(gltf_eval.sample(g, an, an.channels[0], 0.5), [0.5, 0.0], atol=1e-7)
+    back = kinema.load(out)
+    assert [(m.name, m.mesh, m.targets.tolist()) for m in back.morph_sets] == [("wave", 0, [-1, 0, 1])]
+    np.testing.assert_allclose(back.morph_sets[0].times, [0, 1000, 2000])
+    for t in (0.25, 0.5, 1.5, 2.0):
+        np.testing.assert_allclose(MorphAnimator(back).weights(t, "wave", loop="clamp")[0], MorphAnimator(scene).weights(t, "wave", loop="clamp")[0], atol=1e-6)
