@@ -431,3 +431,51 @@ def test_key_framed_morph_set_round_trip(tmp_path):
     np.testing.assert_allclose(back.morph_sets[0].times, [0, 1000, 2000])
     for t in (0.25, 0.5, 1.5, 2.0):
         np.testing.assert_allclose(MorphAnimator(back).weights(t, "wave", loop="clamp")[0], MorphAnimator(scene).weights(t, "wave", loop="clamp")[0], atol=1e-6)
+
+
+def test_foreign_gltf_features(tmp_path):
+    """A hand-written glTF (not kinema's): data-URI buffer, node matrix, sparse accessor, unnamed
+    nodes, a cubic-spline channel, a POINTS primitive; every number is chosen here."""
+    import base64
+    import json
+
+    pos = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]], "<f4")
+    idx = np.array([0, 1, 2], "<u2")
+    sp_i = np.array([2], "<u2")
+    sp_v = np.array([[0, 2, 0]], "<f4")  # sparse: vertex 2 moves to (0, 2, 0)
+    times = np.array([0.0, 1.0], "<f4")
+    cubic = np.array([[0, 0, 0], [0, 0, 0], [0, 0, 0], [0, 0, 0], [5, 0, 0], [0, 0, 0]], "<f4")  # in, value, out per key
+    blob = pos.tobytes() + idx.tobytes() + b"\0\0" + sp_i.tobytes() + b"\0\0" + sp_v.tobytes() + times.tobytes() + cubic.tobytes()
+    o = np.cumsum([0, 36, 8, 4, 12, 8])
+    doc = {
+        "asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": [0]}],
+        "nodes": [{"children": [1], "matrix": [1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 10, 0, 0, 1]}, {"mesh": 0, "translation": [0, 0, 1]}],
+        "meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "indices": 1}, {"attributes": {"POSITION": 0}, "mode": 0}]}],
+        "buffers": [{"byteLength": len(blob), "uri": "data:application/octet-stream;base64," + base64.b64encode(blob).decode()}],
+        "bufferViews": [{"buffer": 0, "byteOffset": int(o[0]), "byteLength": 36}, {"buffer": 0, "byteOffset": int(o[1]), "byteLength": 6},
+                        {"buffer": 0, "byteOffset": int(o[2]), "byteLength": 2}, {"buffer": 0, "byteOffset": int(o[3]), "byteLength": 12},
+                        {"buffer": 0, "byteOffset": int(o[4]), "byteLength": 8}, {"buffer": 0, "byteOffset": int(o[5]), "byteLength": 72}],
+        "accessors": [
+            {"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3", "min": [0, 0, 0], "max": [1, 2, 0],
+             "sparse": {"count": 1, "indices": {"bufferView": 2, "componentType": 5123}, "values": {"bufferView": 3}}},
+            {"bufferView": 1, "componentType": 5123, "count": 3, "type": "SCALAR"},
+            {"bufferView": 4, "componentType": 5126, "count": 2, "type": "SCALAR", "min": [0], "max": [1]},
+            {"bufferView": 5, "componentType": 5126, "count": 6, "type": "VEC3"},
+        ],
+        "animations": [{"samplers": [{"input": 2, "output": 3, "interpolation": "CUBICSPLINE"}],
+                        "channels": [{"sampler": 0, "target": {"node": 1, "path": "translation"}}]}],
+    }
+    f = tmp_path / "f.gltf"
+    f.write_text(json.dumps(doc))
+    s = kinema.load(f)
+    assert s.frames.names == ["node0", "node1"] and s.format == "gltf"
+    m = s.meshes[0]
+    assert m.n_triangles == 1 and any("mode 0" in w for w in s.extras["warnings"])
+    world = s.rest_model()[m.frame]
+    # vertex 2 = (0, 2, 0) (sparse) + node1 (0, 0, 1) + node0 x 10, in kinema's left-handed axes: z negated
+    got = mat4.transform_points(m.positions, world)
+    np.testing.assert_allclose(got[[0, 1, 2]].min(axis=0), [10, 0, -1], atol=1e-6)
+    assert any(np.allclose(v, [10, 2, -1]) for v in got)
+    tr = s.animation_sets[0].animations[0].position
+    np.testing.assert_allclose(tr.values, [[0, 0, 0], [5, 0, 0]])  # the cubic spline's key values, played linearly
+    assert any("cubic-spline" in w for w in s.extras["warnings"])
