@@ -72,6 +72,25 @@ def test_pbr_mapping_numbers():
     assert pbr_material(Material("d"))["alphaMode"] == "OPAQUE"
 
 
+def test_materials_round_trip(tmp_path):
+    mats = [Material("shiny", diffuse=[0.5, 0.25, 1.0, 0.5], power=30.0, specular=[0.2, 0.4, 0.6], emissive=[0.1, 0.2, 0.3]),
+            Material("matte", diffuse=[1, 1, 1, 1], power=0.0, specular=[0.5, 0.5, 0.5])]
+    m = quad_mesh(materials=mats, face_materials=[0, 1])
+    from kinema.scene import FrameHierarchy, Scene
+
+    out = tmp_path / "m.glb"
+    save_gltf(Scene(FrameHierarchy(["f"], [-1], np.eye(4)[None]), [m], []), out)
+    assert _errors(out) == []
+    g = pygltflib.GLTF2().load(str(out))
+    assert g.extensionsUsed == ["KHR_materials_specular"] and g.materials[0].alphaMode == "BLEND"
+    back = {mat.name: mat for mat in kinema.load(out).meshes[0].materials}
+    a, b = back["shiny"], back["matte"]
+    np.testing.assert_allclose(a.diffuse, [0.5, 0.25, 1.0, 0.5]) and np.testing.assert_allclose(a.emissive, [0.1, 0.2, 0.3])
+    assert a.power == pytest.approx(30.0, rel=1e-6)
+    np.testing.assert_allclose(a.specular, [0.2, 0.4, 0.6])
+    assert b.power == 0.0 and np.all(b.specular == 0)  # no highlight: roughness 1
+
+
 # -- morph targets ----------------------------------------------------------------------------
 
 def test_morph_targets_and_weight_animation(tmp_path):

@@ -11,7 +11,8 @@ left-handed row-vector map of :mod:`kinema.conventions`:
   (inverse bind matrices → offset matrices); morph targets → ``morph_deltas``/``morph_normal_deltas``
   (names from ``extras.targetNames``);
 * metallic-roughness → D3D material, inverting :func:`kinema.scene.to_gltf.pbr_material`
-  (``power = 2 / roughness⁴ - 2``, white specular unless roughness is 1);
+  (``power = 2 / roughness⁴ - 2``; specular colour from ``KHR_materials_specular``, else white,
+  black when roughness is 1);
   embedded images are decoded into ``Material.image``, external ones become ``texture_path``
   (read later by whoever shows them; converters check them against their texture roots);
 * animations → animation sets: times × ticks-per-second (``extras.ticksPerSecond``, written by
@@ -86,7 +87,8 @@ def _material(g: pygltflib.GLTF2, blobs: list[bytes], index: int | None, base: P
     if rough >= 1.0 or rough <= 0.0:
         power, spec = 0.0, np.zeros(3)
     else:
-        power, spec = 2.0 / rough ** 4 - 2.0, np.ones(3)
+        ext = (gm.extensions or {}).get("KHR_materials_specular") or {}
+        power, spec = 2.0 / rough ** 4 - 2.0, np.asarray(ext.get("specularColorFactor", (1.0, 1.0, 1.0)), dtype=np.float64)
     mat = Material(name=gm.name or f"material{index}", diffuse=list(pbr.baseColorFactor or (1, 1, 1, 1)), power=power, specular=spec,
                    emissive=list(gm.emissiveFactor or (0, 0, 0)))
     tex = pbr.baseColorTexture

@@ -86,7 +86,9 @@ def pbr_material(mat: Material) -> dict:
       ``α = √(2 / (n + 2))`` correspondence (Walter et al. 2007) with glTF's ``roughness = √α``;
       1 when the specular colour is black or the power 0 (no highlight);
     * ``emissiveFactor`` = emissive RGB (clamped); ``alphaMode`` ``BLEND`` when diffuse alpha < 1
-      (the book draws such subsets blended), else ``OPAQUE``; single-sided (D3D culls back faces).
+      (the book draws such subsets blended), else ``OPAQUE``; single-sided (D3D culls back faces);
+    * the specular colour, when there is a highlight, as ``KHR_materials_specular``'s
+      ``specularColorFactor`` (clamped; an optional extension: viewers without it ignore it).
     """
     spec = float(np.max(mat.specular)) if len(mat.specular) else 0.0
     power = max(float(mat.power), 0.0)
@@ -99,6 +101,7 @@ def pbr_material(mat: Material) -> dict:
         "roughnessFactor": rough,
         "emissiveFactor": [float(x) for x in np.clip(np.nan_to_num(mat.emissive), 0.0, 1.0)],
         "alphaMode": "BLEND" if diffuse[3] < 1.0 else "OPAQUE",
+        "specularColor": None if rough >= 1.0 else [float(x) for x in np.clip(np.nan_to_num(mat.specular), 0.0, 1.0)],
     }
 
 
@@ -351,8 +354,13 @@ class _Builder:
         pbr = pygltflib.PbrMetallicRoughness(baseColorFactor=fields["baseColorFactor"], metallicFactor=0.0,
                                             roughnessFactor=fields["roughnessFactor"],
                                             baseColorTexture=None if tex is None else pygltflib.TextureInfo(index=tex))
+        ext = {}
+        if fields["specularColor"] is not None:
+            ext["KHR_materials_specular"] = {"specularColorFactor": fields["specularColor"]}
+            if "KHR_materials_specular" not in self.g.extensionsUsed:
+                self.g.extensionsUsed.append("KHR_materials_specular")
         self.g.materials.append(pygltflib.Material(name=fields["name"], pbrMetallicRoughness=pbr, emissiveFactor=fields["emissiveFactor"],
-                                                   alphaMode=fields["alphaMode"], doubleSided=False))
+                                                   alphaMode=fields["alphaMode"], doubleSided=False, extensions=ext))
         return len(self.g.materials) - 1
 
     # -- meshes --------------------------------------------------------------------------------
