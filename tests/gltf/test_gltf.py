@@ -498,3 +498,28 @@ def test_foreign_gltf_features(tmp_path):
     tr = s.animation_sets[0].animations[0].position
     np.testing.assert_allclose(tr.values, [[0, 0, 0], [5, 0, 0]])  # the cubic spline's key values, played linearly
     assert any("cubic-spline" in w for w in s.extras["warnings"])
+
+
+def test_primitives_sharing_vertices_out_of_order(tmp_path):
+    """Primitives A (vertices P), B (vertices Q), C (P again, no indices: its 3 vertices in order):
+    C draws P's 3 vertices, not as many as Q has."""
+    from kinema.io.gltf import BufferBuilder
+
+    g = pygltflib.GLTF2(asset=pygltflib.Asset(version="2.0"))
+    buf = BufferBuilder(g)
+    p = buf.accessor(np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]], np.float32), bounds=True)
+    q = buf.accessor(np.array([[5, 0, 0], [6, 0, 0], [5, 1, 0], [9, 9, 9]], np.float32), bounds=True)
+    i3 = buf.accessor(np.array([0, 1, 2], np.uint16))
+    prims = [pygltflib.Primitive(attributes=pygltflib.Attributes(POSITION=a), indices=i, material=k) for k, (a, i) in enumerate(((p, i3), (q, i3), (p, None)))]
+    g.meshes = [pygltflib.Mesh(primitives=prims)]
+    g.materials = [pygltflib.Material(name=f"m{k}") for k in range(3)]
+    g.nodes = [pygltflib.Node(mesh=0)]
+    g.scenes = [pygltflib.Scene(nodes=[0])]
+    g.set_binary_blob(buf.finish())
+    g.save_binary(str(tmp_path / "s.glb"))
+    m = kinema.load(tmp_path / "s.glb").meshes[0]
+    assert m.n_vertices == 7
+    tri = m.triangles[m.triangle_materials == 2][0]
+    assert set(tri.tolist()) == {0, 1, 2}  # P's vertices
+    tri_b = m.triangles[m.triangle_materials == 1][0]
+    assert set(tri_b.tolist()) == {3, 4, 5}

@@ -203,7 +203,7 @@ def _mesh(g, acc, node, node_index: int, frame_of: dict[int, int], names: list[s
     pos_parts, nrm_parts, uv_parts, col_parts, jw_parts, tgt_parts, tri_parts, mat_ids = [], [], [], [], [], [], [], []
     materials: list[Material] = []
     mat_index: dict[int | None, int] = {}
-    shared: dict[tuple, int] = {}  # attribute accessor set -> vertex offset
+    shared: dict[tuple, tuple[int, int]] = {}  # attribute accessor set -> (vertex offset, count)
     nv = 0
     for pi, prim in enumerate(gm.primitives):
         mode = 4 if prim.mode is None else prim.mode
@@ -216,13 +216,12 @@ def _mesh(g, acc, node, node_index: int, frame_of: dict[int, int], names: list[s
             continue
         key = tuple(sorted((k, v) for k, v in vars(a).items() if v is not None)) + (tuple(tuple(sorted(vars(t).items())) if not isinstance(t, dict) else tuple(sorted(t.items())) for t in (prim.targets or [])),)
         if key in shared:
-            base = shared[key]
-            count = len(pos_parts[-1]) if pos_parts else 0
+            base, count = shared[key]
         else:
             p = acc(a.POSITION).astype(np.float64).reshape(-1, 3)
             count = len(p)
             base = nv
-            shared[key] = base
+            shared[key] = (base, count)
             pos_parts.append(cv.points_from_rh(p))
             nrm_parts.append(None if a.NORMAL is None else cv.points_from_rh(acc(a.NORMAL).reshape(-1, 3)))
             uv_parts.append(None if a.TEXCOORD_0 is None else acc(a.TEXCOORD_0).astype(np.float64).reshape(-1, 2))
