@@ -523,3 +523,27 @@ def test_primitives_sharing_vertices_out_of_order(tmp_path):
     assert set(tri.tolist()) == {0, 1, 2}  # P's vertices
     tri_b = m.triangles[m.triangle_materials == 1][0]
     assert set(tri_b.tolist()) == {3, 4, 5}
+
+
+@pytest.mark.gl
+@pytest.mark.shared
+def test_demo_runs_on_a_cd_converted_to_glb(tmp_path, capsys):
+    """`kinema demo skeletalanimblend --data DIR` where DIR holds Chap06/Data/tiny.glb (no tiny.x):
+    the demo loads the glTF and draws what it draws from the .x (below its caption, which names the file)."""
+    import shutil
+
+    from kinema.cli import main
+    from tests.conftest import shared_path
+
+    cd = shared_path("book", "cd")
+    data = tmp_path / "cd" / "Chap06" / "Data"
+    data.mkdir(parents=True)
+    assert main(["convert", str(cd / "Chap06" / "Data" / "tiny.x"), str(data / "tiny.glb")]) == 0
+    shutil.copy(cd / "Chap06" / "Data" / "Guide.bmp", data)
+    pics = []
+    for root, name in ((tmp_path / "cd", "g.png"), (cd, "x.png")):
+        assert main(["demo", "skeletalanimblend", "--headless", "--data", str(root), "-o", str(tmp_path / name), "--time", "1",
+                     "--size", "240x180", "--samples", "0"]) == 0
+        pics.append(np.asarray(Image.open(tmp_path / name).convert("RGB"), dtype=float))
+    assert "Chap06/Data/tiny.glb" in capsys.readouterr().out
+    assert np.abs(pics[0][120:] - pics[1][120:]).mean() < 0.5

@@ -117,6 +117,12 @@ def book_file(data_dir: Path | None, chapter: int, name: str) -> Path | None:
         for q in folder.iterdir():
             if q.name.lower() == name.lower() and q.is_file():
                 return q
+        # glTF (#17): a CD converted with `kinema batch convert` (tiny.x -> tiny.glb) serves too
+        if Path(name).suffix.lower() == ".x":
+            stems = {Path(name).stem.lower() + ext for ext in (".glb", ".gltf")}
+            for q in sorted(folder.iterdir()):
+                if q.name.lower() in stems and q.is_file():
+                    return q
     return None
 
 

@@ -38,7 +38,7 @@ def _load(data_dir: Path | None, chapter: int) -> tuple[Scene, str]:
 
     p = book_file(data_dir, chapter, "tiny.x")
     if p is not None:
-        return load(p), f"Chap{chapter:02d}/Data/tiny.x"
+        return load(p), f"Chap{chapter:02d}/Data/{p.name}"
     return character(), "built-in character"
 
 
