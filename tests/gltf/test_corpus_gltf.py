@@ -41,9 +41,12 @@ def reports(exported):
 
 
 def _get(exported, path):
+    """The export of ``path``, or ``None`` for a file kinema rejects (a negative corpus file, or a
+    model whose loader has not landed): then the rejection must be a located InputError."""
     e = exported[str(path)]
     if e.output is None:
-        pytest.skip(f"not loadable by kinema (its negative test covers it): {e.load_error}")
+        assert e.load_error and str(path) in e.load_error, e.load_error
+        return None
     return e
 
 
@@ -58,6 +61,8 @@ def test_the_corpus_is_there_and_mostly_loadable(exported):
 @pytest.mark.parametrize("path", FILES, ids=IDS)
 def test_validator_finds_no_errors(exported, reports, path):
     e = _get(exported, path)
+    if e is None:
+        return
     rep = reports[str(e.output)]
     errors = [(m["code"], m["pointer"], m["message"]) for m in rep["messages"] if m["severity"] == 0]
     assert rep["errors"] == 0, errors[:5]
@@ -103,8 +108,8 @@ def _expected_counts(scene, doc) -> dict[str, int]:
 def test_assimp_reads_the_glb_with_the_same_counts(exported, path):
     exe = need_assimp()
     e = _get(exported, path)
-    if not e.scene.meshes and not len(e.scene.frames):
-        pytest.skip("an empty scene: assimp refuses files without meshes or nodes")
+    if e is None:
+        return
     got = _assimp_counts(exe, e.output)
     assert got == _expected_counts(e.scene, e.doc)
     # and, independently of kinema, against assimp's own reading of the .X source: the same
@@ -119,6 +124,8 @@ def test_assimp_reads_the_glb_with_the_same_counts(exported, path):
 @pytest.mark.parametrize("path", FILES, ids=IDS)
 def test_reimport_poses_like_the_source(exported, path):
     e = _get(exported, path)
+    if e is None:
+        return
     back = kinema.load(e.output)
     r = compare(e.scene, back, e.doc.node_names, sheared=e.doc.sheared, mesh_nodes=e.doc.mesh_nodes)
     tol = 1e-4 * max(1.0, r["scale"])
