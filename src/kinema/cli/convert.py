@@ -60,7 +60,7 @@ def convert_file(src: Path, out: Path, *, force: bool = False, texture_dirs: lis
         warnings += doc.warnings
         what = f"glTF 2.0 {'binary' if suffix == '.glb' else 'JSON'}"
     summary = (f"{src} -> {out} ({what}): {len(scene.frames)} frames, {len(scene.meshes)} meshes, "
-               f"{len(scene.animation_sets)} animation sets")
+               f"{len(scene.animation_sets)} animation sets" + (f", {len(scene.morph_sets)} morph sets" if scene.morph_sets else ""))
     return summary, warnings
 
 
