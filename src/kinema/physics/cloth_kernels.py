@@ -72,7 +72,7 @@ def book_set_forces(x, v, x0, mass, force, springs, rest, ks, kd, faces, linear_
             continue
         vrel = ((v[p2, 0] - v[p1, 0]) * dx + (v[p2, 1] - v[p1, 1]) * dy + (v[p2, 2] - v[p1, 2]) * dz) / L
         scalar = ks[s] * (L - rest[s]) + kd[s] * vrel
-        fx, fy, fz = dx / L * scalar, dy / L * scalar, dz / L * scalar
+        fx, fy, fz = dx / L * scalar, dy / L * scalar, dz / L * scalar  # the book's order of operations
         if mass[p1] != 0.0:
             force[p1, 0] += fx
             force[p1, 1] += fy
@@ -392,21 +392,23 @@ def xpbd_step(x, v, inv_mass, pin_from, pin_to, springs, rest, compliance, faces
                     p[i, k] = x[i, k] + h * v[i, k]
         lam[:] = 0.0
         h2 = h * h
+        inv_h2 = 1.0 / h2
         for it in range(iterations):
             for s in range(springs.shape[0]):
                 a, b = springs[s, 0], springs[s, 1]
-                w = inv_mass[a] + inv_mass[b]
+                wa, wb = inv_mass[a], inv_mass[b]
+                w = wa + wb
                 if w == 0.0:
                     continue
                 dx, dy, dz = p[a, 0] - p[b, 0], p[a, 1] - p[b, 1], p[a, 2] - p[b, 2]
                 L = math.sqrt(dx * dx + dy * dy + dz * dz)
                 if L == 0.0:
                     continue
-                at = compliance[s] / h2
+                at = compliance[s] * inv_h2
                 dl = -(L - rest[s] + at * lam[s]) / (w + at)
                 lam[s] += dl
-                dx, dy, dz = dx / L * dl, dy / L * dl, dz / L * dl
-                wa, wb = inv_mass[a], inv_mass[b]
+                f = dl / L
+                dx, dy, dz = dx * f, dy * f, dz * f
                 p[a, 0] += wa * dx
                 p[a, 1] += wa * dy
                 p[a, 2] += wa * dz
