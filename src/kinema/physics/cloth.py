@@ -256,11 +256,13 @@ class Cloth:
 
         ``weld_tolerance`` merges seam-split vertices (``None``: one point per vertex, the book);
         ``xcloth = (masses, springs)`` from :func:`kinema.physics.xcloth.cloth_data` applies the
-        file's ClothMasses / ClothSprings as the book's parser does (in vertex indices)."""
+        file's ClothMasses / ClothSprings as the book's parser does (in vertex indices; on welded
+        points a point is pinned when any of its vertices is, else takes their smallest mass)."""
         pos = np.asarray(mesh.positions, np.float64)
         tri = np.asarray(mesh.triangles, np.int32)
+        nv = len(pos)
         vmap = None
-        if weld_tolerance is not None and xcloth is None:
+        if weld_tolerance is not None:
             pts, vmap = weld(pos, weld_tolerance)
             if len(pts) == len(pos):
                 vmap = None
@@ -270,7 +272,22 @@ class Cloth:
                 tri = tri[keep]
         c = cls.from_arrays(pos, tri, vertex_map=vmap, **kw)
         if xcloth is not None:
-            c.apply_xcloth(*xcloth)
+            masses, springs = xcloth
+            if vmap is not None:  # per-vertex file data onto welded points: a point is pinned if any of its vertices is
+                if masses is not None:
+                    m = np.asarray(masses, np.float64).reshape(-1)
+                    if len(m) == nv:
+                        pm = np.full(len(pos), np.inf)
+                        np.minimum.at(pm, vmap, np.where(m == 0, -1.0, m))
+                        masses = np.where(pm < 0, 0.0, pm)
+                    else:
+                        masses = None  # a count that does not match is ignored (CD)
+                if springs is not None:
+                    sp = np.asarray(springs, np.int64).reshape(-1, 2)
+                    if len(sp) and (sp.min() < 0 or sp.max() >= nv):
+                        raise InputError(f"ClothSprings: point index out of range 0..{nv - 1}")
+                    springs = vmap[sp]
+            c.apply_xcloth(masses, springs)
         return c
 
     def _append_springs(self, pairs: ArrayLike, ks: float, kd: float, kind: int) -> None:
