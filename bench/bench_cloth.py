@@ -39,13 +39,19 @@ def _grid():
     return grid_mesh(N - 1, N - 1, (SIZE, SIZE))
 
 
+def explicit_stiffness(substeps: int) -> float:
+    """A spring stiffness the explicit (book, Warp) solvers survive at the substep: ``0.02 m / h²``."""
+    h = DT / substeps
+    return 0.02 * (0.5 / (N * N)) / (h * h)
+
+
 def build_kinema(substeps: int, solver: str = "xpbd", iterations: int = 2):
     from kinema.physics.cloth import Cloth
 
     pos, faces = _grid()
     kw = dict(solver=solver, dt=DT, substeps=substeps, iterations=iterations, mass=0.5 / len(pos))
     if solver == "book":
-        kw.update(book_max_substep=DT / substeps, ks=40.0 * 0.5 / len(pos) * 1e3, kd=0.0, linear_damping=-0.0005)
+        kw.update(book_max_substep=DT / substeps, ks=explicit_stiffness(substeps), kd=0.0, linear_damping=-0.0005)
     c = Cloth.from_arrays(pos + [0.0, HEIGHT, 0.0], faces, **kw)
     c.x0[:] = c.x
     c.set_mass(0, 0.0)
@@ -135,8 +141,7 @@ def measure_warp(substeps: int, steps: int, reps: int) -> tuple[float, float, fl
 
     # Warp's cloth is explicit: its springs must be soft enough for the substep (as in its benchmark)
     mass = 0.5 / (N * N)
-    h = DT / substeps
-    k = 0.25 * mass / (h * h)
+    k = explicit_stiffness(substeps)
     rates = []
     low = 0.0
     for r in range(reps + 1):

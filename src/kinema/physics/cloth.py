@@ -448,26 +448,32 @@ class Cloth:
         cfg = self.config
         cfg.validate()
         goal = self._pin_goal()
-        start = goal.copy() if self._pin_now is None else self._pin_now
+        start = goal if self._pin_now is None else self._pin_now
         tgoal, sc = self._targets()
         tstart = getattr(self, "_target_now", None)
         if tgoal is not None and (tstart is None or tstart.shape != tgoal.shape):
-            tstart = tgoal.copy()
-        for k in range(n):
+            tstart = tgoal
+        pins_move = not np.array_equal(start, goal)
+        targets_move = tgoal is not None and not np.array_equal(tstart, tgoal)
+        goal_c = np.ascontiguousarray(goal, np.float64)
+        tgoal_c = self.x0 if tgoal is None else np.ascontiguousarray(tgoal, np.float64)
+        xp = self._xpbd_args() if cfg.solver == "xpbd" else None
+        if xp is not None and not pins_move and not targets_move:  # one kernel call for all n steps
+            self._xpbd_step(xp, goal_c, goal_c, tgoal_c, tgoal_c, sc, n)
+            n_loop = 0
+        else:
+            n_loop = n
+        for k in range(n_loop):
             a0, a1 = k / n, (k + 1) / n
-            pf = start + a0 * (goal - start)
-            pt = start + a1 * (goal - start)
-            if tgoal is not None:
-                tf, tt = tstart + a0 * (tgoal - tstart), tstart + a1 * (tgoal - tstart)
-            else:
-                tf = tt = self.x0
-            if cfg.solver == "book":
+            pf, pt = (start + a0 * (goal - start), start + a1 * (goal - start)) if pins_move else (goal_c, goal_c)
+            tf, tt = (tstart + a0 * (tgoal - tstart), tstart + a1 * (tgoal - tstart)) if targets_move else (tgoal_c, tgoal_c)
+            if xp is None:
                 self._book_step(pt, tt if tgoal is not None else None)
             else:
-                self._xpbd_step(pf, pt, tf, tt, sc)
+                self._xpbd_step(xp, pf, pt, tf, tt, sc)
         self._pin_now = goal.copy()
         if tgoal is not None:
-            self._target_now = tgoal.copy()
+            self._target_now = np.array(tgoal, np.float64)
         self.time += n * cfg.dt
         K.vertex_normals(self.x, self.faces, self.normals)
 
@@ -478,25 +484,29 @@ class Cloth:
             self.step(k)
         return k
 
-    def _xpbd_step(self, pf: F64, pt: F64, tf: F64, tt: F64, shape_compliance: float) -> None:
+    def _xpbd_args(self) -> dict:
+        """The kernel's arrays that stay the same over one :meth:`step` call."""
         cfg = self.config
         n = self.n_points
-        p = self._buf("p", (n, 3))
-        xs = self._buf("xs", (n, 3))
-        acc = self._buf("acc", (n, 3))
-        lam = self._buf("lam", (len(self.springs),))
-        comp = np.where(np.isinf(self.ks), 0.0, 1.0 / np.where(self.ks > 0, self.ks, np.inf))
-        cs = self._buf("cell_start", (2 * n + 1,), np.int64)
-        ce = self._buf("cell_entries", (n,), np.int64)
         c = self.colliders
+        return dict(
+            p=self._buf("p", (n, 3)), xs=self._buf("xs", (n, 3)), acc=self._buf("acc", (n, 3)),
+            lam=self._buf("lam", (len(self.springs),)),
+            comp=np.where(np.isinf(self.ks), 0.0, 1.0 / np.where(self.ks > 0, self.ks, np.inf)),
+            cs=self._buf("cell_start", (2 * n + 1,), np.int64), ce=self._buf("cell_entries", (n,), np.int64),
+            g=np.asarray(cfg.gravity, np.float64), wind=np.asarray(cfg.wind, np.float64),
+            planes=np.ascontiguousarray(c.planes), spheres=np.ascontiguousarray(c.spheres), boxes=np.ascontiguousarray(c.boxes),
+            capsules=np.ascontiguousarray(self.capsules, dtype=np.float64).reshape(-1, 7),
+            self_distance=self._self_distance() if cfg.self_collision else 0.0,
+        )
+
+    def _xpbd_step(self, a: dict, pf: F64, pt: F64, tf: F64, tt: F64, shape_compliance: float, nsteps: int = 1) -> None:
+        cfg = self.config
         self.contacts = K.xpbd_step(
-            self.x, self.v, self.inv_mass, np.ascontiguousarray(pf), np.ascontiguousarray(pt), self.springs, self.rest, comp,
-            self.faces, np.asarray(cfg.gravity, np.float64), cfg.damping, np.asarray(cfg.wind, np.float64), cfg.drag,
-            np.ascontiguousarray(c.planes), np.ascontiguousarray(c.spheres), np.ascontiguousarray(c.boxes),
-            np.ascontiguousarray(self.capsules, dtype=np.float64).reshape(-1, 7), cfg.thickness, cfg.friction, cfg.kinetic_friction,
-            np.ascontiguousarray(tf), np.ascontiguousarray(tt), shape_compliance,
-            self._self_distance() if cfg.self_collision else 0.0, self.x0, cfg.dt, cfg.substeps, cfg.iterations,
-            p, xs, acc, lam, cs, ce,
+            self.x, self.v, self.inv_mass, pf, pt, self.springs, self.rest, a["comp"],
+            self.faces, a["g"], cfg.damping, a["wind"], cfg.drag, a["planes"], a["spheres"], a["boxes"], a["capsules"],
+            cfg.thickness, cfg.friction, cfg.kinetic_friction, tf, tt, shape_compliance, a["self_distance"], self.x0,
+            cfg.dt, cfg.substeps, cfg.iterations, a["p"], a["xs"], a["acc"], a["lam"], a["cs"], a["ce"], nsteps,
         )
 
     def _self_distance(self) -> float:

@@ -358,7 +358,7 @@ def _wind_accel(p, v, inv_mass, faces, wind, drag, acc):
 @njit(**_J)
 def xpbd_step(x, v, inv_mass, pin_from, pin_to, springs, rest, compliance, faces, gravity, damping, wind, drag,
               planes, spheres, boxes, capsules, thickness, mu_s, mu_k, target_from, target_to, shape_compliance,
-              self_spacing, x0, dt, substeps, iterations, p, xs, acc, lam, cell_start, cell_entries):
+              self_spacing, x0, dt, substeps, iterations, p, xs, acc, lam, cell_start, cell_entries, nsteps=1):
     """One step of ``dt`` in ``substeps`` XPBD substeps (Macklin et al. 2016, "small steps" 2019).
 
     Per substep ``h``: wind and gravity, exact exponential damping, prediction ``p = x + h v``;
@@ -366,15 +366,17 @@ def xpbd_step(x, v, inv_mass, pin_from, pin_to, springs, rest, compliance, faces
     passes over the distance constraints (compliance ``α``: ``Δλ = −(C + α̃λ)/(w₁ + w₂ + α̃)``, ``α̃ = α/h²``)
     and, when ``shape_compliance >= 0``, zero-length springs to ``lerp(target_from, target_to, s)``
     (soft bodies); collisions with thickness and friction; optional self-collision; ``v = (p − x)/h``.
-    Returns the contacts of the last substep.
+    ``nsteps`` repeats the whole step (pins and targets held at ``*_to`` after the first). Returns the
+    contacts of the last substep.
     """
     n = x.shape[0]
     h = dt / substeps
     decay = math.exp(-damping * h)
     use_wind = drag != 0.0 and faces.shape[0] > 0
     contacts = 0
-    for sub in range(substeps):
-        s1 = (sub + 1.0) / substeps
+    for it_sub in range(substeps * nsteps):
+        sub = it_sub % substeps
+        s1 = (sub + 1.0) / substeps if it_sub < substeps else 1.0
         if use_wind:
             _wind_accel(x, v, inv_mass, faces, wind, drag, acc)
         for i in range(n):
