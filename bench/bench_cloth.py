@@ -162,7 +162,7 @@ def run(quick: bool = False) -> list[Result]:
     reps = 1 if quick else 3
     out = []
     for substeps in ((4,) if quick else (4, 16)):
-        pb = measure_pybullet(substeps, steps, reps)
+        pb = measure_pybullet(substeps, max(10, steps // 6), reps)  # PyBullet runs a few steps/s: fewer steps
         try:
             wpm = measure_warp(substeps, steps, reps)
         except Exception as e:  # noqa: BLE001 - a peer that does not run here is reported, not fatal
@@ -170,7 +170,7 @@ def run(quick: bool = False) -> list[Result]:
             print(f"# warp cloth did not run: {type(e).__name__}: {e}")
         for label, kw in (("xpbd", {}), ("xpbd_it1", {"iterations": 1}), ("book", {"solver": "book"})):
             k = measure_kinema(substeps, steps, reps, **kw)
-            base = f"{N * N} nodes, {steps} steps at 1/60 s, {substeps} substeps, best of {reps}; lowest point after {steps / 60:.0f} s: kinema {k[2]:.3f} m"
+            base = f"{N * N} nodes, {steps} steps at 1/60 s ({max(10, steps // 6)} for pybullet), {substeps} substeps, best of {reps}; lowest point at the end: kinema {k[2]:.3f} m"
             out.append(Result(f"cloth_100x100_sub{substeps}_{label}", k[0], "steps/s", peer="pybullet softbody", peer_value=pb[0],
                               notes=f"{base}, pybullet {pb[2]:.3f} m; medians {k[1]:.4g}/{pb[1]:.4g}"))
             if wpm is not None:

@@ -73,6 +73,25 @@ def _backdrop(image_path: Path | None, centre, right, up, half: tuple[float, flo
     return Drawable(mesh)
 
 
+class _FixedFrames(Demo):
+    """Demos that advance in whole :data:`FRAME` steps (``_frame``), rebuilt (``_build``) when time goes back."""
+
+    def _build(self) -> None:
+        raise NotImplementedError
+
+    def _frame(self) -> None:
+        raise NotImplementedError
+
+    def _advance_to(self, t: float) -> None:
+        if t < self._t - 1e-9:
+            self._build()
+        target = int(t / FRAME + 1e-9)
+        while self._frames < target:
+            self._frames += 1
+            self._frame()
+        self._t = t
+
+
 # -- the cloth demo's two scenes ------------------------------------------------------------------
 class _HeroCape:
     """The CD scene: hero.X flying a circle, cape.X pinned by its ClothMasses."""
@@ -248,7 +267,7 @@ class _WalkerCape:
 
 
 @register
-class ClothDemo(Demo):
+class ClothDemo(_FixedFrames):
     name = "cloth"
     title = "Cloth: the superhero's cape (chapter 13)"
     chapter = 13
@@ -278,14 +297,8 @@ class ClothDemo(Demo):
         self._t = 0.0
         self._frames = 0
 
-    def _advance_to(self, t: float) -> None:
-        if t < self._t - 1e-9:
-            self._build()
-        target = int(t / FRAME + 1e-9)
-        while self._frames < target:
-            self._frames += 1
-            self.rig.frame(self._frames * FRAME)
-        self._t = t
+    def _frame(self) -> None:
+        self.rig.frame(self._frames * FRAME)
 
     def snapshot(self, t: float) -> Snapshot:
         self._advance_to(t)
@@ -357,7 +370,7 @@ def _builtin_chest() -> Mesh:
 
 
 @register
-class SoftBodyDemo(Demo):
+class SoftBodyDemo(_FixedFrames):
     name = "softbody"
     title = "Soft body: the bouncing chest (chapter 13)"
     chapter = 13
@@ -407,7 +420,7 @@ class SoftBodyDemo(Demo):
         self._t = 0.0
         self._frames = 0
         self._cycle = 0.0
-        self._yaw = -1.57
+        self._z, self._yaw = cycle_state(0.0)[:2]
 
     def body_transform(self, z: float, yaw: float) -> F64:
         return mat4.rotation_y(yaw) @ mat4.translation((0.0, 0.0, z))
@@ -435,17 +448,6 @@ class SoftBodyDemo(Demo):
         self._z, self._yaw = z, yaw
         self._cycle += FRAME * 1000.0
 
-    def _advance_to(self, t: float) -> None:
-        if t < self._t - 1e-9:
-            self._build()
-        target = int(t / FRAME + 1e-9)
-        while self._frames < target:
-            self._frames += 1
-            self._frame()
-        if self._frames == 0:
-            self._frame()
-            self._frames = 0
-        self._t = t
 
     def snapshot(self, t: float) -> Snapshot:
         self._advance_to(t)

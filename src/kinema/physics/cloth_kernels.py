@@ -20,6 +20,14 @@ from numba import njit
 _J = dict(cache=True, nogil=True, error_model="numpy")
 
 
+@njit(**_J)
+def _face_cross(x, a, b, c):
+    """``(x[b] − x[a]) × (x[c] − x[a])``: the face normal times twice its area."""
+    e1x, e1y, e1z = x[b, 0] - x[a, 0], x[b, 1] - x[a, 1], x[b, 2] - x[a, 2]
+    e2x, e2y, e2z = x[c, 0] - x[a, 0], x[c, 1] - x[a, 1], x[c, 2] - x[a, 2]
+    return e1y * e2z - e1z * e2y, e1z * e2x - e1x * e2z, e1x * e2y - e1y * e2x
+
+
 # -- the book's mass-spring model ---------------------------------------------------------------
 @njit(**_J)
 def _transform_coord(M, p, out, i):
@@ -52,9 +60,7 @@ def book_set_forces(x, v, x0, mass, force, springs, rest, ks, kd, faces, linear_
     if use_wind:
         for f in range(faces.shape[0]):
             a, b, c = faces[f, 0], faces[f, 1], faces[f, 2]
-            e1x, e1y, e1z = x[b, 0] - x[a, 0], x[b, 1] - x[a, 1], x[b, 2] - x[a, 2]
-            e2x, e2y, e2z = x[c, 0] - x[a, 0], x[c, 1] - x[a, 1], x[c, 2] - x[a, 2]
-            nx, ny, nz = e1y * e2z - e1z * e2y, e1z * e2x - e1x * e2z, e1x * e2y - e1y * e2x
+            nx, ny, nz = _face_cross(x, a, b, c)
             ln = math.sqrt(nx * nx + ny * ny + nz * nz)
             if ln == 0.0:  # a zero-area face has no normal (the book divides by zero): no wind on it
                 continue
@@ -146,9 +152,7 @@ def vertex_normals(x, faces, out):
     out[:] = 0.0
     for f in range(faces.shape[0]):
         a, b, c = faces[f, 0], faces[f, 1], faces[f, 2]
-        e1x, e1y, e1z = x[b, 0] - x[a, 0], x[b, 1] - x[a, 1], x[b, 2] - x[a, 2]
-        e2x, e2y, e2z = x[c, 0] - x[a, 0], x[c, 1] - x[a, 1], x[c, 2] - x[a, 2]
-        nx, ny, nz = e1y * e2z - e1z * e2y, e1z * e2x - e1x * e2z, e1x * e2y - e1y * e2x
+        nx, ny, nz = _face_cross(x, a, b, c)
         for p in (a, b, c):
             out[p, 0] += nx
             out[p, 1] += ny
@@ -199,6 +203,22 @@ def _push(p, i, xs, nx, ny, nz, depth, mu_s, mu_k):
 
 
 @njit(**_J)
+def _ball_push(p, i, xs, cx, cy, cz, r, mu_s, mu_k):
+    """Push point ``i`` out of the ball of radius ``r`` at ``c`` (a point at the centre goes along +Y);
+    returns 1 on contact."""
+    dx, dy, dz = p[i, 0] - cx, p[i, 1] - cy, p[i, 2] - cz
+    l2 = dx * dx + dy * dy + dz * dz
+    if l2 >= r * r:
+        return 0
+    L = math.sqrt(l2)
+    if L == 0.0:
+        _push(p, i, xs, 0.0, 1.0, 0.0, r, mu_s, mu_k)
+    else:
+        _push(p, i, xs, dx / L, dy / L, dz / L, r - L, mu_s, mu_k)
+    return 1
+
+
+@njit(**_J)
 def collide_points(p, xs, inv_mass, planes, spheres, boxes, capsules, thickness, mu_s, mu_k):
     """Keep every free point at least ``thickness`` outside every collider; returns the contact count."""
     contacts = 0
@@ -211,18 +231,7 @@ def collide_points(p, xs, inv_mass, planes, spheres, boxes, capsules, thickness,
                 _push(p, i, xs, planes[k, 0], planes[k, 1], planes[k, 2], -d, mu_s, mu_k)
                 contacts += 1
         for k in range(spheres.shape[0]):
-            dx, dy, dz = p[i, 0] - spheres[k, 0], p[i, 1] - spheres[k, 1], p[i, 2] - spheres[k, 2]
-            r = spheres[k, 3] + thickness
-            l2 = dx * dx + dy * dy + dz * dz
-            if l2 < r * r:
-                L = math.sqrt(l2)
-                if L == 0.0:
-                    dx, dy, dz, L = 0.0, 1.0, 0.0, 1.0
-                    L0 = 0.0
-                else:
-                    L0 = L
-                _push(p, i, xs, dx / L, dy / L, dz / L, r - L0, mu_s, mu_k)
-                contacts += 1
+            contacts += _ball_push(p, i, xs, spheres[k, 0], spheres[k, 1], spheres[k, 2], spheres[k, 3] + thickness, mu_s, mu_k)
         for k in range(capsules.shape[0]):
             ax, ay, az = capsules[k, 0], capsules[k, 1], capsules[k, 2]
             bx, by, bz = capsules[k, 3] - ax, capsules[k, 4] - ay, capsules[k, 5] - az
@@ -230,18 +239,7 @@ def collide_points(p, xs, inv_mass, planes, spheres, boxes, capsules, thickness,
             t = 0.0
             if bb > 0.0:
                 t = min(max(((p[i, 0] - ax) * bx + (p[i, 1] - ay) * by + (p[i, 2] - az) * bz) / bb, 0.0), 1.0)
-            dx, dy, dz = p[i, 0] - (ax + t * bx), p[i, 1] - (ay + t * by), p[i, 2] - (az + t * bz)
-            r = capsules[k, 6] + thickness
-            l2 = dx * dx + dy * dy + dz * dz
-            if l2 < r * r:
-                L = math.sqrt(l2)
-                if L == 0.0:
-                    dx, dy, dz, L = 0.0, 1.0, 0.0, 1.0
-                    L0 = 0.0
-                else:
-                    L0 = L
-                _push(p, i, xs, dx / L, dy / L, dz / L, r - L0, mu_s, mu_k)
-                contacts += 1
+            contacts += _ball_push(p, i, xs, ax + t * bx, ay + t * by, az + t * bz, capsules[k, 6] + thickness, mu_s, mu_k)
         for k in range(boxes.shape[0]):
             lx, ly, lz = _qrot(boxes[k], 3, p[i, 0] - boxes[k, 0], p[i, 1] - boxes[k, 1], p[i, 2] - boxes[k, 2], True)
             hx, hy, hz = boxes[k, 7], boxes[k, 8], boxes[k, 9]
@@ -337,9 +335,7 @@ def _wind_accel(p, v, inv_mass, faces, wind, drag, acc):
     acc[:] = 0.0
     for f in range(faces.shape[0]):
         a, b, c = faces[f, 0], faces[f, 1], faces[f, 2]
-        e1x, e1y, e1z = p[b, 0] - p[a, 0], p[b, 1] - p[a, 1], p[b, 2] - p[a, 2]
-        e2x, e2y, e2z = p[c, 0] - p[a, 0], p[c, 1] - p[a, 1], p[c, 2] - p[a, 2]
-        nx, ny, nz = e1y * e2z - e1z * e2y, e1z * e2x - e1x * e2z, e1x * e2y - e1y * e2x
+        nx, ny, nz = _face_cross(p, a, b, c)
         ln = math.sqrt(nx * nx + ny * ny + nz * nz)
         if ln == 0.0:
             continue
