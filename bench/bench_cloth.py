@@ -51,7 +51,8 @@ def build_kinema(substeps: int, solver: str = "xpbd", iterations: int = 2):
     pos, faces = _grid()
     kw = dict(solver=solver, dt=DT, substeps=substeps, iterations=iterations, mass=0.5 / len(pos))
     if solver == "book":
-        kw.update(book_max_substep=DT / substeps, ks=explicit_stiffness(substeps), kd=0.0, linear_damping=-0.0005)
+        kw.update(book_max_substep=DT / substeps, ks=explicit_stiffness(substeps), kd=0.02 * kw["mass"] / (DT / substeps),
+                  linear_damping=-0.0005)
     c = Cloth.from_arrays(pos + [0.0, HEIGHT, 0.0], faces, **kw)
     c.x0[:] = c.x
     c.set_mass(0, 0.0)
@@ -114,7 +115,7 @@ def measure_pybullet(substeps: int, steps: int, reps: int) -> tuple[float, float
 class _WarpCloth:
     """The arrays ``WpIntegrator`` reads, built like Warp's ``benchmark_cloth.Cloth`` (which needs USD)."""
 
-    def __init__(self, k: float = 1000.0, mass: float = 0.5 / (N * N)):
+    def __init__(self, k: float, mass: float, damping: float):
         pos, _faces = _grid()
         self.positions = (pos + [0.0, HEIGHT, 0.0]).astype(np.float32)
         self.inv_masses = np.full(len(pos), 1.0 / mass, np.float32)
@@ -127,7 +128,7 @@ class _WarpCloth:
         self.spring_indices = s.reshape(-1)
         self.spring_lengths = np.linalg.norm(pos[s[:, 0]] - pos[s[:, 1]], axis=1).astype(np.float32)
         self.spring_stiffness = np.full(len(s), k, np.float32)
-        self.spring_damping = np.full(len(s), 10.0 * mass / 0.1, np.float32)  # Warp's damping 10 for its 0.1 kg nodes, per kg
+        self.spring_damping = np.full(len(s), damping, np.float32)
         self.num_particles = len(pos)
         self.num_springs = len(s)
 
@@ -142,10 +143,11 @@ def measure_warp(substeps: int, steps: int, reps: int) -> tuple[float, float, fl
     # Warp's cloth is explicit: its springs must be soft enough for the substep (as in its benchmark)
     mass = 0.5 / (N * N)
     k = explicit_stiffness(substeps)
+    damping = 0.02 * mass / (DT / substeps)  # explicit spring damping must also be small for the substep
     rates = []
     low = 0.0
     for r in range(reps + 1):
-        integ = wcl.WpIntegrator(_WarpCloth(k, mass), "cpu")
+        integ = wcl.WpIntegrator(_WarpCloth(k, mass, damping), "cpu")
         integ.simulate(DT, substeps)  # compiles on the first rep
         t0 = time.perf_counter()
         for _ in range(steps):
@@ -162,7 +164,8 @@ def run(quick: bool = False) -> list[Result]:
     reps = 1 if quick else 3
     out = []
     for substeps in ((4,) if quick else (4, 16)):
-        pb = measure_pybullet(substeps, max(10, steps // 6), reps)  # PyBullet runs a few steps/s: fewer steps
+        pb_steps = max(10, steps // (6 * substeps // 4))
+        pb = measure_pybullet(substeps, pb_steps, reps)  # PyBullet runs a few steps/s: fewer steps
         try:
             wpm = measure_warp(substeps, steps, reps)
         except Exception as e:  # noqa: BLE001 - a peer that does not run here is reported, not fatal
@@ -170,7 +173,7 @@ def run(quick: bool = False) -> list[Result]:
             print(f"# warp cloth did not run: {type(e).__name__}: {e}")
         for label, kw in (("xpbd", {}), ("xpbd_it1", {"iterations": 1}), ("book", {"solver": "book"})):
             k = measure_kinema(substeps, steps, reps, **kw)
-            base = f"{N * N} nodes, {steps} steps at 1/60 s ({max(10, steps // 6)} for pybullet), {substeps} substeps, best of {reps}; lowest point at the end: kinema {k[2]:.3f} m"
+            base = f"{N * N} nodes, {steps} steps at 1/60 s ({pb_steps} for pybullet), {substeps} substeps, best of {reps}; lowest point at the end: kinema {k[2]:.3f} m"
             out.append(Result(f"cloth_100x100_sub{substeps}_{label}", k[0], "steps/s", peer="pybullet softbody", peer_value=pb[0],
                               notes=f"{base}, pybullet {pb[2]:.3f} m; medians {k[1]:.4g}/{pb[1]:.4g}"))
             if wpm is not None:

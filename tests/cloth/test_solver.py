@@ -175,3 +175,16 @@ def test_pinned_points_follow_transform_over_substeps():
         assert np.allclose(c.x[[0, 4]], c.x0[[0, 4]] + [0.01 * i, 0, 0])  # the pins are there at the end of the steps
     c.step(240)
     assert abs(c.x[5:, 0].mean() - c.x0[5:, 0].mean() - 0.5) < 0.01  # the rest dragged along  # dragged along by the springs
+
+
+def test_fixed_step_accumulator_is_frame_rate_independent():
+    a = Cloth.grid(6, 6, (0.5, 0.5), plane="xy", dt=1 / 60)
+    b = Cloth.grid(6, 6, (0.5, 0.5), plane="xy", dt=1 / 60)
+    for c in (a, b):
+        c.set_mass(0, 0.0)
+        c.colliders.add_sphere((0.25, -0.4, 0.0), 0.1)
+    for _ in range(30):
+        assert a.advance(1 / 30) == 2
+        b.advance(1 / 60)
+        b.advance(1 / 60)
+    assert np.array_equal(a.x, b.x) and np.array_equal(a.v, b.v)

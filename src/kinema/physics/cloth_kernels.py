@@ -434,6 +434,23 @@ def xpbd_step(x, v, inv_mass, pin_from, pin_to, springs, rest, compliance, faces
 
 
 @njit(**_J)
+def greedy_colors(springs, n):
+    """A colour per spring such that no two springs of one colour share a point (greedy, at most 64)."""
+    used = np.zeros(n, np.uint64)
+    col = np.zeros(springs.shape[0], np.int64)
+    for s in range(springs.shape[0]):
+        a, b = springs[s, 0], springs[s, 1]
+        m = used[a] | used[b]
+        c = 0
+        while c < 63 and (m >> np.uint64(c)) & np.uint64(1):
+            c += 1
+        col[s] = c
+        used[a] |= np.uint64(1) << np.uint64(c)
+        used[b] |= np.uint64(1) << np.uint64(c)
+    return col
+
+
+@njit(**_J)
 def elastic_energy(x, springs, rest, stiffness):
     """``Σ ½ k (L − L₀)²`` over the springs."""
     e = 0.0
