@@ -188,3 +188,16 @@ def test_fixed_step_accumulator_is_frame_rate_independent():
         b.advance(1 / 60)
         b.advance(1 / 60)
     assert np.array_equal(a.x, b.x) and np.array_equal(a.v, b.v)
+
+
+def test_bad_input_is_an_error():
+    with pytest.raises(InputError, match="positions"):
+        Cloth(np.zeros((3, 2)), [[0, 1, 2]])
+    with pytest.raises(InputError, match="face index"):
+        Cloth(np.zeros((3, 3)), [[0, 1, 3]])
+    with pytest.raises(InputError, match="masses"):
+        Cloth(np.zeros((3, 3)), [[0, 1, 2]], mass=-1.0)
+    with pytest.raises(InputError, match="solver"):
+        Cloth(np.zeros((3, 3)), [[0, 1, 2]], solver="verlet")
+    with pytest.raises(TypeError, match="no setting"):
+        Cloth(np.zeros((3, 3)), [[0, 1, 2]], stiffnes=3)

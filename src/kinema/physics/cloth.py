@@ -27,6 +27,7 @@ acceleration (the book multiplies it by the mass).
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -189,7 +190,7 @@ class Cloth:
 
     def __init__(self, positions: ArrayLike, faces: ArrayLike, *, mass: float | ArrayLike = 1.0,
                  config: ClothConfig | None = None, vertex_map: ArrayLike | None = None, **overrides) -> None:
-        cfg = config or ClothConfig()
+        cfg = dataclasses.replace(config) if config is not None else ClothConfig()  # never edit the caller's
         for k, val in overrides.items():
             if not hasattr(cfg, k):
                 raise TypeError(f"ClothConfig has no setting {k!r}")
@@ -208,6 +209,8 @@ class Cloth:
         self.v = np.zeros((n, 3))
         self.force = np.zeros((n, 3))
         self.mass = np.broadcast_to(np.asarray(mass, np.float64), (n,)).copy()
+        if np.any(self.mass < 0) or not np.all(np.isfinite(self.mass)):
+            raise InputError("cloth masses must be finite and >= 0 (0 = pinned)")
         self.inv_mass = np.where(self.mass != 0, 1.0 / np.where(self.mass != 0, self.mass, 1.0), 0.0)
         self.springs = np.zeros((0, 2), np.int32)
         self.rest = np.zeros(0)
