@@ -201,3 +201,26 @@ def test_bad_input_is_an_error():
         Cloth(np.zeros((3, 3)), [[0, 1, 2]], solver="verlet")
     with pytest.raises(TypeError, match="no setting"):
         Cloth(np.zeros((3, 3)), [[0, 1, 2]], stiffnes=3)
+
+
+def _inside_box(p, centre, q, half):
+    local = quat.rotate(quat.conjugate(q), p - centre)
+    return np.max(np.abs(local) - half, axis=1)  # < 0 inside
+
+
+def test_cloth_on_a_turned_box_and_a_capsule():
+    thickness = 0.01
+    q = quat.from_axis_angle((0, 1, 0), 0.5)
+    c = Cloth.grid(16, 16, (1.0, 1.0), thickness=thickness, damping=1.0)
+    c.x[:] = c.x0 + [-0.5, 0.4, -0.5]
+    c.x0[:] = c.x
+    c.colliders.add_box((0, 0, 0), (0.6, 0.4, 0.6), q)  # top face at y = 0.2
+    c.capsules = np.array([[-0.6, 0.3, 0.0, 0.6, 0.3, 0.0, 0.05]])  # a bar over the box
+    worst_box, worst_cap = np.inf, np.inf
+    for _ in range(120):
+        c.step()
+        worst_box = min(worst_box, float(_inside_box(c.x, np.zeros(3), q, np.array([0.3, 0.2, 0.3])).min()))
+        d = np.linalg.norm(c.x[:, [1, 2]] - [0.3, 0.0], axis=1) - 0.05  # the bar runs along x
+        worst_cap = min(worst_cap, float(d[np.abs(c.x[:, 0]) <= 0.6].min(initial=np.inf)))
+    assert worst_box > -1e-9 and worst_cap > -1e-9  # never inside either (kinema keeps the thickness outside)
+    assert np.isclose(c.x[:, 1].max(), 0.35 + thickness, atol=3e-3)  # draped over the bar's top
