@@ -89,7 +89,7 @@ def _headless(demo: Demo, args: argparse.Namespace, size: tuple[int, int], durat
     written: list[tuple[str, Path]] = []
     if kind == "image":
         if moment is not None:
-            render_still(renderer, snap(float(moment)), video_path, overlays)
+            render_still(renderer, snap(float(moment)), video_path, overlays, time=float(moment))
             written.append(("picture", video_path))
             times = np.array([float(moment)])
         else:
@@ -105,7 +105,8 @@ def _headless(demo: Demo, args: argparse.Namespace, size: tuple[int, int], durat
             if i in idx:
                 kept[t] = img
 
-        render_video(renderer, snap, times, fps, video_path, overlays, label=demo.name, on_frame=keep)
+        render_video(renderer, snap, times, fps, video_path, overlays, label=demo.name, on_frame=keep,
+                     audio=demo.audio_track(), audio_loop=demo.audio_loop)
         written.append(("video", video_path))
         if sheet_path is not None:
             sel = times[sorted(idx)]
