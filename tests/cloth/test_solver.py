@@ -224,3 +224,31 @@ def test_cloth_on_a_turned_box_and_a_capsule():
         worst_cap = min(worst_cap, float(d[np.abs(c.x[:, 0]) <= 0.6].min(initial=np.inf)))
     assert worst_box > -1e-9 and worst_cap > -1e-9  # never inside either (kinema keeps the thickness outside)
     assert np.isclose(c.x[:, 1].max(), 0.35 + thickness, atol=3e-3)  # draped over the bar's top
+
+
+def test_chain_between_two_pins_hangs_in_a_catenary():
+    """An inextensible chain of length L between supports S apart sags by a(cosh(S/2a) − 1), with
+    L = 2a sinh(S/2a). XPBD converges to it with small steps: 16 substeps here (at the default 8 the
+    40-link chain stretches ~4 % and sags 4 % too much; see docs/differences.md)."""
+    N, L, S = 40, 1.0, 0.8
+    x = np.stack([np.linspace(0, L, N + 1), np.zeros(N + 1), np.zeros(N + 1)], 1)
+    c = Cloth(x, np.zeros((0, 3), int), mass=0.01, damping=3.0, dt=1 / 60, substeps=16, iterations=2)
+    c._append_springs(np.stack([np.arange(N), np.arange(1, N + 1)], 1), np.inf, 0.0, 0)
+    c.set_mass(0, 0.0)
+    c.set_mass(N, 0.0)
+    pins = x.copy()
+    for k in range(60):  # bring the supports together over one second
+        pins[N, 0] = L - (L - S) * (k + 1) / 60
+        c.pins = pins.copy()
+        c.step()
+    c.step(600)
+    lo, hi = 0.01, 10.0
+    for _ in range(200):
+        a = 0.5 * (lo + hi)
+        lo, hi = (a, hi) if 2 * a * math.sinh(S / (2 * a)) > L else (lo, a)
+    sag = a * (math.cosh(S / (2 * a)) - 1)
+    assert np.abs(c.v).max() < 1e-4
+    assert abs(-c.x[N // 2, 1] - sag) < 0.02 * sag
+    # and the shape: every point on the catenary through the supports
+    xs = c.x[:, 0] - S / 2
+    assert np.allclose(c.x[:, 1], a * (np.cosh(xs / a) - np.cosh(S / (2 * a))), atol=0.02 * sag)
