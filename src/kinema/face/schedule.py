@@ -10,7 +10,8 @@ i.e. no target -- silence and the neutral face).
   in over ``attack`` ms before its start, holds over the key and releases over ``release`` ms after
   its end, weighted by a per-code strength (weak for t/d/k/g/h, whose mouth shape neighbours
   dictate); overlapping dominances are normalised, silence included, so gaps return to neutral.
-  Closure phonemes (M/B/P) take the mouth entirely for the middle of their key (weight 1.0).
+  Closure phonemes (M/B/P) take the mouth entirely for the middle half of their key (weight
+  exactly 1.0), eased in and out over its first and last quarter.
 """
 
 from __future__ import annotations
@@ -94,7 +95,7 @@ def coarticulated_weights(
     out = np.zeros((len(t), n_targets), np.float64)
     total = np.zeros(len(t))
     closure = np.isin(codes, np.asarray(closure_codes, np.int64)) & (v >= 0)
-    core = np.zeros(len(t), bool)
+    bump = np.zeros(len(t))
     core_target = np.full(len(t), -1, np.int64)
     # Keys only reach ``attack``/``release`` ms beyond themselves: visit, per key, the times it touches.
     order = np.argsort(t, kind="stable")
@@ -121,14 +122,17 @@ def coarticulated_weights(
         total[idx] += dom
         if v[k] >= 0 and v[k] < n_targets:
             out[idx, v[k]] += dom
-        if closure[k]:
-            span = e[k] - s[k]
-            inner = (tk >= s[k] + 0.25 * span) & (tk <= e[k] - 0.25 * span)
-            core[idx[inner]] = True
-            core_target[idx[inner]] = v[k]
+        if closure[k] and v[k] < n_targets and e[k] > s[k]:
+            # 0 at the key's ends, eased to 1 over its first and last quarter, 1 in between
+            q = 0.25 * (e[k] - s[k])
+            b = np.minimum(smoothstep((tk - s[k]) / q), smoothstep((e[k] - tk) / q))
+            take = b > bump[idx]
+            bump[idx[take]] = b[take]
+            core_target[idx[take]] = v[k]
     w = out / np.maximum(total, 1.0)[:, None]
-    if core.any():
-        rows = np.nonzero(core & (core_target < n_targets))[0]
-        w[rows] = 0.0
-        w[rows, core_target[rows]] = 1.0
+    rows = np.nonzero(bump > 0)[0]
+    if len(rows):
+        # closure emphasis: the bilabial's weight is eased to exactly 1.0 in the middle of its key
+        w[rows] *= (1.0 - bump[rows])[:, None]
+        w[rows, core_target[rows]] += bump[rows]
     return w.astype(np.float32)
