@@ -110,12 +110,12 @@ class FaceRig:
         return crossfade_weights(self.track, self.visemes, self.n_targets, t, curve="linear" if self.schedule == "book" else "smoothstep")
 
     def weights(self, t_ms: ArrayLike, idle_ms: ArrayLike | None = None) -> NDArray[np.float32]:
-        """All channels at sound times ``t_ms``; automated features (blink) run on ``idle_ms``
-        (the wall clock, per the book; defaults to ``t_ms`` as the demo does)."""
+        """All channels at sound times ``t_ms``; expressions and automated features (blink) run on
+        ``idle_ms`` (the wall clock, per the book; defaults to ``t_ms`` as the demo does)."""
         t = np.atleast_1d(np.asarray(t_ms, dtype=np.float64))
+        ti = t if idle_ms is None else np.atleast_1d(np.asarray(idle_ms, dtype=np.float64))
         w = self.speech_weights(t)
-        w = w + self.expressions.weights(self.target_names, t)
+        w = w + self.expressions.weights(self.target_names, ti)
         if self.blink is not None and self._blink >= 0:
-            ti = t if idle_ms is None else np.atleast_1d(np.asarray(idle_ms, dtype=np.float64))
             w[:, self._blink] += self.blink(ti).astype(np.float32)
         return w
