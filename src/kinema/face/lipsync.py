@@ -1,0 +1,322 @@
+"""Automatic lip sync: a phoneme sequence from audio alone, or from audio plus its transcript.
+
+The modern LISET (spec ch08-11 §5.1). Audio is read (.wav directly, anything else through PyAV),
+mixed to mono and resampled to 16 kHz (band-limited, FFT), then decoded with pocketsphinx's
+bundled US-English acoustic model -- nothing is downloaded:
+
+- with ``text``: forced alignment of the transcript (pocketsphinx's ``set_align_text`` /
+  ``set_alignment``, words from the bundled CMUdict; words it lacks get espeak-ng's pronunciation);
+- without: phone recognition (``allphone`` with the bundled phone language model).
+
+Phones (ARPAbet) become the book demo's codes 0..37 (diphthongs AY/AW/OY split in two halves),
+times in ms, in a :class:`~kinema.io.phonemes.PhonemeSequence` whose IPA comments give Table 11.2's
+values. :func:`viseme_agreement` and :func:`boundary_errors` are the measures the acceptance uses.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import threading
+import wave
+from dataclasses import dataclass
+from os import PathLike
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ..errors import FormatError, InputError
+from ..io.phonemes import PhonemeSequence
+from .tables import DEMO_CODES, IPA_BY_NAME, RHUBARB_OF_CODE, arpabet_codes
+
+__all__ = [
+    "load_audio", "resample", "align_phones", "recognize_phones", "phones_to_sequence", "lipsync", "Phones",
+    "class_timeline", "viseme_agreement", "boundary_errors", "code_ipa",
+]
+
+RATE = 16000
+FRAME_MS = 10  # pocketsphinx frames are 10 ms
+
+
+@dataclass
+class Phones:
+    """ARPAbet phones with ``start``/``end`` ms."""
+
+    names: list[str]
+    start: NDArray[np.float64]
+    end: NDArray[np.float64]
+
+
+def load_audio(path: str | PathLike[str]) -> tuple[NDArray[np.float64], int]:
+    """Mono samples in [-1, 1] and the rate. 16-bit .wav via :mod:`wave`, other files via PyAV."""
+    p = Path(path)
+    if not p.is_file():
+        raise InputError("no such file", path=p)
+    try:
+        with wave.open(str(p), "rb") as w:
+            width, ch, rate = w.getsampwidth(), w.getnchannels(), w.getframerate()
+            raw = w.readframes(w.getnframes())
+        if width == 2:
+            x = np.frombuffer(raw, "<i2").astype(np.float64) / 32768.0
+        elif width == 1:
+            x = (np.frombuffer(raw, np.uint8).astype(np.float64) - 128.0) / 128.0
+        elif width == 4:
+            x = np.frombuffer(raw, "<i4").astype(np.float64) / 2147483648.0
+        else:
+            raise FormatError(f"{8 * width}-bit .wav", path=p, expected="8, 16 or 32-bit PCM")
+        return x.reshape(-1, ch).mean(axis=1), rate
+    except (wave.Error, EOFError):
+        pass
+    try:
+        import av
+
+        with av.open(str(p)) as f:
+            if not f.streams.audio:
+                raise FormatError("no audio stream", path=p)
+            st = f.streams.audio[0]
+            res = av.AudioResampler(format="s16", layout="mono", rate=st.rate or RATE)
+            parts = [fr.to_ndarray().reshape(-1) for frame in f.decode(st) for fr in res.resample(frame)]
+            parts += [fr.to_ndarray().reshape(-1) for fr in res.resample(None)]
+            rate = st.rate or RATE
+        return (np.concatenate(parts).astype(np.float64) / 32768.0 if parts else np.zeros(0)), rate
+    except (av.error.FFmpegError, ValueError) as exc:  # type: ignore[attr-defined]
+        raise FormatError(f"cannot read audio: {exc}", path=p, expected="a .wav or any audio file FFmpeg reads") from None
+
+
+def _smooth(n: int) -> int:
+    """The smallest 2^a 3^b 5^c >= n (a fast FFT length)."""
+    best = 1 << max(0, (n - 1).bit_length())
+    f5 = 1
+    while f5 < best:
+        f35 = f5
+        while f35 < best:
+            f = f35
+            while f < n:
+                f *= 2
+            best = min(best, f)
+            f35 *= 3
+        f5 *= 5
+    return best
+
+
+def resample(x: ArrayLike, rate: int, to: int = RATE) -> NDArray[np.float64]:
+    """Band-limited resampling by FFT (exact for the band both rates share).
+
+    The signal is zero-padded to ``p * k`` samples (``p/q`` the reduced rate ratio, ``k`` a fast FFT
+    size) so both transforms have smooth lengths; the padding is cut from the result.
+    """
+    a = np.asarray(x, dtype=np.float64)
+    if rate == to or len(a) == 0:
+        return a.copy()
+    g = math.gcd(int(rate), int(to))
+    p, q = int(rate) // g, int(to) // g
+    k = _smooth(-(-len(a) // p))
+    n, m = p * k, q * k
+    spec = np.fft.rfft(a, n)
+    out = np.zeros(m // 2 + 1, complex)
+    c = min(len(spec), len(out))
+    out[:c] = spec[:c]
+    y = np.fft.irfft(out, m) * (m / n)
+    return y[: int(round(len(a) * to / rate))]
+
+
+def _pcm16(x: NDArray[np.float64]) -> bytes:
+    peak = float(np.abs(x).max(initial=0.0))
+    gain = 0.9 / peak if 0 < peak < 0.25 else 1.0  # quiet recordings: normalise (the book's "maximize volume")
+    return np.clip(np.round(x * gain * 32767.0), -32768, 32767).astype("<i2").tobytes()
+
+
+def _model() -> tuple[str, str, str]:
+    from pocketsphinx import get_model_path
+
+    root = Path(get_model_path()) / "en-us"
+    hmm, dic, phone_lm = root / "en-us", root / "cmudict-en-us.dict", root / "en-us-phone.lm.bin"
+    for q in (hmm, dic, phone_lm):
+        if not q.exists():
+            raise InputError(f"pocketsphinx's bundled model is incomplete: {q} is missing", expected="pip install pocketsphinx (it ships en-us)")
+    return str(hmm), str(dic), str(phone_lm)
+
+
+_WORD = re.compile(r"[a-z0-9']+")
+
+
+def _words(text: str) -> list[str]:
+    return _WORD.findall(text.lower().replace("’", "'"))
+
+
+_DECODERS: dict[str, object] = {}
+_DECODER_LOCK = threading.Lock()
+
+
+def _decoder(kind: str):  # type: ignore[no-untyped-def]
+    """One pocketsphinx decoder per kind ("align", "phones") per process: loading the acoustic
+    model costs about as much as aligning a few seconds of speech, so it is done once."""
+    from pocketsphinx import Decoder
+
+    dec = _DECODERS.get(kind)
+    if dec is None:
+        hmm, dic, phone_lm = _model()
+        if kind == "align":
+            dec = Decoder(hmm=hmm, dict=dic, lm=None, bestpath=False, loglevel="FATAL")
+        else:
+            dec = Decoder(hmm=hmm, allphone=phone_lm, lm=None, loglevel="FATAL", backtrace=True, beam=1e-20, pbeam=1e-20, lw=2.0)
+        _DECODERS[kind] = dec
+    return dec
+
+
+def align_phones(x16: ArrayLike, text: str) -> Phones:
+    """Forced alignment of ``text`` to 16 kHz mono audio: ARPAbet phones with times (ms)."""
+    words = _words(text)
+    if not words:
+        raise InputError("the transcript has no words", found=repr(text))
+    with _DECODER_LOCK:
+        return _align(_decoder("align"), x16, words, text)
+
+
+def _align(dec, x16: ArrayLike, words: list[str], text: str) -> Phones:  # type: ignore[no-untyped-def]
+    for w in sorted(set(words)):
+        if dec.lookup_word(w) is None:
+            from .espeak import text_to_arpabet
+
+            phones = [p for p in text_to_arpabet(w) if p != "SIL"]
+            if phones:
+                dec.add_word(w, " ".join(phones), False)
+    known = [w for w in words if dec.lookup_word(w) is not None]
+    if not known:
+        raise InputError("no word of the transcript has a pronunciation", found=repr(text))
+    data = _pcm16(np.asarray(x16, dtype=np.float64))
+    dec.set_align_text(" ".join(known))
+    dec.start_utt()
+    dec.process_raw(data, full_utt=True)
+    dec.end_utt()
+    dec.set_alignment()
+    dec.start_utt()
+    dec.process_raw(data, full_utt=True)
+    dec.end_utt()
+    names, s, e = [], [], []
+    al = dec.get_alignment()
+    if al is None:
+        raise InputError("pocketsphinx could not align the transcript to the audio")
+    for word in al:
+        for ph in word:
+            names.append(ph.name)
+            s.append(ph.start * FRAME_MS)
+            e.append((ph.start + ph.duration) * FRAME_MS)
+    return Phones(names, np.array(s, np.float64), np.array(e, np.float64))
+
+
+def recognize_phones(x16: ArrayLike) -> Phones:
+    """Phone recognition without a transcript (pocketsphinx ``allphone``)."""
+    with _DECODER_LOCK:
+        dec = _decoder("phones")
+        dec.start_utt()
+        dec.process_raw(_pcm16(np.asarray(x16, dtype=np.float64)), full_utt=True)
+        dec.end_utt()
+        segs = list(dec.seg())
+    names, s, e = [], [], []
+    for seg in segs:
+        names.append(seg.word)
+        s.append(seg.start_frame * FRAME_MS)
+        e.append((seg.end_frame + 1) * FRAME_MS)
+    return Phones(names, np.array(s, np.float64), np.array(e, np.float64))
+
+
+def code_ipa(codes: ArrayLike) -> NDArray[np.uint32]:
+    """Table 11.2's IPA value of each demo code (silence: LISET's 0x005F)."""
+    tab = np.array([0x5F] + [IPA_BY_NAME[n] for n in DEMO_CODES[1:]], np.uint32)
+    return tab[np.asarray(codes, dtype=np.int64)]
+
+
+def phones_to_sequence(ph: Phones, duration_ms: float, name: str = "PSEQ") -> PhonemeSequence:
+    """Demo codes with integer ms times: contiguous keys from 0 to the end of the audio (gaps and
+    the edges are silence), diphthongs split in halves, neighbours with the same code merged."""
+    codes: list[int] = []
+    start: list[float] = []
+    end: list[float] = []
+    for n, a, b in zip(ph.names, ph.start, ph.end):
+        cs = arpabet_codes(n)
+        cut = np.linspace(a, b, len(cs) + 1)
+        for k, c in enumerate(cs):
+            codes.append(c)
+            start.append(cut[k])
+            end.append(cut[k + 1])
+    out_c: list[int] = []
+    out_s: list[int] = []
+    out_e: list[int] = []
+    t = 0
+    total = int(round(duration_ms))
+    for c, a, b in zip(codes, start, end):
+        a_i, b_i = int(round(a)), int(round(b))
+        if b_i <= t:
+            continue
+        a_i = max(a_i, t)
+        if a_i > t:  # a gap: silence
+            out_c.append(0)
+            out_s.append(t)
+            out_e.append(a_i)
+        out_c.append(c)
+        out_s.append(a_i)
+        out_e.append(b_i)
+        t = b_i
+    if t < total:
+        out_c.append(0)
+        out_s.append(t)
+        out_e.append(total)
+    # merge equal neighbours (e.g. SIL SIL)
+    mc, ms, me = [], [], []
+    for c, a, b in zip(out_c, out_s, out_e):
+        if mc and mc[-1] == c and ms[-1] < me[-1] and c == 0:
+            me[-1] = b
+        else:
+            mc.append(c)
+            ms.append(a)
+            me.append(b)
+    if not mc:
+        mc, ms, me = [0], [0], [max(total, 1)]
+    return PhonemeSequence(mc, ms, me, name=name, ipa=code_ipa(mc))
+
+
+def lipsync(audio: str | PathLike[str], text: str | None = None, name: str = "PSEQ") -> tuple[PhonemeSequence, Phones]:
+    """The phoneme sequence of an audio file (aligned to ``text`` when given) and the raw phones."""
+    x, rate = load_audio(audio)
+    if len(x) == 0:
+        raise FormatError("the audio is empty", path=Path(audio))
+    x16 = resample(x, rate)
+    ph = align_phones(x16, text) if text and text.strip() else recognize_phones(x16)
+    return phones_to_sequence(ph, 1000.0 * len(x) / rate, name), ph
+
+
+# -- measures ---------------------------------------------------------------------------------
+
+
+def class_timeline(seq: PhonemeSequence, t_ms: ArrayLike, classes: ArrayLike = RHUBARB_OF_CODE) -> NDArray[np.int64]:
+    """The viseme class (default Rhubarb A..X index) of the key holding each time (gaps: silence)."""
+    from .track import PhonemeTrack
+
+    code = PhonemeTrack(seq).code_at(np.asarray(t_ms, dtype=np.float64))
+    tab = np.asarray(classes, dtype=np.int64)
+    return tab[np.clip(code, 0, len(tab) - 1)]
+
+
+def viseme_agreement(a: PhonemeSequence, b: PhonemeSequence, frame_ms: float = 1000.0 / 30.0, classes: ArrayLike = RHUBARB_OF_CODE,
+                     until_ms: float | None = None) -> float:
+    """Fraction of video frames (default 30 fps, frame centres) on which both show the same class."""
+    end = until_ms if until_ms is not None else max(a.length_ms, b.length_ms)
+    t = np.arange(frame_ms / 2, end, frame_ms)
+    if len(t) == 0:
+        return 1.0
+    return float(np.mean(class_timeline(a, t, classes) == class_timeline(b, t, classes)))
+
+
+def boundary_errors(reference: ArrayLike, predicted: ArrayLike) -> NDArray[np.float64]:
+    """For each reference boundary (ms), the distance to the nearest predicted one."""
+    ref = np.asarray(reference, dtype=np.float64)
+    pred = np.sort(np.asarray(predicted, dtype=np.float64))
+    if len(pred) == 0:
+        return np.full(len(ref), np.inf)
+    i = np.clip(np.searchsorted(pred, ref), 1, len(pred) - 1) if len(pred) > 1 else np.zeros(len(ref), int)
+    lo = np.abs(ref - pred[np.maximum(i - 1, 0)])
+    hi = np.abs(ref - pred[i])
+    return np.minimum(lo, hi)
+
