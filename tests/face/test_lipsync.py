@@ -136,3 +136,14 @@ def test_cli_lipsync(tmp_path, capsys, spoken):
     err = capsys.readouterr().err
     assert "exists" in err and "bad.wav" in err and "Traceback" not in err
     assert not (tmp_path / "b.x").exists()
+
+
+@pytest.mark.shared
+def test_cd_speech_without_transcript_words_method():
+    """No transcript: word recognition (bundled language model) then alignment, on natural speech."""
+    data = shared_path("book", "cd", "Chap11", "Data")
+    lwv = read_lwv(data / "speech4.lwv")
+    seq, _ = lipsync(data / "speech4.wav", None, method="words")
+    a = viseme_agreement(lwv_to_sequence(lwv, read_ipa(data / "Phoneme.ipa")), seq)
+    print(f"speech4 without transcript (words): {a:.3f}")
+    assert a >= 0.60

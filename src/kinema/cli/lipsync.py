@@ -23,6 +23,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("-o", "--output", type=Path, help="output PhonemeSequence .x")
     p.add_argument("--text", help="the transcript (aligns to it instead of recognising phones)")
     p.add_argument("--text-file", type=Path, help="read the transcript from this file")
+    p.add_argument("--method", choices=("phones", "words"), default="phones",
+                   help="without a transcript: recognise phones (fast, default) or words, then align them (slower, better on natural speech)")
     p.add_argument("--json", type=Path, help="also write Rhubarb-style JSON mouth cues")
     p.add_argument("--tsv", type=Path, help="also write Rhubarb-style TSV mouth cues")
     p.add_argument("--name", default="PSEQ", help="name of the PhonemeSequence object (default PSEQ)")
@@ -55,7 +57,7 @@ def run(args: argparse.Namespace) -> int:
     if not args.audio.is_file():
         raise InputError("no such file", path=args.audio)
     t0 = time.perf_counter()
-    seq, _phones = lipsync(args.audio, text, name=args.name)
+    seq, _phones = lipsync(args.audio, text, name=args.name, method=args.method)
     took = time.perf_counter() - t0
     if args.output is not None:
         with atomic_output(args.output, force=args.force) as tmp:
@@ -68,7 +70,7 @@ def run(args: argparse.Namespace) -> int:
         with atomic_output(args.tsv, force=args.force) as tmp:
             tmp.write_text(cues.to_tsv())
     audio_s = seq.length_ms / 1000.0
-    mode = "aligned to the transcript" if text and text.strip() else "recognised from the audio alone"
+    mode = "aligned to the transcript" if text and text.strip() else f"{args.method} recognised from the audio alone"
     print(f"{args.audio}: {len(seq)} phonemes, {len(cues)} mouth cues over {audio_s:.2f} s ({mode}; {audio_s / max(took, 1e-9):.1f}x real time)")
     for p in outs:
         print(f"  {p}")

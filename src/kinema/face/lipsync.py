@@ -6,7 +6,8 @@ bundled US-English acoustic model -- nothing is downloaded:
 
 - with ``text``: forced alignment of the transcript (pocketsphinx's ``set_align_text`` /
   ``set_alignment``, words from the bundled CMUdict; words it lacks get espeak-ng's pronunciation);
-- without: phone recognition (``allphone`` with the bundled phone language model).
+- without: phone recognition (``allphone`` with the bundled phone language model), or
+  (``method="words"``) word recognition with the bundled language model, then alignment of that.
 
 Phones (ARPAbet) become the book demo's codes 0..37 (diphthongs AY/AW/OY split in two halves),
 times in ms, in a :class:`~kinema.io.phonemes.PhonemeSequence` whose IPA comments give Table 11.2's
@@ -31,7 +32,7 @@ from ..io.phonemes import PhonemeSequence
 from .tables import DEMO_CODES, IPA_BY_NAME, RHUBARB_OF_CODE, arpabet_codes
 
 __all__ = [
-    "load_audio", "resample", "align_phones", "recognize_phones", "phones_to_sequence", "lipsync", "Phones",
+    "load_audio", "resample", "align_phones", "recognize_phones", "recognize_words", "phones_to_sequence", "lipsync", "Phones",
     "class_timeline", "viseme_agreement", "boundary_errors", "code_ipa",
 ]
 
@@ -159,6 +160,8 @@ def _decoder(kind: str):  # type: ignore[no-untyped-def]
         hmm, dic, phone_lm = _model()
         if kind == "align":
             dec = Decoder(hmm=hmm, dict=dic, lm=None, bestpath=False, loglevel="FATAL")
+        elif kind == "words":
+            dec = Decoder(hmm=hmm, dict=dic, lm=str(Path(phone_lm).with_name("en-us.lm.bin")), loglevel="FATAL")
         else:
             dec = Decoder(hmm=hmm, allphone=phone_lm, lm=None, loglevel="FATAL", backtrace=True, beam=1e-20, pbeam=1e-20, lw=2.0)
         _DECODERS[kind] = dec
@@ -222,6 +225,17 @@ def recognize_phones(x16: ArrayLike) -> Phones:
     return Phones(names, np.array(s, np.float64), np.array(e, np.float64))
 
 
+def recognize_words(x16: ArrayLike) -> str:
+    """Word recognition with the bundled US-English language model (the hypothesis text)."""
+    with _DECODER_LOCK:
+        dec = _decoder("words")
+        dec.start_utt()
+        dec.process_raw(_pcm16(np.asarray(x16, dtype=np.float64)), full_utt=True)
+        dec.end_utt()
+        hyp = dec.hyp()
+    return hyp.hypstr if hyp is not None else ""
+
+
 def code_ipa(codes: ArrayLike) -> NDArray[np.uint32]:
     """Table 11.2's IPA value of each demo code (silence: LISET's 0x005F)."""
     tab = np.array([0x5F] + [IPA_BY_NAME[n] for n in DEMO_CODES[1:]], np.uint32)
@@ -277,12 +291,23 @@ def phones_to_sequence(ph: Phones, duration_ms: float, name: str = "PSEQ") -> Ph
     return PhonemeSequence(mc, ms, me, name=name, ipa=code_ipa(mc))
 
 
-def lipsync(audio: str | PathLike[str], text: str | None = None, name: str = "PSEQ") -> tuple[PhonemeSequence, Phones]:
-    """The phoneme sequence of an audio file (aligned to ``text`` when given) and the raw phones."""
+def lipsync(audio: str | PathLike[str], text: str | None = None, name: str = "PSEQ", *, method: str = "phones") -> tuple[PhonemeSequence, Phones]:
+    """The phoneme sequence of an audio file and the raw phones.
+
+    With ``text``: forced alignment to it. Without: ``method="phones"`` recognises phones directly
+    (fast); ``method="words"`` recognises words with the bundled language model and aligns those
+    (slower, better on natural speech, worse on synthetic speech -- see bench/RESULTS.md).
+    """
+    if method not in ("phones", "words"):
+        raise InputError(f"unknown lip sync method {method!r}", expected="'phones' or 'words'")
     x, rate = load_audio(audio)
     if len(x) == 0:
         raise FormatError("the audio is empty", path=Path(audio))
     x16 = resample(x, rate)
+    if not (text and text.strip()) and method == "words":
+        text = recognize_words(x16)
+        if not _words(text):
+            text = None  # nothing recognised: fall back to phones
     ph = align_phones(x16, text) if text and text.strip() else recognize_phones(x16)
     return phones_to_sequence(ph, 1000.0 * len(x) / rate, name), ph
 
