@@ -105,3 +105,23 @@ def test_builtin_fallback_runs_without_book_data(tmp_path, monkeypatch):
     d = snap.drawables[0]
     assert d.positions is not None and not np.allclose(d.positions, demo.face.positions)
     assert demo.audio_track() is not None
+
+
+@pytest.mark.shared
+def test_face_mesh_targets_are_the_cd_meshes():
+    import kinema
+    from kinema.face import face_mesh
+
+    meshes = kinema.load(shared_path("book", "cd", "Chap11", "Data", "faces.x")).meshes
+    face = face_mesh(meshes)
+    assert face.morph_names == ["aaa", "eee", "iii", "ooo", "uuu", "fff", "consonant", "blink", "smile"]
+    demo = get("facialanim")(shared_path("book", "cd"))
+    w = np.zeros(9, np.float32)
+    w[0] = 1.0  # "aaa" alone: the drawn face is the CD's aaa mesh
+    p, _ = demo._posed_face(w)
+    assert np.abs(p - meshes[1].positions).max() < 1e-5
+    w[:] = 0.0
+    w[7], w[8] = 0.5, 0.25  # blink and smile add their deltas over the base (channel mixer)
+    p, _ = demo._posed_face(w)
+    expect = meshes[0].positions + 0.5 * (meshes[8].positions - meshes[0].positions) + 0.25 * (meshes[9].positions - meshes[0].positions)
+    assert np.abs(p - expect).max() < 1e-5

@@ -243,14 +243,15 @@ class FacialAnim(Demo):
 
     # -- drawing --------------------------------------------------------------------------------
     def _posed_face(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
-        """CPU morph: base + sum of w_k * delta_k (positions and, when present, normals)."""
+        """CPU morph (:mod:`kinema.morph.blend`): base + sum of w_k * delta_k, normals renormalised."""
+        from ..morph.blend import blend_normals, blend_positions
+
         m = self.face
         assert m.morph_deltas is not None
-        p = m.positions + np.tensordot(w.astype(np.float64), m.morph_deltas, axes=1)
+        p = blend_positions(m.positions, m.morph_deltas, w)
         n = None
         if m.morph_normal_deltas is not None and m.normals is not None:
-            n = m.normals + np.tensordot(w.astype(np.float64), m.morph_normal_deltas, axes=1)
-            n /= np.linalg.norm(n, axis=1, keepdims=True).clip(1e-12)
+            n = blend_normals(m.normals, m.morph_normal_deltas, w)
         return p, n
 
     def face_matrix(self, t: float) -> np.ndarray:

@@ -20,6 +20,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..errors import InputError
 from ..scene import Mesh
+from ..scene.morph import with_targets
 from .expressions import ExpressionLayer
 from .idle import blink_demo
 from .schedule import coarticulated_weights, crossfade_weights
@@ -30,32 +31,13 @@ __all__ = ["face_mesh", "FaceRig", "viseme_targets"]
 
 
 def face_mesh(meshes: list[Mesh], base: str = "neutral") -> Mesh:
-    """The ``base`` mesh of ``meshes`` with every other mesh as a morph target (position deltas,
-    and normal deltas where both have per-vertex normals). Vertex counts must match."""
+    """The ``base`` mesh of ``meshes`` with every other mesh as a morph target, in file order
+    (:func:`kinema.scene.morph.with_targets`: position and normal deltas, vertex counts checked)."""
     by_name = {m.name: m for m in meshes}
     if base not in by_name:
         raise InputError(f"no base mesh {base!r}", found=", ".join(repr(m.name) for m in meshes))
     b = by_name[base]
-    targets = [m for m in meshes if m is not b]
-    for m in targets:
-        if m.n_vertices != b.n_vertices:
-            raise InputError(f"target mesh {m.name!r} has {m.n_vertices} vertices, the base {base!r} {b.n_vertices} (targets must keep the vertex order)")
-    deltas = np.stack([m.positions - b.positions for m in targets]).astype(np.float32) if targets else None
-
-    def per_vertex(m: Mesh) -> NDArray[np.float64] | None:
-        if m.normals is None or len(m.normals) != m.n_vertices or m.face_normal_indices is None:
-            return None
-        return m.normals if np.array_equal(m.face_normal_indices, m.face_indices) else None
-
-    nb = per_vertex(b)
-    ndeltas = None
-    if targets and nb is not None and all(per_vertex(m) is not None for m in targets):
-        ndeltas = np.stack([per_vertex(m) - nb for m in targets]).astype(np.float32)  # type: ignore[operator]
-    return Mesh(
-        b.name, b.positions, b.face_sizes, b.face_indices, b.face_materials, b.materials, b.frame, b.normals,
-        b.face_normal_indices, b.uvs, b.colors, b.skin, b.duplication_indices, b.n_original_vertices,
-        morph_deltas=deltas, morph_normal_deltas=ndeltas, morph_names=[m.name for m in targets],
-    )
+    return with_targets(b, [m for m in meshes if m is not b], context=f"face mesh {base!r}")
 
 
 def viseme_targets(target_names: list[str], viseme_mesh: ArrayLike = DEMO_VISEME, mesh_names: tuple[str, ...] = FACE_MESHES) -> NDArray[np.int64]:
