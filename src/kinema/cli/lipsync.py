@@ -38,12 +38,13 @@ def run(args: argparse.Namespace) -> int:
     from ..io.phonemes import write_convlwv
     from ..io.rhubarb import from_keys
     from ..outputs import atomic_output, check_writable
+    from ._checks import input_file, x_output
 
     outs = [p for p in (args.output, args.json, args.tsv) if p is not None]
     if not outs:
         raise InputError("nothing to write", expected="-o OUT.x and/or --json OUT.json / --tsv OUT.tsv")
-    if args.output is not None and args.output.suffix.lower() != ".x":
-        raise InputError("the output must be an .x file", path=args.output, expected="a name ending in .x")
+    if args.output is not None:
+        x_output(args.output, args.force)
     for p in outs:
         check_writable(p, force=args.force)
     if args.text is not None and args.text_file is not None:
@@ -54,8 +55,7 @@ def run(args: argparse.Namespace) -> int:
             text = args.text_file.read_text(encoding="utf-8")
         except OSError as exc:
             raise InputError(f"cannot read the transcript: {exc.strerror or exc}", path=args.text_file) from None
-    if not args.audio.is_file():
-        raise InputError("no such file", path=args.audio)
+    input_file(args.audio)
     t0 = time.perf_counter()
     seq, _phones = lipsync(args.audio, text, name=args.name, method=args.method)
     took = time.perf_counter() - t0

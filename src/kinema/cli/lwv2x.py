@@ -47,14 +47,10 @@ def run(args: argparse.Namespace) -> int:
     from ..io.lwv import lwv_to_sequence, read_lwv
     from ..io.phonemes import write_convlwv
     from ..outputs import atomic_output, check_writable
+    from ._checks import input_file, x_output
 
-    src: Path = args.input
-    out: Path = args.output
-    if not src.is_file():
-        raise InputError("no such file", path=src)
-    if out.suffix.lower() != ".x":
-        raise InputError("the output must be an .x file", path=out, expected="a name ending in .x")
-    check_writable(out, force=args.force)
+    src = input_file(args.input)
+    out = x_output(args.output, args.force)
     if args.save_ipa is not None:
         check_writable(args.save_ipa, force=args.force)
         if args.save_ipa.suffix.lower() not in (".ipa", ".json"):

@@ -209,14 +209,19 @@ def _align(dec, x16: ArrayLike, words: list[str], text: str) -> Phones:  # type:
     return Phones(names, np.array(s, np.float64), np.array(e, np.float64))
 
 
+def _decode(kind: str, x16: ArrayLike):  # type: ignore[no-untyped-def]
+    """One utterance through the ``kind`` decoder; returns it (held under the lock by the caller)."""
+    dec = _decoder(kind)
+    dec.start_utt()
+    dec.process_raw(_pcm16(np.asarray(x16, dtype=np.float64)), full_utt=True)
+    dec.end_utt()
+    return dec
+
+
 def recognize_phones(x16: ArrayLike) -> Phones:
     """Phone recognition without a transcript (pocketsphinx ``allphone``)."""
     with _DECODER_LOCK:
-        dec = _decoder("phones")
-        dec.start_utt()
-        dec.process_raw(_pcm16(np.asarray(x16, dtype=np.float64)), full_utt=True)
-        dec.end_utt()
-        segs = list(dec.seg())
+        segs = list(_decode("phones", x16).seg())
     names, s, e = [], [], []
     for seg in segs:
         names.append(seg.word)
@@ -228,11 +233,7 @@ def recognize_phones(x16: ArrayLike) -> Phones:
 def recognize_words(x16: ArrayLike) -> str:
     """Word recognition with the bundled US-English language model (the hypothesis text)."""
     with _DECODER_LOCK:
-        dec = _decoder("words")
-        dec.start_utt()
-        dec.process_raw(_pcm16(np.asarray(x16, dtype=np.float64)), full_utt=True)
-        dec.end_utt()
-        hyp = dec.hyp()
+        hyp = _decode("words", x16).hyp()
     return hyp.hypstr if hyp is not None else ""
 
 

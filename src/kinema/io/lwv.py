@@ -182,12 +182,16 @@ def parse_lwv(data: bytes, path: Path | None = None) -> LwvFile:
     return lwv
 
 
-def read_lwv(path: str | PathLike[str]) -> LwvFile:
+def _read(path: str | PathLike[str]) -> tuple[bytes, Path]:
     p = Path(path)
     try:
-        data = p.read_bytes()
+        return p.read_bytes(), p
     except OSError as exc:
         raise FormatError(f"cannot read: {exc.strerror or exc}", path=p) from None
+
+
+def read_lwv(path: str | PathLike[str]) -> LwvFile:
+    data, p = _read(path)
     return parse_lwv(data, p)
 
 
@@ -237,11 +241,7 @@ class RemapTable:
 
 def read_ipa(path: str | PathLike[str]) -> RemapTable:
     """A remap table from the CD's binary ``.ipa`` (DWORD array) or from JSON (``{"0x025b": 10}``)."""
-    p = Path(path)
-    try:
-        data = p.read_bytes()
-    except OSError as exc:
-        raise FormatError(f"cannot read: {exc.strerror or exc}", path=p) from None
+    data, p = _read(path)
     head = data.lstrip()[:1]
     if head == b"{":
         try:

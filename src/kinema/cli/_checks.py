@@ -1,0 +1,22 @@
+"""Argument checks several commands share: an input file that exists, an .x output not to clobber."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ..errors import InputError
+from ..outputs import check_writable
+
+
+def input_file(path: Path) -> Path:
+    """``path`` if it is a file, else the one-line 'no such file' error."""
+    if not path.is_file():
+        raise InputError("no such file", path=path)
+    return path
+
+
+def x_output(path: Path, force: bool) -> Path:
+    """An output that must end in ``.x`` and, without ``force``, must not exist yet."""
+    if path.suffix.lower() != ".x":
+        raise InputError("the output must be an .x file", path=path, expected="a name ending in .x")
+    return check_writable(path, force=force)
