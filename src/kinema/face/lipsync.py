@@ -163,7 +163,7 @@ def _decoder(kind: str):  # type: ignore[no-untyped-def]
         elif kind == "words":
             dec = Decoder(hmm=hmm, dict=dic, lm=str(Path(phone_lm).with_name("en-us.lm.bin")), loglevel="FATAL")
         else:
-            dec = Decoder(hmm=hmm, allphone=phone_lm, lm=None, loglevel="FATAL", backtrace=True, beam=1e-20, pbeam=1e-20, lw=2.0)
+            dec = Decoder(hmm=hmm, allphone=phone_lm, lm=None, loglevel="FATAL", backtrace=True, beam=1e-20, pbeam=1e-20, lw=1.0)
         _DECODERS[kind] = dec
     return dec
 
