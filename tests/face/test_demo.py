@@ -74,6 +74,7 @@ def test_clips_play_in_turn_and_audio_track_is_their_sound(tmp_path, monkeypatch
     s2 = demo.clips[1].start
     assert s2 == pytest.approx(demo.clips[0].duration)
     assert demo.clip_at(s2 + 0.0101) == (1, 10.0)
+    assert demo.clip_at(1.2345) == (0, 1234.0)  # spec item 31: seconds -> ms by truncation
     assert demo.clip_at(demo.total + 0.5)[0] == 0  # the cycle repeats
 
 
