@@ -15,12 +15,10 @@ from kinema.io.phonemes import read_sequence
 FPS = 30.0
 
 
-def _open_peaks(demo, frames, clip_start_s: float, seq, lead_ms: float) -> list[tuple[float, float]]:
+def open_peaks(names: list[str], t: np.ndarray, weights: np.ndarray, clip_start_s: float, seq, lead_ms: float) -> list[tuple[float, float]]:
     """(phoneme time on the video's clock, time of the recorded 'aaa' weight's peak) for each
-    phoneme showing the open mouth ("aaa") after one that does not."""
-    aaa = demo.face.morph_names.index("aaa")
-    w = frames.data["morph_weights"][:, aaa]
-    t = frames.times
+    phoneme showing the open mouth ("aaa") after one that does not; ``weights`` (frames, targets)."""
+    w = weights[:, names.index("aaa")]
     mesh = DEMO_VISEME[seq.codes.astype(int)]
     out = []
     for i in range(1, len(seq)):
@@ -46,7 +44,7 @@ def test_open_viseme_peaks_within_one_frame(lead):
     frames = run_headless(demo, 6.0, FPS)  # speech1 (5.83 s) and the start of speech2
     assert frames.data["morph_weights"].shape == (180, 9)
     seq = read_sequence(data / "Chap11" / "Data" / "speech1.x")
-    peaks = _open_peaks(demo, frames, 0.0, seq, 50.0 if lead else 0.0)
+    peaks = open_peaks(demo.face.morph_names, frames.times, frames.data["morph_weights"], 0.0, seq, 50.0 if lead else 0.0)
     assert len(peaks) >= 4
     for when, peak in peaks:
         assert abs(peak - when) <= 1.0 / FPS + 1e-9, (when, peak)

@@ -1,6 +1,6 @@
 """Automatic lip sync: a phoneme sequence from audio alone, or from audio plus its transcript.
 
-The modern LISET (spec ch08-11 §5.1). Audio is read (.wav directly, anything else through PyAV),
+The modern LISET (spec ch08-11 §5.1). Audio is read with :func:`kinema.audio.load_sound` (anything FFmpeg reads),
 mixed to mono and resampled to 16 kHz (band-limited, FFT), then decoded with pocketsphinx's
 bundled US-English acoustic model -- nothing is downloaded:
 
@@ -19,7 +19,6 @@ from __future__ import annotations
 import math
 import re
 import threading
-import wave
 from dataclasses import dataclass
 from os import PathLike
 from pathlib import Path
@@ -50,39 +49,11 @@ class Phones:
 
 
 def load_audio(path: str | PathLike[str]) -> tuple[NDArray[np.float64], int]:
-    """Mono samples in [-1, 1] and the rate. 16-bit .wav via :mod:`wave`, other files via PyAV."""
-    p = Path(path)
-    if not p.is_file():
-        raise InputError("no such file", path=p)
-    try:
-        with wave.open(str(p), "rb") as w:
-            width, ch, rate = w.getsampwidth(), w.getnchannels(), w.getframerate()
-            raw = w.readframes(w.getnframes())
-        if width == 2:
-            x = np.frombuffer(raw, "<i2").astype(np.float64) / 32768.0
-        elif width == 1:
-            x = (np.frombuffer(raw, np.uint8).astype(np.float64) - 128.0) / 128.0
-        elif width == 4:
-            x = np.frombuffer(raw, "<i4").astype(np.float64) / 2147483648.0
-        else:
-            raise FormatError(f"{8 * width}-bit .wav", path=p, expected="8, 16 or 32-bit PCM")
-        return x.reshape(-1, ch).mean(axis=1), rate
-    except (wave.Error, EOFError):
-        pass
-    try:
-        import av
+    """Mono samples in [-1, 1] and the rate of any file FFmpeg reads (:func:`kinema.audio.load_sound`)."""
+    from ..audio import load_sound
 
-        with av.open(str(p)) as f:
-            if not f.streams.audio:
-                raise FormatError("no audio stream", path=p)
-            st = f.streams.audio[0]
-            res = av.AudioResampler(format="s16", layout="mono", rate=st.rate or RATE)
-            parts = [fr.to_ndarray().reshape(-1) for frame in f.decode(st) for fr in res.resample(frame)]
-            parts += [fr.to_ndarray().reshape(-1) for fr in res.resample(None)]
-            rate = st.rate or RATE
-        return (np.concatenate(parts).astype(np.float64) / 32768.0 if parts else np.zeros(0)), rate
-    except (av.error.FFmpegError, ValueError) as exc:  # type: ignore[attr-defined]
-        raise FormatError(f"cannot read audio: {exc}", path=p, expected="a .wav or any audio file FFmpeg reads") from None
+    sound = load_sound(path, channels=1)
+    return sound.samples[:, 0].astype(np.float64), sound.rate
 
 
 def _smooth(n: int) -> int:
