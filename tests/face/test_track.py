@@ -147,3 +147,15 @@ def test_expressions_and_rig():
     lead = FaceRig(names, tr, lead_ms=50, blink=None)
     assert np.allclose(lead.weights([0.0]), FaceRig(names, tr, blink=None).weights([50.0]))
     assert np.allclose(FaceRig(names, tr, lead_ms=0, blink=None).weights([20.0]), FaceRig(names, tr, blink=None).weights([20.0]))
+
+
+def test_rig_with_other_viseme_sets():
+    """Any number and naming of targets: a face whose targets are Rhubarb's shapes."""
+    names = list("ABCDEFGH")
+    aa, m = DEMO_CODE_BY_NAME["aa"], DEMO_CODE_BY_NAME["m"]
+    tr = PhonemeTrack.from_arrays([aa, m, 0], [0, 100, 200], [100, 200, 300])
+    rig = FaceRig(names, tr, viseme_mesh=RHUBARB_OF_CODE, viseme_names=tuple(RHUBARB_SHAPES), blink=None)
+    w = rig.weights([0.0, 150.0, 250.0])
+    assert w[0, names.index("D")] == 1.0 and w[0].sum() == 1.0  # AA: wide open
+    assert w[1, names.index("A")] == pytest.approx(0.5)  # M (closed) half-way into silence (X: no target)
+    assert w[2].sum() == 0.0  # silence (X) has no target: the base face

@@ -55,6 +55,10 @@ class FaceRig:
     ``"coarticulated"`` (:func:`~kinema.face.schedule.coarticulated_weights`). ``lead_ms`` samples
     the track ahead of the sound (the mouth moves before the sound is heard; spec default 50 ms,
     0 reproduces the demo). ``blink`` maps ms -> weight for ``blink_target`` (``None``: no blink).
+    Which target each phoneme code shows: ``viseme_names[viseme_mesh[code]]`` (default: the book
+    demo's 10 meshes; e.g. ``viseme_mesh=RHUBARB_OF_CODE, viseme_names=tuple(RHUBARB_SHAPES)`` for a
+    face whose targets are named after Rhubarb's shapes). Any number of targets; unknown names and
+    the base show nothing.
     """
 
     target_names: list[str]
@@ -63,6 +67,7 @@ class FaceRig:
     lead_ms: float = 0.0
     loop: bool = True
     viseme_mesh: NDArray[np.int32] = field(default_factory=lambda: DEMO_VISEME.copy())
+    viseme_names: tuple[str, ...] = FACE_MESHES
     blink: Callable[[NDArray[np.float64]], NDArray[np.float64]] | None = blink_demo
     blink_target: str = "blink"
     expressions: ExpressionLayer = field(default_factory=ExpressionLayer)
@@ -72,7 +77,7 @@ class FaceRig:
     def __post_init__(self) -> None:
         if self.schedule not in ("book", "smooth", "coarticulated"):
             raise ValueError(f"schedule must be 'book', 'smooth' or 'coarticulated', got {self.schedule!r}")
-        self.visemes = viseme_targets(self.target_names, self.viseme_mesh)
+        self.visemes = viseme_targets(self.target_names, self.viseme_mesh, self.viseme_names)
         lower = [n.lower() for n in self.target_names]
         self._blink = lower.index(self.blink_target) if self.blink_target in lower else -1
 
