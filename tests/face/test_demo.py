@@ -91,6 +91,10 @@ def test_blink_and_keys():
     demo.snapshot(2.0)
     demo.on_key("s")
     assert demo.weights(2.0)[smile] == 0.0 and demo.weights(2.4)[smile] == pytest.approx(1.0)
+    still = demo.snapshot(1.0).drawables[0].world
+    demo.on_key("h")  # small head motion around the demo's fixed pose
+    moving = [demo.snapshot(t).drawables[0].world for t in (1.0, 2.0, 3.0)]
+    assert all(0 < np.abs(m - still).max() < 0.2 for m in moving)
 
 
 def test_builtin_fallback_runs_without_book_data(tmp_path, monkeypatch):

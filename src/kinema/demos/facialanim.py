@@ -165,7 +165,8 @@ class FacialAnim(Demo):
 
             self.face = head()
             self.clips = [builtin_clip()]
-            self.face_world = yaw_pitch_roll(0.25, -0.05, 0.0) @ mat4.translation([-4.0, 3.0, 0.0])
+            self.face_ypr = (0.25, -0.05, 0.0)
+            self.face_world = yaw_pitch_roll(*self.face_ypr) @ mat4.translation([-4.0, 3.0, 0.0])
             self.camera = Camera(eye=np.array([-4.0, 3.2, -5.5]), target=np.array([-4.0, 3.0, 0.0]))
             self.source = "built-in head and clip"
         t = 0.0
@@ -173,7 +174,7 @@ class FacialAnim(Demo):
             c.start = t
             t += c.duration
         self.total = t
-        self.head = HeadMotion(base=FACE_WORLD_YPR)
+        self.head = HeadMotion(base=self.face_ypr)
         self.rigs = [self._rig(c) for c in self.clips]
         self._audio: Path | None = None
 
@@ -187,6 +188,7 @@ class FacialAnim(Demo):
         if "neutral" not in names:
             return False
         self.face = face_mesh(scene.meshes, "neutral")
+        self.face_ypr = FACE_WORLD_YPR
         self.face_world = yaw_pitch_roll(*FACE_WORLD_YPR) @ mat4.translation(FACE_WORLD_T)
         body = book_file(self.data_dir, 11, "body.x")
         if body is not None:
