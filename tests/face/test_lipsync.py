@@ -147,3 +147,22 @@ def test_cd_speech_without_transcript_words_method():
     a = viseme_agreement(lwv_to_sequence(lwv, read_ipa(data / "Phoneme.ipa")), seq)
     print(f"speech4 without transcript (words): {a:.3f}")
     assert a >= 0.60
+
+
+def test_stereo_44k_and_a_word_the_dictionary_lacks(tmp_path):
+    """Any rate and channel count; a word CMUdict lacks ("Zorblax") gets espeak-ng's pronunciation."""
+    import wave
+
+    text = "Captain Zorblax is waiting at the gate."
+    sp = espeak.synthesize(text)
+    x = resample(sp.samples / 32768.0, sp.rate, 44100)
+    stereo = np.stack([x, 0.5 * x], axis=1)
+    wav = tmp_path / "z.wav"
+    with wave.open(str(wav), "wb") as w:
+        w.setnchannels(2)
+        w.setsampwidth(2)
+        w.setframerate(44100)
+        w.writeframes(np.clip(stereo * 32767, -32768, 32767).astype("<i2").tobytes())
+    seq, phones = lipsync(wav, text)
+    assert "Z" in phones.names and "B" in phones.names  # zorblax was aligned, not dropped
+    assert viseme_agreement(_reference(sp), seq) >= 0.70
