@@ -69,9 +69,13 @@ def concat_wavs(clips: list[Clip], folder: Path | None = None) -> Path:
     """The clips' samples back to back in one mono 16-bit .wav in a cache folder (never the data's).
 
     The name carries a hash of the samples, so a cached file is reused only when it is the same.
+    Clips at another rate than the first are resampled to it (their length in seconds is kept).
     """
+    from ..face.lipsync import resample
+
     rate = clips[0].rate
-    data = np.concatenate([c.samples for c in clips]).astype("<i2").tobytes()
+    parts = [c.samples if c.rate == rate else np.clip(np.round(resample(c.samples, c.rate, rate)), -32768, 32767) for c in clips]
+    data = np.concatenate(parts).astype("<i2").tobytes()
     key = hashlib.sha1(data).hexdigest()[:16]
     base = folder or Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "kinema" / "facialanim"
     try:
