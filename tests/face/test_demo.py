@@ -104,9 +104,11 @@ def test_builtin_fallback_runs_without_book_data(tmp_path, monkeypatch):
     frames = run_headless(demo, 2.0, 10.0)
     w = frames.data["morph_weights"]
     assert w.shape == (20, demo.face.n_morph_targets) and w.max() > 0.5
-    snap = demo.snapshot(0.55)
-    d = snap.drawables[0]
-    assert d.positions is not None and not np.allclose(d.positions, demo.face.positions)
+    d = demo.snapshot(0.55).drawables[0]
+    assert d.positions is None and d.morph_weights is not None and d.morph_weights.max() > 0.5  # GPU morph
+    demo.on_key("m")
+    d = demo.snapshot(0.55).drawables[0]
+    assert d.positions is not None and not np.allclose(d.positions, demo.face.positions)  # CPU morph
     assert demo.audio_track() is not None
 
 

@@ -61,3 +61,38 @@ def test_mp4_sound_starts_with_the_video_and_the_mouth_follows(tmp_path, monkeyp
     assert len(peaks) >= 2
     for when, peak in peaks:
         assert abs(peak - when) <= 1.0 / fps + 1e-9
+
+
+@pytest.mark.shared
+def test_gpu_and_cpu_morph_draw_the_same_face(tmp_path):
+    from kinema.demos import get
+    from kinema.render import Renderer, gl_available
+
+    ok, why = gl_available()
+    if not ok:
+        pytest.skip(f"no headless OpenGL: {why}")
+    demo = get("facialanim")(shared_path("book", "cd"))
+    from kinema.scene import Drawable, Snapshot
+
+    r = Renderer((320, 240), samples=0)
+
+    def picture(snap):  # without the caption (it names the morph path)
+        snap.text = ""
+        return r.render_image(snap)[..., :3].astype(int)
+
+    try:
+        t = 0.45  # mouth open on the "I" of "I think"
+        snap = demo.snapshot(t)
+        assert demo.gpu_morph and snap.drawables[0].positions is None
+        gpu = picture(snap)
+        demo.on_key("m")
+        snap = demo.snapshot(t)
+        assert snap.drawables[0].positions is not None
+        cpu = picture(snap)
+        base = picture(Snapshot([Drawable(demo.face, snap.drawables[0].world)] + snap.drawables[1:], snap.camera, snap.background,
+                                snap.light_direction, snap.ambient))
+    finally:
+        r.release()
+    differ = lambda a, b: int((np.abs(a - b).sum(axis=2) > 30).sum())  # noqa: E731
+    assert differ(cpu, base) > 20  # the open mouth shows (against the neutral face)
+    assert differ(gpu, cpu) <= differ(cpu, base) // 10  # GPU and CPU morph: the same picture

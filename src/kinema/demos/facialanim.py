@@ -10,7 +10,8 @@ the animation time *is* the sound position, so the window's audio clock and an M
 line up with the mouth.
 
 Keys: ``c`` cycles the schedule (book cross-fade / smoothstep / co-articulated), ``s`` eases a smile
-in or out, ``h`` toggles small head motion, ``l`` toggles a 50 ms lip lead.
+in or out, ``h`` toggles small head motion, ``l`` toggles a 50 ms lip lead, ``m`` switches between
+the GPU morph (default, as the CD's vertex-shader demo) and the CPU one (:mod:`kinema.morph.blend`).
 Without the CD data: the built-in head (:mod:`kinema.assets.head`) says "hello and welcome" on a
 hand-timed track over a synthesised voice-like buzz.
 """
@@ -148,11 +149,12 @@ class FacialAnim(Demo):
     chapter = 11
     description = "faces.x on body.x says speech1-5 in turn: visemes cross-fade per phoneme, blinks, sound in sync."
     duration = 35.6  # speech1-5 once (35.5 s of sound on the CD)
-    keys = {"c": "schedule", "s": "smile", "h": "head motion", "l": "50 ms lip lead"}
+    keys = {"c": "schedule", "s": "smile", "h": "head motion", "l": "50 ms lip lead", "m": "CPU/GPU morph"}
 
     def __init__(self, data_dir: Path | None = None) -> None:
         super().__init__(data_dir)
         self.schedule = "book"
+        self.gpu_morph = True  # the CD demo morphs in its vertex shader (MorphBlend.vsh)
         self.head_motion = False
         self.lead_ms = 0.0
         self._smile_on = False
@@ -269,13 +271,16 @@ class FacialAnim(Demo):
     def snapshot(self, t: float) -> Snapshot:
         self._t = t
         w = self.weights(t)
-        p, n = self._posed_face(w)
-        draw = [Drawable(self.face, self.face_matrix(t), positions=p, normals=n, morph_weights=w)]
+        if self.gpu_morph:  # the renderer adds the weighted deltas in the vertex shader
+            draw = [Drawable(self.face, self.face_matrix(t), morph_weights=w)]
+        else:
+            p, n = self._posed_face(w)
+            draw = [Drawable(self.face, self.face_matrix(t), positions=p, normals=n, morph_weights=w)]
         draw += [Drawable(b) for b in self.body]
         if self.backdrop is not None:
             draw.append(Drawable(self.backdrop))
         k, ms = self.clip_at(t)
-        text = f"{self.clips[k].name}  {ms / 1000:5.2f} s   schedule {self.schedule}" + (f"   lead {self.lead_ms:.0f} ms" if self.lead_ms else "")
+        text = f"{self.clips[k].name}  {ms / 1000:5.2f} s   schedule {self.schedule}   {'GPU' if self.gpu_morph else 'CPU'} morph" + (f"   lead {self.lead_ms:.0f} ms" if self.lead_ms else "")
         return Snapshot(draw, self.camera, background=(0.0, 0.0, 64 / 255), light_direction=np.array([0.0, 0.0, 1.0]),
                         ambient=(0.35, 0.35, 0.35), text=text)
 
@@ -290,6 +295,9 @@ class FacialAnim(Demo):
             self.head_motion = not self.head_motion
         elif key == "l":
             self.lead_ms = 0.0 if self.lead_ms else 50.0
+        elif key == "m":
+            self.gpu_morph = not self.gpu_morph
+            return
         elif key == "s":
             now = self._t * 1000.0
             if "smile" in self.face.morph_names:
