@@ -51,6 +51,8 @@ def test_espeak_events_are_real_timings(spoken):
     _, s, e = sp.arpabet()
     vowel = x[int(s[i] * sp.rate / 1000): int(e[i] * sp.rate / 1000)]
     assert np.sqrt(np.mean(vowel ** 2)) > 1000
+    slow, again = espeak.synthesize("hello there", rate_wpm=120), espeak.synthesize("hello there")
+    assert slow.duration_ms > 1.3 * again.duration_ms  # the rate applies to one call only
 
 
 def test_aligned_lipsync_meets_espeak_timings(spoken):

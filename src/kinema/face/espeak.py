@@ -123,7 +123,8 @@ class Speech:
 
 
 def synthesize(text: str, voice: str = "en-us", rate_wpm: int | None = None) -> Speech:
-    """Speak ``text`` with espeak-ng; returns the audio with its phoneme timings."""
+    """Speak ``text`` with espeak-ng (``rate_wpm`` words per minute, default 175); returns the audio
+    with its phoneme timings."""
     lib = _lib()
     chunks: list[np.ndarray] = []
     events: list[tuple[int, str]] = []
@@ -147,8 +148,7 @@ def synthesize(text: str, voice: str = "en-us", rate_wpm: int | None = None) -> 
     with _LOCK:
         if lib.espeak_SetVoiceByName(voice.encode()) != 0:
             raise InputError(f"espeak-ng has no voice {voice!r}")
-        if rate_wpm is not None:
-            lib.espeak_SetParameter(1, int(rate_wpm), 0)
+        lib.espeak_SetParameter(1, int(rate_wpm or 175), 0)  # espeakRATE (175 wpm: espeak's default)
         lib.espeak_SetSynthCallback(c)
         lib.espeak_Synth(data, len(data), 0, 0, 0, 0x1, None, None)  # espeakCHARS_UTF8
         lib.espeak_Synchronize()
