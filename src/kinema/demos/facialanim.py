@@ -149,6 +149,7 @@ class FacialAnim(Demo):
     chapter = 11
     description = "faces.x on body.x says speech1-5 in turn: visemes cross-fade per phoneme, blinks, sound in sync."
     duration = 35.6  # speech1-5 once (35.5 s of sound on the CD)
+    audio_loop = True  # the clips cycle, speech5 -> speech1, as on the CD
     keys = {"c": "schedule", "s": "smile", "h": "head motion", "l": "50 ms lip lead", "m": "CPU/GPU morph"}
 
     def __init__(self, data_dir: Path | None = None) -> None:
