@@ -140,9 +140,9 @@ class BlendSpace:
         """Blended cycle length (s): ``Σ wᵢ·durationᵢ``."""
         return np.asarray(weights, dtype=np.float64) @ self.durations
 
-    def advance(self, phase: ArrayLike, params: ArrayLike, dt: float | ArrayLike) -> F64:
-        """The blended phase after ``dt`` seconds (wraps in [0, 1))."""
-        w = self.weights(params)
+    def advance(self, phase: ArrayLike, params: ArrayLike, dt: float | ArrayLike, *, weights: ArrayLike | None = None) -> F64:
+        """The blended phase after ``dt`` seconds (wraps in [0, 1)); ``weights`` if already computed."""
+        w = self.weights(params) if weights is None else weights
         return (np.asarray(phase, dtype=np.float64) + np.asarray(dt) / self.cycle(w)) % 1.0
 
     def clip_phase(self, c: int, phase: ArrayLike) -> F64:
@@ -190,12 +190,12 @@ class BlendSpace:
         pose.weight_sum = wsum
         return pose
 
-    def root_delta(self, phase0: ArrayLike, phase1: ArrayLike, params: ArrayLike) -> F64:
+    def root_delta(self, phase0: ArrayLike, phase1: ArrayLike, params: ArrayLike, *, weights: ArrayLike | None = None) -> F64:
         """Blended root motion from blended ``phase0`` to ``phase1`` (one step forward, < 1 cycle):
         weighted yaw and translation of each clip's own motion between its warped phases."""
         if not self.root_motion:
             raise ValueError("this blend space was built without root_motion=True")
-        w = self.weights(params)
+        w = self.weights(params) if weights is None else np.asarray(weights, dtype=np.float64)
         p0, p1 = np.asarray(phase0, dtype=np.float64), np.asarray(phase1, dtype=np.float64)
         yaw = np.zeros(np.shape(p0))
         dx = np.zeros(np.shape(p0))

@@ -83,14 +83,15 @@ class Locomotion:
     def step(self, params: ArrayLike, dt: float) -> Pose:
         """Advance ``dt`` seconds at ``params`` (speed ``(n,)`` or velocity ``(n, 2)``); the new pose."""
         p0 = self.phase
-        p1 = self.space.advance(p0, params, dt)
-        D = self.space.root_delta(p0, p1, params)
+        w = self.space.weights(params)  # once per step: the phase, the travel and the pose share it
+        p1 = self.space.advance(p0, params, dt, weights=w)
+        D = self.space.root_delta(p0, p1, params, weights=w)
         self.travelled += np.hypot(D[:, 3, 0], D[:, 3, 2])
         self.world = D @ self.world
         self.phase = p1
-        return self.pose(params)
+        return self.pose(params, weights=w)
 
-    def pose(self, params: ArrayLike) -> Pose:
+    def pose(self, params: ArrayLike, *, weights: ArrayLike | None = None) -> Pose:
         """The pose at the current phase (feet placed when a ground ``height`` was given)."""
         pose = self.space.pose(self.phase, params)
         if self.height is None or not self.legs:
@@ -216,10 +217,10 @@ class CompiledLocomotion(Locomotion):
         self._local = np.empty((self.n, len(sk), 4, 4))
         self._model = np.empty((self.n, len(sk), 4, 4))
 
-    def pose(self, params: ArrayLike) -> Pose:
+    def pose(self, params: ArrayLike, *, weights: ArrayLike | None = None) -> Pose:
         from ._loco_kernels import loco_kernel
 
-        w = np.ascontiguousarray(self.space.weights(params), dtype=np.float64).reshape(self.n, -1)
+        w = np.ascontiguousarray(self.space.weights(params) if weights is None else weights, dtype=np.float64).reshape(self.n, -1)
         hf = self.height if self.height is not None else HeightField(np.zeros((2, 2)), 0.0, 0.0, 1.0)
         rest, rs, rq, rt = self._rest
         tj, ro, rn, po, pn, so, sn = self._tracks
