@@ -18,16 +18,14 @@ Needs the book's ``Chap04/Data/tiny.x`` (``KINEMA_BOOK_DATA`` or ``../shared/boo
 from __future__ import annotations
 
 import json
-import os
 import subprocess
 import sys
 import textwrap
 import time
-from pathlib import Path
 
 import numpy as np
 
-from .common import Result
+from .common import Result, book_file
 
 NAME = "characters"
 
@@ -83,22 +81,12 @@ PANDA = textwrap.dedent(
 )
 
 
-def _tiny() -> Path | None:
-    roots = [os.environ.get("KINEMA_BOOK_DATA"), str(Path(__file__).resolve().parents[2] / "shared" / "book" / "cd")]
-    for r in roots:
-        if r and (Path(r) / "Chap04" / "Data" / "tiny.x").is_file():
-            return Path(r) / "Chap04" / "Data" / "tiny.x"
-    return None
-
-
 def run(quick: bool = False) -> list[Result]:
     import kinema
     from kinema.anim import SceneAnimator
     from kinema.anim.crowd import Crowd
 
-    tiny = _tiny()
-    if tiny is None:
-        raise FileNotFoundError("needs the book's Chap04/Data/tiny.x (set KINEMA_BOOK_DATA)")
+    tiny = book_file(4, "tiny.x")
     n = 100 if quick else 1000
     frames, reps = (3, 3) if quick else (10, 5)
     an = SceneAnimator(kinema.load(tiny), matrix_interpolation="rigid", warn=False)

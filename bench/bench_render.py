@@ -27,12 +27,10 @@ import sys
 import time
 from pathlib import Path
 
-from .common import Result
+from .common import REPO, Result, book_file
 
 NAME = "render"
 
-REPO = Path(__file__).resolve().parents[1]
-TINY = REPO.parent / "shared" / "book" / "cd" / "Chap04" / "Data" / "tiny.x"
 SIZE = (640, 480)
 DIST_RADII = 3.6
 FOV_Y_DEG = 30.0  # Panda's default lens: 40° x 30°
@@ -205,19 +203,18 @@ class KinemaRunner:
 
 
 def run(quick: bool = False) -> list[Result]:
-    if not TINY.is_file():
-        raise FileNotFoundError(f"{TINY} (the book's CD data) is needed for the render benchmark")
+    tiny = book_file(4, "tiny.x")  # KINEMA_BOOK_DATA, then ../shared (Unavailable says where it looked)
     reps, frames = (3, 50) if quick else (7, 200)
     results: list[Result] = []
     cases = [("anim", "cpu", "p3headlessgl"), ("anim", "gpu", "p3headlessgl"), ("static", "cpu", "p3headlessgl"),
              ("anim", "gpu", "p3tinydisplay")]
     for mode, skinning, pipe in cases:
         try:
-            peer: PandaRunner | None = PandaRunner(TINY, pipe, mode)
+            peer: PandaRunner | None = PandaRunner(tiny, pipe, mode)
         except (RuntimeError, OSError) as e:
             sys.stderr.write(f"bench render: {e}\n")
-            peer = None
-        ours = KinemaRunner(TINY, mode, skinning)
+            peer, peer_error = None, str(e)
+        ours = KinemaRunner(tiny, mode, skinning)
         for _ in range(reps):  # alternate, so both sides see the same machine load
             ours.rep(frames)
             if peer is not None:
@@ -230,6 +227,8 @@ def run(quick: bool = False) -> list[Result]:
         notes = f"readback, median {statistics.median(ours.fps):.0f} fps, coverage {k_info['coverage']:.1%}"
         if peer is not None:
             notes += f"; Panda median {statistics.median(peer.fps):.0f} fps, coverage {p_info.get('coverage') or 0:.1%}"
+        if peer is None:
+            notes += f"; peer not run: {peer_error}"
         peer_name = {"p3headlessgl": "Panda3D p3headlessgl (llvmpipe)", "p3tinydisplay": "Panda3D p3tinydisplay (software)"}[pipe]
         results.append(Result(label, max(ours.fps), "fps", peer=peer_name if peer else f"{peer_name} (failed)",
                               peer_value=max(peer.fps) if peer else None, notes=notes))

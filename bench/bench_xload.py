@@ -18,15 +18,15 @@ import shutil
 import subprocess
 from pathlib import Path
 
-from .common import Result, timeit
+from .common import Result, Unavailable, book_file, corpus_file, timeit
 
 NAME = "xload"
 
-SHARED = Path(__file__).resolve().parents[1].parent / "shared"
+#: (label, how to find the file): the book's tiny.x via KINEMA_BOOK_DATA or ../shared, the others in the corpus
 FILES = [
-    ("tiny_txt", SHARED / "book" / "cd" / "Chap04" / "Data" / "tiny.x"),
-    ("fromtruespace_bin", SHARED / "corpus" / "x" / "assimp" / "models" / "fromtruespace_bin32.x"),
-    ("wall_with_pillars_bzip", SHARED / "corpus" / "x" / "dxsdk" / "Media" / "PRT Demo" / "wall_with_pillars.x"),
+    ("tiny_txt", lambda: book_file(4, "tiny.x")),
+    ("fromtruespace_bin", lambda: corpus_file("x", "assimp", "models", "fromtruespace_bin32.x")),
+    ("wall_with_pillars_bzip", lambda: corpus_file("x", "dxsdk", "Media", "PRT Demo", "wall_with_pillars.x")),
 ]
 
 _TOOK = re.compile(r"import took approx\. ([0-9.eE+-]+) seconds")
@@ -53,8 +53,13 @@ def run(quick: bool = False) -> list[Result]:
 
     reps = 5 if quick else 15
     out: list[Result] = []
-    for label, path in FILES:
-        if not path.exists():
+    if shutil.which("assimp") is None:
+        out.append(Result.not_run("xload_assimp", "the assimp CLI is not installed (apt-get install assimp-utils): no peer figures"))
+    for label, find in FILES:
+        try:
+            path = find()
+        except Unavailable as e:
+            out.append(Result.not_run(f"xload_{label}", str(e)))
             continue
         load_best, load_med = timeit(lambda: kinema.load(path), reps=reps, warmup=2)
         read_best, _ = timeit(lambda: x.read(path), reps=reps, warmup=1)

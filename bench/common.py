@@ -2,13 +2,48 @@
 
 from __future__ import annotations
 
+import math
 import os
 import platform
 import statistics
 import subprocess
 import time
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Callable
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+class Unavailable(Exception):
+    """A benchmark (or one of its cases) cannot run here; the message says why and what it needs."""
+
+
+def shared_root() -> Path:
+    """The shared data folder: ``KINEMA_SHARED``, else ``../shared`` next to the repository (as the tests)."""
+    return Path(os.environ.get("KINEMA_SHARED") or REPO.parent / "shared")
+
+
+def book_file(chapter: int, name: str) -> Path:
+    """``ChapNN/Data/<name>`` of the book's CD, found the way the demos find it: ``KINEMA_BOOK_DATA``
+    first, then ``<shared>/book/cd``. Raises :class:`Unavailable` naming both places when absent."""
+    tried = []
+    for root in (os.environ.get("KINEMA_BOOK_DATA"), str(shared_root() / "book" / "cd")):
+        if not root:
+            continue
+        p = Path(root) / f"Chap{chapter:02d}" / "Data" / name
+        if p.is_file():
+            return p
+        tried.append(str(p))
+    raise Unavailable(f"needs the book's CD file Chap{chapter:02d}/Data/{name} (set KINEMA_BOOK_DATA to the CD folder; looked at {', '.join(tried)})")
+
+
+def corpus_file(*parts: str) -> Path:
+    """A file of the test corpus under ``<shared>/corpus``; :class:`Unavailable` when absent."""
+    p = shared_root().joinpath("corpus", *parts)
+    if not p.is_file():
+        raise Unavailable(f"needs the corpus file {'/'.join(parts)} (looked at {p}; set KINEMA_SHARED to the shared folder)")
+    return p
 
 
 @dataclass
@@ -30,7 +65,14 @@ class Result:
             return None
         return self.value / self.peer_value if self.higher_is_better else self.peer_value / self.value
 
+    @classmethod
+    def not_run(cls, name: str, reason: str) -> "Result":
+        """A case that could not run: prints ``name: not run (reason)`` on its own line."""
+        return cls(name, math.nan, "", notes=reason, extra={"not_run": True})
+
     def line(self) -> str:
+        if self.extra.get("not_run"):
+            return f"{self.name}: not run ({self.notes})"
         text = f"{self.name}: {self.value:.4g} {self.unit}"
         if self.peer is not None:
             r = self.ratio

@@ -15,7 +15,7 @@ import sys
 import time
 from pathlib import Path
 
-from .common import git_revision, machine
+from .common import Unavailable, git_revision, machine
 
 
 def discover() -> dict[str, object]:
@@ -53,12 +53,17 @@ def main(argv: list[str] | None = None) -> int:
         t0 = time.perf_counter()
         try:
             results = mod.run(quick=args.quick)
+        except Unavailable as e:
+            print(f"{name}: not run ({e})", flush=True)
+            continue
         except Exception as e:  # a peer missing or broken must not hide the others
             print(f"{name}: FAILED ({type(e).__name__}: {e})", flush=True)
             continue
+        if not results:
+            print(f"{name}: not run (it produced no result)", flush=True)
         for r in results:
             print(r.line(), flush=True)
-            out.append({"benchmark": name, "name": r.name, "value": r.value, "unit": r.unit, "peer": r.peer,
+            out.append({"benchmark": name, "name": r.name, "value": None if r.extra.get("not_run") else r.value, "unit": r.unit, "peer": r.peer,
                         "peer_value": r.peer_value, "ratio": r.ratio, "notes": r.notes, **r.extra})
         print(f"# {name} took {time.perf_counter() - t0:.1f} s", flush=True)
     if args.json:
