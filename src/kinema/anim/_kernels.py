@@ -19,10 +19,12 @@ and ``dst`` share one float type (float32 or float64); ``idx`` is any integer ty
 The kernels live here, at module level, so numba's on-disk cache (``cache=True``) works -- it
 does not for closures -- and so editing the intrinsic invalidates the kernels' cache too (numba
 keys a cache on the defining file). :func:`lbs_kernel` is used by :mod:`.skinning`,
-:func:`crowd_kernel` by :mod:`.crowd`.
+:func:`crowd_pose_kernel` and :func:`crowd_skin_kernel` by :mod:`.crowd`.
 """
 
 from __future__ import annotations
+
+import platform
 
 import numba
 import numpy as np
@@ -31,7 +33,7 @@ from numba import types
 from numba.core import cgutils
 from numba.extending import intrinsic
 
-__all__ = ["blend_transform_point", "blend_transform_vector", "blend_transform_normal", "lbs_kernel", "crowd_kernel"]
+__all__ = ["blend_transform_point", "blend_transform_vector", "blend_transform_normal", "blend_transform_pn", "lbs_kernel", "crowd_pose_kernel", "crowd_skin_kernel"]
 
 _I32 = ir.IntType(32)
 _I64 = ir.IntType(64)
@@ -91,6 +93,55 @@ def _accumulate(builder, kk, ioff, term, v16):  # type: ignore[no-untyped-def]
     return acc
 
 
+# ------------------------------------------------------------- fused position + normal, one blend
+
+def _store3(builder, r, dd, doff, wide, ft, align):  # type: ignore[no-untyped-def]
+    if wide:  # one 4-wide store; its 4th lane is overwritten by the next vertex's x
+        v4 = ir.VectorType(ft, 4)
+        builder.store(r, builder.bitcast(builder.gep(dd, [doff]), v4.as_pointer()), align=align)
+    else:
+        for c in range(3):
+            builder.store(builder.extract_element(r, ir.Constant(_I32, c)), builder.gep(dd, [builder.add(doff, ir.Constant(_I64, c))]))
+
+
+#: x86: float32 normals use the hardware reciprocal square root (12 bits) and one Newton step
+#: (~23 bits, float32 round-off), 4-8x the throughput of sqrt + divide, which bound the normal pass.
+_RSQRT = platform.machine().lower() in ("x86_64", "amd64", "i686", "x86")
+
+
+def _normalize4(builder, r, ft):  # type: ignore[no-untyped-def]
+    """``r / |r.xyz|`` for a 4-vector whose 4th lane is 0 (zero vectors stay zero).
+
+    All in vector registers: the squared length is summed into every lane by two shuffles, so
+    no scalar round trip (the skinning loops are bound by their dependency chains)."""
+    v4 = r.type
+    sq = builder.fmul(r, r, flags=_FAST)
+    sw = builder.shuffle_vector(sq, ir.Constant(v4, ir.Undefined), ir.Constant(ir.VectorType(_I32, 4), [1, 0, 3, 2]))
+    s1 = builder.fadd(sq, sw, flags=_FAST)
+    sw2 = builder.shuffle_vector(s1, ir.Constant(v4, ir.Undefined), ir.Constant(ir.VectorType(_I32, 4), [2, 3, 0, 1]))
+    d = builder.fadd(s1, sw2, flags=_FAST)
+    tiny = ir.Constant(v4, [1e-30] * 4)
+    big = builder.fcmp_ordered(">", d, tiny)
+    dsafe = builder.select(big, d, ir.Constant(v4, [1.0] * 4))
+    if _RSQRT and ft.intrinsic_name == "f32":
+        fn = builder.module.declare_intrinsic("llvm.x86.sse.rsqrt.ps", fnty=ir.FunctionType(v4, [v4]))
+        y = builder.call(fn, [dsafe])
+        # one Newton step: y (1.5 - 0.5 d y²)
+        hdy2 = builder.fmul(builder.fmul(builder.fmul(dsafe, ir.Constant(v4, [0.5] * 4)), y), y)
+        inv = builder.fmul(y, builder.fsub(ir.Constant(v4, [1.5] * 4), hdy2))
+    else:
+        sqrt = builder.module.declare_intrinsic(f"llvm.sqrt.v4{ft.intrinsic_name}", fnty=ir.FunctionType(v4, [v4]))
+        inv = builder.fdiv(ir.Constant(v4, [1.0] * 4), builder.call(sqrt, [dsafe], fastmath=_FAST), flags=_FAST)
+    return builder.fmul(r, inv, flags=_FAST)
+
+
+def _tree_sum(builder, terms):  # type: ignore[no-untyped-def]
+    """Pairwise sum (a shorter dependency chain than a running sum: the kernels are latency-bound)."""
+    while len(terms) > 1:
+        terms = [builder.fadd(terms[i], terms[i + 1], flags=_FAST) if i + 1 < len(terms) else terms[i] for i in range(0, len(terms), 2)]
+    return terms[0]
+
+
 def _make(use_t: bool, normalize: bool = False, wide: bool = False, fixed_k: int = 0):  # type: ignore[no-untyped-def]
     @intrinsic
     def kernel(typingctx, P, p_off, idx, w, i_off, K, src, s_off, dst, d_off):  # type: ignore[no-untyped-def]
@@ -131,9 +182,7 @@ def _codegen(use_t: bool, signed: bool, normalize: bool = False, wide: bool = Fa
             return builder.fmul(_splat(builder, wk, 16), row, flags=_FAST)
 
         if fixed_k:  # K known when compiling: straight-line code, no dispatch
-            acc = term(ioff)
-            for k in range(1, fixed_k):
-                acc = builder.fadd(acc, term(builder.add(ioff, ir.Constant(_I64, k))), flags=_FAST)
+            acc = _tree_sum(builder, [term(builder.add(ioff, ir.Constant(_I64, k))) for k in range(fixed_k)])
         else:
             acc = _accumulate(builder, kk, ioff, term, v16)
         x = builder.load(builder.gep(sd, [soff]))
@@ -145,20 +194,8 @@ def _codegen(use_t: bool, signed: bool, normalize: bool = False, wide: bool = Fa
         if use_t:
             r = builder.fadd(r, _quarter(builder, acc, 12), flags=_FAST)
         if normalize:
-            comps = [builder.extract_element(r, ir.Constant(_I32, c)) for c in range(3)]
-            sq = [builder.fmul(c, c, flags=_FAST) for c in comps]
-            d = builder.fadd(builder.fadd(sq[0], sq[1], flags=_FAST), sq[2], flags=_FAST)
-            # 1 / sqrt(d); zero vectors stay zero (d clamped, so no division by zero).
-            dsafe = builder.select(builder.fcmp_ordered(">", d, ir.Constant(ft, 1e-30)), d, ir.Constant(ft, 1.0))
-            sqrt = builder.module.declare_intrinsic("llvm.sqrt", [ft])
-            inv = builder.fdiv(ir.Constant(ft, 1.0), builder.call(sqrt, [dsafe], fastmath=_FAST), flags=_FAST)
-            r = builder.fmul(r, _splat(builder, inv, 4), flags=_FAST)
-        if wide:  # one 4-wide store; its 4th lane is overwritten by the next vertex's x
-            v4 = ir.VectorType(ft, 4)
-            builder.store(r, builder.bitcast(builder.gep(dd, [doff]), v4.as_pointer()), align=align)
-        else:
-            for c in range(3):
-                builder.store(builder.extract_element(r, ir.Constant(_I32, c)), builder.gep(dd, [builder.add(doff, ir.Constant(_I64, c))]))
+            r = _normalize4(builder, r, ft)
+        _store3(builder, r, dd, doff, wide, ft, align)
         return context.get_dummy_value()
 
     return codegen
@@ -179,7 +216,167 @@ _point_w1, _point_w2, _point_w3, _point_w4 = (_make(True, wide=True, fixed_k=k) 
 _normal_w1, _normal_w2, _normal_w3, _normal_w4 = (_make(False, normalize=True, wide=True, fixed_k=k) for k in (1, 2, 3, 4))
 
 
+
+
+# ------------------------------------------------------------- fused position + normal, one blend
+
+def _make_pn(wide: bool, fixed_k: int):  # type: ignore[no-untyped-def]
+    """Position and normal of one vertex from ONE blended palette matrix ``M = Σ w·P``.
+
+    ``dst_p = [p 1]·M`` and ``dst_n = normalize((n·G)·M₃)``, with ``G`` (3 rows of 4 floats at
+    ``g_off``) the character's shared normal correction: when every palette entry satisfies
+    ``Pᵢ·Pᵢᵀ = D`` (the same ``D`` for all: rigid bones under one common, possibly non-uniform,
+    bind scale), the inverse-transposes are ``Pᵢ⁻ᵀ = D⁻¹·Pᵢ`` exactly, so the blended normal matrix
+    is ``D⁻¹·M`` and ``G = D⁻¹`` -- half the blending work of a separate normal palette.
+    """
+    @intrinsic
+    def kernel(typingctx, P, p_off, idx, w, i_off, K, src_p, src_n, s_off, G, g_off, dst_p, dst_n, d_off):  # type: ignore[no-untyped-def]
+        if not _typecheck(P, idx, w, src_p, dst_p) or not (src_n == src_p and dst_n == dst_p and G.dtype == P.dtype):
+            return None
+        sig = types.void(P, p_off, idx, w, i_off, K, src_p, src_n, s_off, G, g_off, dst_p, dst_n, d_off)
+        return sig, _codegen_pn(idx.dtype.signed, wide, fixed_k)
+
+    return kernel
+
+
+def _codegen_pn(signed: bool, wide: bool, fixed_k: int):  # type: ignore[no-untyped-def]
+    def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
+        Pa, poff, ia, wa, ioff, kk, spa, sna, soff, Ga, goff, dpa, dna, doff = args
+        at = signature.args
+
+        def data(i: int, v: ir.Value) -> ir.Value:
+            return context.make_array(at[i])(context, builder, v).data
+
+        Pd, idd, wd, spd, snd, Gd, dpd, dnd = (data(i, v) for i, v in ((0, Pa), (2, ia), (3, wa), (6, spa), (7, sna), (9, Ga), (11, dpa), (12, dna)))
+
+        def as64(i: int, v: ir.Value) -> ir.Value:
+            return context.cast(builder, v, at[i], types.int64)
+
+        poff, ioff, kk, soff, goff, doff = as64(1, poff), as64(4, ioff), as64(5, kk), as64(8, soff), as64(10, goff), as64(13, doff)
+        ft = Pd.type.pointee
+        v16 = ir.VectorType(ft, 16)
+        v4 = ir.VectorType(ft, 4)
+        align = 8 if ft.intrinsic_name == "f64" else 4
+
+        def term(j: ir.Value) -> ir.Value:
+            raw = builder.load(builder.gep(idd, [j]))
+            b = raw if raw.type.width == 64 else (builder.sext(raw, _I64) if signed else builder.zext(raw, _I64))
+            wk = builder.load(builder.gep(wd, [j]))
+            row_ptr = builder.gep(Pd, [builder.add(poff, builder.mul(b, ir.Constant(_I64, 16)))])
+            row = builder.load(builder.bitcast(row_ptr, v16.as_pointer()), align=align)
+            return builder.fmul(_splat(builder, wk, 16), row, flags=_FAST)
+
+        if fixed_k:
+            acc = _tree_sum(builder, [term(builder.add(ioff, ir.Constant(_I64, k))) for k in range(fixed_k)])
+        else:
+            acc = _accumulate(builder, kk, ioff, term, v16)
+        rows = [_quarter(builder, acc, 4 * r) for r in range(4)]
+
+        def comp(ptr: ir.Value, off: ir.Value, c: int) -> ir.Value:
+            return builder.load(builder.gep(ptr, [builder.add(off, ir.Constant(_I64, c))]))
+
+        def xform(v: list, use_t: bool) -> ir.Value:
+            r = builder.fmul(_splat(builder, v[0], 4), rows[0], flags=_FAST)
+            r = builder.fadd(r, builder.fmul(_splat(builder, v[1], 4), rows[1], flags=_FAST), flags=_FAST)
+            r = builder.fadd(r, builder.fmul(_splat(builder, v[2], 4), rows[2], flags=_FAST), flags=_FAST)
+            return builder.fadd(r, rows[3], flags=_FAST) if use_t else r
+
+        _store3(builder, xform([comp(spd, soff, c) for c in range(3)], True), dpd, doff, wide, ft, align)
+        g = [builder.load(builder.bitcast(builder.gep(Gd, [builder.add(goff, ir.Constant(_I64, 4 * r))]), v4.as_pointer()), align=align) for r in range(3)]
+        n = [comp(snd, soff, c) for c in range(3)]
+        m = builder.fmul(_splat(builder, n[0], 4), g[0], flags=_FAST)
+        m = builder.fadd(m, builder.fmul(_splat(builder, n[1], 4), g[1], flags=_FAST), flags=_FAST)
+        m = builder.fadd(m, builder.fmul(_splat(builder, n[2], 4), g[2], flags=_FAST), flags=_FAST)
+        mn = xform([builder.extract_element(m, ir.Constant(_I32, c)) for c in range(3)], False)
+        _store3(builder, _normalize4(builder, mn, ft), dnd, doff, wide, ft, align)
+        return context.get_dummy_value()
+
+    return codegen
+
+
+#: Fused position + normal through one blend (see :func:`_make_pn`); ``_pn`` any K, ``_pn_wN`` wide stores, K = N.
+blend_transform_pn = _make_pn(False, 0)
+blend_transform_pn_w = _make_pn(True, 0)
+_pn_w1, _pn_w2, _pn_w3, _pn_w4 = (_make_pn(True, k) for k in (1, 2, 3, 4))
+
+
 _njit = numba.njit(cache=True, boundscheck=False, nogil=True)
+#: small helpers of the crowd kernels, inlined at numba-IR level (calls were a large share of the sampling time)
+_inline = numba.njit(cache=True, boundscheck=False, nogil=True, inline="always")
+
+
+@_njit
+def _skin_one_shared(P, po, G, go, idx, w, K, src_p, src_n, dst_p, dst_n, do, n_verts):  # type: ignore[no-untyped-def]
+    """:func:`_skin_one` with normals from the same blend (``G``: the shared normal correction at ``go``)."""
+    last = n_verts - 1
+    if K == 1:
+        for v in range(last):
+            _pn_w1(P, po, idx, w, v * K, K, src_p, src_n, 3 * v, G, go, dst_p, dst_n, do + 3 * v)
+    elif K == 2:
+        for v in range(last):
+            _pn_w2(P, po, idx, w, v * K, K, src_p, src_n, 3 * v, G, go, dst_p, dst_n, do + 3 * v)
+    elif K == 3:
+        for v in range(last):
+            _pn_w3(P, po, idx, w, v * K, K, src_p, src_n, 3 * v, G, go, dst_p, dst_n, do + 3 * v)
+    elif K == 4:
+        for v in range(last):
+            _pn_w4(P, po, idx, w, v * K, K, src_p, src_n, 3 * v, G, go, dst_p, dst_n, do + 3 * v)
+    else:
+        for v in range(last):
+            blend_transform_pn_w(P, po, idx, w, v * K, K, src_p, src_n, 3 * v, G, go, dst_p, dst_n, do + 3 * v)
+    if last >= 0:
+        blend_transform_pn(P, po, idx, w, last * K, K, src_p, src_n, 3 * last, G, go, dst_p, dst_n, do + 3 * last)
+
+
+@_njit
+def shared_normal_matrix(P, po, n_pal, G, go, tol):  # type: ignore[no-untyped-def]
+    """If every entry of the palette at ``P[po:]`` has the same ``D = Pᵢ₃·Pᵢ₃ᵀ`` (to ``tol`` relative),
+    write ``D⁻¹`` as 3 rows of 4 at ``G[go:]`` and return True (normals may then share the blend)."""
+    d00 = P[po + 0] * P[po + 0] + P[po + 1] * P[po + 1] + P[po + 2] * P[po + 2]
+    d11 = P[po + 4] * P[po + 4] + P[po + 5] * P[po + 5] + P[po + 6] * P[po + 6]
+    d22 = P[po + 8] * P[po + 8] + P[po + 9] * P[po + 9] + P[po + 10] * P[po + 10]
+    d01 = P[po + 0] * P[po + 4] + P[po + 1] * P[po + 5] + P[po + 2] * P[po + 6]
+    d02 = P[po + 0] * P[po + 8] + P[po + 1] * P[po + 9] + P[po + 2] * P[po + 10]
+    d12 = P[po + 4] * P[po + 8] + P[po + 5] * P[po + 9] + P[po + 6] * P[po + 10]
+    scale = max(d00, d11, d22)
+    if not scale > 0.0:
+        return False
+    lim = tol * scale
+    for b in range(1, n_pal):
+        o = po + 16 * b
+        e00 = P[o + 0] * P[o + 0] + P[o + 1] * P[o + 1] + P[o + 2] * P[o + 2]
+        e11 = P[o + 4] * P[o + 4] + P[o + 5] * P[o + 5] + P[o + 6] * P[o + 6]
+        e22 = P[o + 8] * P[o + 8] + P[o + 9] * P[o + 9] + P[o + 10] * P[o + 10]
+        e01 = P[o + 0] * P[o + 4] + P[o + 1] * P[o + 5] + P[o + 2] * P[o + 6]
+        e02 = P[o + 0] * P[o + 8] + P[o + 1] * P[o + 9] + P[o + 2] * P[o + 10]
+        e12 = P[o + 4] * P[o + 8] + P[o + 5] * P[o + 9] + P[o + 6] * P[o + 10]
+        if (abs(e00 - d00) > lim or abs(e11 - d11) > lim or abs(e22 - d22) > lim
+                or abs(e01 - d01) > lim or abs(e02 - d02) > lim or abs(e12 - d12) > lim):
+            return False
+    # symmetric 3x3 inverse
+    c00 = d11 * d22 - d12 * d12
+    c01 = d02 * d12 - d01 * d22
+    c02 = d01 * d12 - d02 * d11
+    c11 = d00 * d22 - d02 * d02
+    c12 = d01 * d02 - d00 * d12
+    c22 = d00 * d11 - d01 * d01
+    det = d00 * c00 + d01 * c01 + d02 * c02
+    if not abs(det) > 1e-12 * scale * scale * scale:
+        return False
+    inv = 1.0 / det
+    G[go + 0] = c00 * inv
+    G[go + 1] = c01 * inv
+    G[go + 2] = c02 * inv
+    G[go + 3] = 0.0
+    G[go + 4] = c01 * inv
+    G[go + 5] = c11 * inv
+    G[go + 6] = c12 * inv
+    G[go + 7] = 0.0
+    G[go + 8] = c02 * inv
+    G[go + 9] = c12 * inv
+    G[go + 10] = c22 * inv
+    G[go + 11] = 0.0
+    return True
 
 
 @_njit
@@ -235,14 +432,19 @@ def _skin_one(P, NP, po, idx, w, K, src_p, src_n, dst_p, dst_n, do, n_verts, do_
 
 
 @_njit
-def lbs_kernel(P, NP, idx, w, K, src_p, src_n, dst_p, dst_n, n_chars, n_verts, n_pal, do_normals):  # type: ignore[no-untyped-def]
+def lbs_kernel(P, NP, G, shared, idx, w, K, src_p, src_n, dst_p, dst_n, n_chars, n_verts, n_pal, do_normals):  # type: ignore[no-untyped-def]
+    """Skin ``n_chars`` characters; a character with ``shared[c]`` takes its normals from the position
+    blend corrected by ``G[12c:]`` (:func:`shared_normal_matrix`), the others blend ``NP``."""
     for c in range(n_chars):
-        _skin_one(P, NP, c * n_pal * 16, idx, w, K, src_p, src_n, dst_p, dst_n, c * n_verts * 3, n_verts, do_normals)
+        if do_normals and shared[c]:
+            _skin_one_shared(P, c * n_pal * 16, G, 12 * c, idx, w, K, src_p, src_n, dst_p, dst_n, c * n_verts * 3, n_verts)
+        else:
+            _skin_one(P, NP, c * n_pal * 16, idx, w, K, src_p, src_n, dst_p, dst_n, c * n_verts * 3, n_verts, do_normals)
 
 
 # ----------------------------------------------------------------------------------- crowd kernel
 
-@_njit
+@_inline
 def _search(times, lo, hi, t):  # type: ignore[no-untyped-def]
     # last key in [lo, hi) with time <= t (lo if none), the next one, and s in [0, 1]
     a = lo
@@ -270,7 +472,7 @@ def _search(times, lo, hi, t):  # type: ignore[no-untyped-def]
         s = 1.0
     return k1, k2, s
 
-@_njit
+@_inline
 def _slerp(qs, k1, k2, s, out):  # type: ignore[no-untyped-def]
     d = qs[k1, 0] * qs[k2, 0] + qs[k1, 1] * qs[k2, 1] + qs[k1, 2] * qs[k2, 2] + qs[k1, 3] * qs[k2, 3]
     sign = 1.0
@@ -295,7 +497,7 @@ def _slerp(qs, k1, k2, s, out):  # type: ignore[no-untyped-def]
         for i in range(4):
             out[i] /= n
 
-@_njit
+@_inline
 def _compose(s, q, t, m):  # type: ignore[no-untyped-def]
     x, y, z, w = q[0], q[1], q[2], q[3]
     m[0, 0] = (1 - 2 * (y * y + z * z)) * s[0]
@@ -315,124 +517,209 @@ def _compose(s, q, t, m):  # type: ignore[no-untyped-def]
     m[3, 2] = t[2]
     m[3, 3] = 1.0
 
-@_njit
+@_inline
 def _matmul4(a, b, out):  # type: ignore[no-untyped-def]
     for i in range(4):
         for j in range(4):
             out[i, j] = a[i, 0] * b[0, j] + a[i, 1] * b[1, j] + a[i, 2] * b[2, j] + a[i, 3] * b[3, j]
 
 @_njit
-def crowd_kernel(  # type: ignore[no-untyped-def]
-    ticks, weights,                       # (N, C) bounded ticks, weights
-    clip_start, track_joint, has,         # (C+1,), (T,), (T, 4) channels s, r, p, m
+def _decompose(m, s, q, t):  # type: ignore[no-untyped-def]
+    """``(scale, quaternion, translation)`` of an ``S·R·T`` matrix, as :func:`.sampling.decompose`
+    (row norms, a negative determinant flips the x scale, zero scale gives the identity rotation)."""
+    for i in range(3):
+        s[i] = np.sqrt(m[i, 0] ** 2 + m[i, 1] ** 2 + m[i, 2] ** 2)
+        t[i] = m[3, i]
+    det = (m[0, 0] * (m[1, 1] * m[2, 2] - m[1, 2] * m[2, 1]) - m[0, 1] * (m[1, 0] * m[2, 2] - m[1, 2] * m[2, 0])
+           + m[0, 2] * (m[1, 0] * m[2, 1] - m[1, 1] * m[2, 0]))
+    if det < 0.0:
+        s[0] = -s[0]
+    if s[0] == 0.0 or s[1] == 0.0 or s[2] == 0.0:
+        q[0] = 0.0
+        q[1] = 0.0
+        q[2] = 0.0
+        q[3] = 1.0
+        return
+    _rot_quat(m[0, 0] / s[0], m[0, 1] / s[0], m[0, 2] / s[0], m[1, 0] / s[1], m[1, 1] / s[1], m[1, 2] / s[1],
+              m[2, 0] / s[2], m[2, 1] / s[2], m[2, 2] / s[2], q)
+
+
+@_njit
+def _rot_quat(r00, r01, r02, r10, r11, r12, r20, r21, r22, q):  # type: ignore[no-untyped-def]
+    """Unit quaternion of a row-vector rotation matrix (Shepperd's method, the same branch choice as
+    :func:`kinema.math.quat.from_matrix`: the largest of trace and diagonal, so nearly-rotations --
+    the rows of a book-blended matrix -- give the same quaternion)."""
+    tr_ = r00 + r11 + r22
+    if tr_ >= r00 and tr_ >= r11 and tr_ >= r22:
+        h = np.sqrt(max(1.0 + tr_, 0.0)) * 2
+        q[3] = 0.25 * h
+        q[0] = (r12 - r21) / h
+        q[1] = (r20 - r02) / h
+        q[2] = (r01 - r10) / h
+    elif r00 >= r11 and r00 >= r22:
+        h = np.sqrt(max(1.0 + r00 - r11 - r22, 0.0)) * 2
+        q[3] = (r12 - r21) / h
+        q[0] = 0.25 * h
+        q[1] = (r01 + r10) / h
+        q[2] = (r02 + r20) / h
+    elif r11 >= r22:
+        h = np.sqrt(max(1.0 + r11 - r00 - r22, 0.0)) * 2
+        q[3] = (r20 - r02) / h
+        q[0] = (r01 + r10) / h
+        q[1] = 0.25 * h
+        q[2] = (r12 + r21) / h
+    else:
+        h = np.sqrt(max(1.0 + r22 - r00 - r11, 0.0)) * 2
+        q[3] = (r01 - r10) / h
+        q[0] = (r02 + r20) / h
+        q[1] = (r12 + r21) / h
+        q[2] = 0.25 * h
+    n = np.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+    for i in range(4):
+        q[i] /= n
+
+
+@_njit
+def _qmul(a, b, out):  # type: ignore[no-untyped-def]
+    """Hamilton product ``a·b`` (as :func:`kinema.math.quat.multiply`)."""
+    ax, ay, az, aw = a[0], a[1], a[2], a[3]
+    bx, by, bz, bw = b[0], b[1], b[2], b[3]
+    out[0] = aw * bx + ax * bw + ay * bz - az * by
+    out[1] = aw * by - ax * bz + ay * bw + az * bx
+    out[2] = aw * bz + ax * by - ay * bx + az * bw
+    out[3] = aw * bw - ax * bx - ay * by - az * bz
+
+
+@_njit
+def _sample_track(tr, T, has, off, times_s, val_s, times_r, val_r, times_p, val_p, times_m, ms, mq, mt,  # type: ignore[no-untyped-def]
+                  s3, q4, t3, qm, m1, m2, m3, want_matrix):
+    """One track at tick ``T``: its ``(s3, q4, t3)`` and, with ``want_matrix``, its local matrix in ``m3``
+    (``S·R·T·Mkey`` as :meth:`.sampling.Clip.sample` with rigid matrix keys, rotations normalised)."""
+    s3[0] = 1.0
+    s3[1] = 1.0
+    s3[2] = 1.0
+    q4[0] = 0.0
+    q4[1] = 0.0
+    q4[2] = 0.0
+    q4[3] = 1.0
+    t3[0] = 0.0
+    t3[1] = 0.0
+    t3[2] = 0.0
+    if has[tr, 0]:
+        k1, k2, s = _search(times_s, off[0, tr], off[0, tr + 1], T)
+        for i in range(3):
+            s3[i] = val_s[k1, i] + s * (val_s[k2, i] - val_s[k1, i])
+    if has[tr, 1]:
+        k1, k2, s = _search(times_r, off[1, tr], off[1, tr + 1], T)
+        _slerp(val_r, k1, k2, s, q4)
+    if has[tr, 2]:
+        k1, k2, s = _search(times_p, off[2, tr], off[2, tr + 1], T)
+        for i in range(3):
+            t3[i] = val_p[k1, i] + s * (val_p[k2, i] - val_p[k1, i])
+    if has[tr, 3]:
+        k1, k2, s = _search(times_m, off[3, tr], off[3, tr + 1], T)
+        _slerp(mq, k1, k2, s, qm)
+        if has[tr, 0] or has[tr, 1] or has[tr, 2]:
+            # S·R·T·Mkey: compose both, multiply, split again
+            _compose(s3, q4, t3, m1)
+            for i in range(3):
+                s3[i] = ms[k1, i] + s * (ms[k2, i] - ms[k1, i])
+                t3[i] = mt[k1, i] + s * (mt[k2, i] - mt[k1, i])
+            _compose(s3, qm, t3, m2)
+            _matmul4(m1, m2, m3)
+            _decompose(m3, s3, q4, t3)
+            return
+        for i in range(3):
+            s3[i] = ms[k1, i] + s * (ms[k2, i] - ms[k1, i])
+            t3[i] = mt[k1, i] + s * (mt[k2, i] - mt[k1, i])
+        for i in range(4):
+            q4[i] = qm[i]
+    if want_matrix:
+        _compose(s3, q4, t3, m3)
+
+
+@numba.njit(cache=True, boundscheck=False, nogil=True, parallel=True)
+def crowd_pose_kernel(  # type: ignore[no-untyped-def]
+    ticks, weights, mode,                 # (N, C) bounded ticks and weights; 0 normalised, 1 book (difference)
+    clip_start, track_joint, has, additive, masks,  # (C+1,), (T,), (T, 4), (C,) bool, (C, F)
     off, times_s, val_s, times_r, val_r, times_p, val_p, times_m, ms, mq, mt,
-    rest_s, rest_q, rest_t, rest_local, parents,
-    bone_frames, offsets, mesh_frame,
-    pos, nrm, idx, wts, K,
-    P, NP, out_p, out_n, do_normals,
+    rest_s, rest_q, rest_t, rest_local, parents, ref_s, ref_q, ref_t,
+    bone_frames, offsets, pal_start, mesh_frames, do_normals, tol,
+    local, model, P, NP, G, shared,       # outputs: (N, F, 4, 4) x 2, palettes (N·Ptot·16), normal palettes, (N·M·12), (N·M)
+    nchunks,                              # characters are split into this many chunks (a few per thread)
 ):
+    """Per character (in parallel): sample, blend (normalised or the book's difference blend, masks),
+    add the additive clips, local -> model, then every mesh's palette (``offset @ combined``, the
+    mesh-frame entry last) and either the shared normal correction or the inverse-transpose palette."""
     N = ticks.shape[0]
+    F = parents.shape[0]
+    nchunks = max(1, min(N, nchunks))
+    for chunk in numba.prange(nchunks):  # scratch allocated once per chunk of characters
+        acc = np.zeros((F, 11))
+        accm = np.zeros((F, 4, 4))
+        s3 = np.empty(3)
+        q4 = np.empty(4)
+        t3 = np.empty(3)
+        qm = np.empty(4)
+        q5 = np.empty(4)
+        m1 = np.empty((4, 4))
+        m2 = np.empty((4, 4))
+        m3 = np.empty((4, 4))
+        pal = np.empty((4, 4))
+        bs = np.empty(3)
+        bq = np.empty(4)
+        bt = np.empty(3)
+        two = np.zeros((2, 4))
+        for n in range(chunk * N // nchunks, (chunk + 1) * N // nchunks):
+            _pose_one(n, ticks, weights, mode, clip_start, track_joint, has, additive, masks,
+                      off, times_s, val_s, times_r, val_r, times_p, val_p, times_m, ms, mq, mt,
+                      rest_s, rest_q, rest_t, rest_local, parents, ref_s, ref_q, ref_t,
+                      bone_frames, offsets, pal_start, mesh_frames, do_normals, tol,
+                      local, model, P, NP, G, shared,
+                      acc, accm, s3, q4, t3, qm, q5, m1, m2, m3, pal, bs, bq, bt, two)
+
+
+@_njit
+def _pose_one(  # type: ignore[no-untyped-def]
+    n, ticks, weights, mode, clip_start, track_joint, has, additive, masks,
+    off, times_s, val_s, times_r, val_r, times_p, val_p, times_m, ms, mq, mt,
+    rest_s, rest_q, rest_t, rest_local, parents, ref_s, ref_q, ref_t,
+    bone_frames, offsets, pal_start, mesh_frames, do_normals, tol,
+    local, model, P, NP, G, shared,
+    acc, accm, s3, q4, t3, qm, q5, m1, m2, m3, pal, bs, bq, bt, two,
+):
+    """Character ``n`` of :func:`crowd_pose_kernel` (the remaining arguments are its scratch)."""
     C = ticks.shape[1]
     F = parents.shape[0]
-    B = bone_frames.shape[0]
-    V = pos.shape[0] // 3
-    acc = np.zeros((F, 11))
-    local = np.empty((F, 4, 4))
-    model = np.empty((F, 4, 4))
-    pal = np.empty((4, 4))
-    s3 = np.empty(3)
-    q4 = np.empty(4)
-    t3 = np.empty(3)
-    qm = np.empty(4)
-    m1 = np.empty((4, 4))
-    m2 = np.empty((4, 4))
-    m3 = np.empty((4, 4))
-    npal = B + 1
-    for n in range(N):
+    M = mesh_frames.shape[0]
+    Ptot = pal_start[M]
+    if mode == 0:
         acc[:, :] = 0.0
-        for c in range(C):
-            w = weights[n, c]
-            if w <= 0.0:
-                continue
-            T = ticks[n, c]
-            for tr in range(clip_start[c], clip_start[c + 1]):
-                j = track_joint[tr]
-                s3[0] = 1.0
-                s3[1] = 1.0
-                s3[2] = 1.0
-                q4[0] = 0.0
-                q4[1] = 0.0
-                q4[2] = 0.0
-                q4[3] = 1.0
-                t3[0] = 0.0
-                t3[1] = 0.0
-                t3[2] = 0.0
-                if has[tr, 0]:
-                    k1, k2, s = _search(times_s, off[0, tr], off[0, tr + 1], T)
-                    for i in range(3):
-                        s3[i] = val_s[k1, i] + s * (val_s[k2, i] - val_s[k1, i])
-                if has[tr, 1]:
-                    k1, k2, s = _search(times_r, off[1, tr], off[1, tr + 1], T)
-                    _slerp(val_r, k1, k2, s, q4)
-                if has[tr, 2]:
-                    k1, k2, s = _search(times_p, off[2, tr], off[2, tr + 1], T)
-                    for i in range(3):
-                        t3[i] = val_p[k1, i] + s * (val_p[k2, i] - val_p[k1, i])
-                if has[tr, 3]:
+    else:
+        accm[:, :, :] = 0.0
+    two[:, :] = 0.0
+    for c in range(C):
+        if additive[c]:
+            continue
+        wc = weights[n, c]
+        T = ticks[n, c]
+        for tr in range(clip_start[c], clip_start[c + 1]):
+            j = track_joint[tr]
+            w = wc * masks[c, j]
+            if mode == 0:
+                if w <= 0.0:
+                    continue
+                if has[tr, 3] and not (has[tr, 0] or has[tr, 1] or has[tr, 2]):
+                    # matrix keys only (the usual .X track), inline: a call passing arrays costs ~200 ns
+                    # of reference counting, more than the sampling itself
                     k1, k2, s = _search(times_m, off[3, tr], off[3, tr + 1], T)
-                    _slerp(mq, k1, k2, s, qm)
-                    if has[tr, 0] or has[tr, 1] or has[tr, 2]:
-                        # S·R·T·Mkey: compose both, multiply, split again
-                        _compose(s3, q4, t3, m1)
-                        for i in range(3):
-                            s3[i] = ms[k1, i] + s * (ms[k2, i] - ms[k1, i])
-                            t3[i] = mt[k1, i] + s * (mt[k2, i] - mt[k1, i])
-                        _compose(s3, qm, t3, m2)
-                        _matmul4(m1, m2, m3)
-                        for i in range(3):
-                            s3[i] = np.sqrt(m3[i, 0] ** 2 + m3[i, 1] ** 2 + m3[i, 2] ** 2)
-                            t3[i] = m3[3, i]
-                        # rotation of the product (rows normalised), Shepperd's method
-                        r00 = m3[0, 0] / s3[0]
-                        r11 = m3[1, 1] / s3[1]
-                        r22 = m3[2, 2] / s3[2]
-                        r01 = m3[0, 1] / s3[0]
-                        r10 = m3[1, 0] / s3[1]
-                        r02 = m3[0, 2] / s3[0]
-                        r20 = m3[2, 0] / s3[2]
-                        r12 = m3[1, 2] / s3[1]
-                        r21 = m3[2, 1] / s3[2]
-                        tr_ = r00 + r11 + r22
-                        if tr_ > 0:
-                            h = np.sqrt(1.0 + tr_) * 2
-                            q4[3] = 0.25 * h
-                            q4[0] = (r12 - r21) / h
-                            q4[1] = (r20 - r02) / h
-                            q4[2] = (r01 - r10) / h
-                        elif r00 > r11 and r00 > r22:
-                            h = np.sqrt(1.0 + r00 - r11 - r22) * 2
-                            q4[3] = (r12 - r21) / h
-                            q4[0] = 0.25 * h
-                            q4[1] = (r01 + r10) / h
-                            q4[2] = (r02 + r20) / h
-                        elif r11 > r22:
-                            h = np.sqrt(1.0 + r11 - r00 - r22) * 2
-                            q4[3] = (r20 - r02) / h
-                            q4[0] = (r01 + r10) / h
-                            q4[1] = 0.25 * h
-                            q4[2] = (r12 + r21) / h
-                        else:
-                            h = np.sqrt(1.0 + r22 - r00 - r11) * 2
-                            q4[3] = (r01 - r10) / h
-                            q4[0] = (r02 + r20) / h
-                            q4[1] = (r12 + r21) / h
-                            q4[2] = 0.25 * h
-                    else:
-                        for i in range(3):
-                            s3[i] = ms[k1, i] + s * (ms[k2, i] - ms[k1, i])
-                            t3[i] = mt[k1, i] + s * (mt[k2, i] - mt[k1, i])
-                        for i in range(4):
-                            q4[i] = qm[i]
+                    _slerp(mq, k1, k2, s, q4)
+                    for i in range(3):
+                        s3[i] = ms[k1, i] + s * (ms[k2, i] - ms[k1, i])
+                        t3[i] = mt[k1, i] + s * (mt[k2, i] - mt[k1, i])
+                else:
+                    _sample_track(tr, T, has, off, times_s, val_s, times_r, val_r, times_p, val_p, times_m, ms, mq, mt,
+                                  s3, q4, t3, qm, m1, m2, m3, False)
                 d = q4[0] * rest_q[j, 0] + q4[1] * rest_q[j, 1] + q4[2] * rest_q[j, 2] + q4[3] * rest_q[j, 3]
                 sg = w if d >= 0.0 else -w
                 for i in range(3):
@@ -441,49 +728,104 @@ def crowd_kernel(  # type: ignore[no-untyped-def]
                 for i in range(4):
                     acc[j, 3 + i] += sg * q4[i]
                 acc[j, 10] += w
-        # blend -> local, then local -> model
-        for j in range(F):
-            W = acc[j, 10]
-            if W <= 0.0:
+            else:
+                if w == 0.0:
+                    continue
+                if has[tr, 3] and not (has[tr, 0] or has[tr, 1] or has[tr, 2]):
+                    k1, k2, s = _search(times_m, off[3, tr], off[3, tr + 1], T)
+                    _slerp(mq, k1, k2, s, q4)
+                    for i in range(3):
+                        s3[i] = ms[k1, i] + s * (ms[k2, i] - ms[k1, i])
+                        t3[i] = mt[k1, i] + s * (mt[k2, i] - mt[k1, i])
+                    _compose(s3, q4, t3, m3)
+                else:
+                    _sample_track(tr, T, has, off, times_s, val_s, times_r, val_r, times_p, val_p, times_m, ms, mq, mt,
+                                  s3, q4, t3, qm, m1, m2, m3, True)
                 for a in range(4):
                     for b in range(4):
-                        local[j, a, b] = rest_local[j, a, b]
-            else:
-                fill = 1.0 - W if W < 1.0 else 0.0
-                norm = W if W > 1.0 else 1.0
-                for i in range(3):
-                    s3[i] = (acc[j, i] + fill * rest_s[j, i]) / norm
-                    t3[i] = (acc[j, 7 + i] + fill * rest_t[j, i]) / norm
-                qn = 0.0
-                for i in range(4):
-                    q4[i] = acc[j, 3 + i] + fill * rest_q[j, i]
-                    qn += q4[i] * q4[i]
-                qn = np.sqrt(qn)
-                for i in range(4):
-                    q4[i] /= qn
-                _compose(s3, q4, t3, local[j])
-            p = parents[j]
-            if p < 0:
-                for a in range(4):
-                    for b in range(4):
-                        model[j, a, b] = local[j, a, b]
-            else:
-                _matmul4(local[j], model[p], model[j])
-        # palettes (16 floats per entry) and inverse-transpose palettes for normals
-        po = n * npal * 16
-        for b in range(npal):
-            if b < B:
-                f = bone_frames[b]
+                        accm[j, a, b] += w * (m3[a, b] - rest_local[j, a, b])
+    for j in range(F):
+        if mode == 1:
+            for a in range(4):
+                for b in range(4):
+                    local[n, j, a, b] = rest_local[j, a, b] + accm[j, a, b]
+            continue
+        W = acc[j, 10]
+        if W <= 0.0:
+            for a in range(4):
+                for b in range(4):
+                    local[n, j, a, b] = rest_local[j, a, b]
+        else:
+            fill = 1.0 - W if W < 1.0 else 0.0
+            norm = W if W > 1.0 else 1.0
+            for i in range(3):
+                s3[i] = (acc[j, i] + fill * rest_s[j, i]) / norm
+                t3[i] = (acc[j, 7 + i] + fill * rest_t[j, i]) / norm
+            qn = 0.0
+            for i in range(4):
+                q4[i] = acc[j, 3 + i] + fill * rest_q[j, i]
+                qn += q4[i] * q4[i]
+            qn = np.sqrt(qn)
+            for i in range(4):
+                q4[i] /= qn
+            _compose(s3, q4, t3, local[n, j])
+    # additive clips, in order: t += w (t - t_ref), s += w (s - s_ref), q = q_base · slerp(1, q_ref⁻¹ q, w)
+    two[0, 3] = 1.0
+    for c in range(C):
+        if not additive[c]:
+            continue
+        wc = weights[n, c]
+        T = ticks[n, c]
+        for tr in range(clip_start[c], clip_start[c + 1]):
+            j = track_joint[tr]
+            w = wc * masks[c, j]
+            # no skip at w == 0: like blend_additive, every driven joint is re-composed from its
+            # scale/rotation/translation (which drops the shear of a book-blended base)
+            _sample_track(tr, T, has, off, times_s, val_s, times_r, val_r, times_p, val_p, times_m, ms, mq, mt,
+                          s3, q4, t3, qm, m1, m2, m3, False)
+            _decompose(local[n, j], bs, bq, bt)
+            qm[0] = -ref_q[j, 0]
+            qm[1] = -ref_q[j, 1]
+            qm[2] = -ref_q[j, 2]
+            qm[3] = ref_q[j, 3]
+            _qmul(qm, q4, q5)
+            for i in range(4):
+                two[1, i] = q5[i]
+            _slerp(two, 0, 1, w, q5)
+            _qmul(bq, q5, q4)
+            qn = np.sqrt(q4[0] ** 2 + q4[1] ** 2 + q4[2] ** 2 + q4[3] ** 2)
+            for i in range(4):
+                q4[i] /= qn
+            for i in range(3):
+                bs[i] += w * (s3[i] - ref_s[j, i])
+                bt[i] += w * (t3[i] - ref_t[j, i])
+            _compose(bs, q4, bt, local[n, j])
+    for j in range(F):
+        p = parents[j]
+        if p < 0:
+            for a in range(4):
+                for b in range(4):
+                    model[n, j, a, b] = local[n, j, a, b]
+        else:
+            _matmul4(local[n, j], model[n, p], model[n, j])
+    # palettes of every mesh: 16 floats per entry, the mesh-frame entry after the bones
+    for mi in range(M):
+        b0 = pal_start[mi] - mi  # first bone of this mesh in bone_frames / offsets
+        nb = pal_start[mi + 1] - pal_start[mi] - 1
+        po = (n * Ptot + pal_start[mi]) * 16
+        for b in range(nb + 1):
+            if b < nb:
+                f = bone_frames[b0 + b]
                 if f >= 0:
-                    _matmul4(offsets[b], model[f], pal)
+                    _matmul4(offsets[b0 + b], model[n, f], pal)
                 else:
                     for a in range(4):
                         for c2 in range(4):
-                            pal[a, c2] = offsets[b, a, c2]
-            elif mesh_frame >= 0:
+                            pal[a, c2] = offsets[b0 + b, a, c2]
+            elif mesh_frames[mi] >= 0:
                 for a in range(4):
                     for c2 in range(4):
-                        pal[a, c2] = model[mesh_frame, a, c2]
+                        pal[a, c2] = model[n, mesh_frames[mi], a, c2]
             else:
                 for a in range(4):
                     for c2 in range(4):
@@ -492,18 +834,22 @@ def crowd_kernel(  # type: ignore[no-untyped-def]
             for a in range(4):
                 for c2 in range(4):
                     P[o + 4 * a + c2] = pal[a, c2]
-            if do_normals:
+        gi = n * M + mi
+        shared[gi] = do_normals and shared_normal_matrix(P, po, nb + 1, G, 12 * gi, tol)
+        if do_normals and not shared[gi]:
+            for b in range(nb + 1):
+                o = po + 16 * b
                 # cofactor rows (crosses of the other rows) / determinant
-                c00 = pal[1, 1] * pal[2, 2] - pal[1, 2] * pal[2, 1]
-                c01 = pal[1, 2] * pal[2, 0] - pal[1, 0] * pal[2, 2]
-                c02 = pal[1, 0] * pal[2, 1] - pal[1, 1] * pal[2, 0]
-                c10 = pal[2, 1] * pal[0, 2] - pal[2, 2] * pal[0, 1]
-                c11 = pal[2, 2] * pal[0, 0] - pal[2, 0] * pal[0, 2]
-                c12 = pal[2, 0] * pal[0, 1] - pal[2, 1] * pal[0, 0]
-                c20 = pal[0, 1] * pal[1, 2] - pal[0, 2] * pal[1, 1]
-                c21 = pal[0, 2] * pal[1, 0] - pal[0, 0] * pal[1, 2]
-                c22 = pal[0, 0] * pal[1, 1] - pal[0, 1] * pal[1, 0]
-                det = pal[0, 0] * c00 + pal[0, 1] * c01 + pal[0, 2] * c02
+                c00 = P[o + 5] * P[o + 10] - P[o + 6] * P[o + 9]
+                c01 = P[o + 6] * P[o + 8] - P[o + 4] * P[o + 10]
+                c02 = P[o + 4] * P[o + 9] - P[o + 5] * P[o + 8]
+                c10 = P[o + 9] * P[o + 2] - P[o + 10] * P[o + 1]
+                c11 = P[o + 10] * P[o + 0] - P[o + 8] * P[o + 2]
+                c12 = P[o + 8] * P[o + 1] - P[o + 9] * P[o + 0]
+                c20 = P[o + 1] * P[o + 6] - P[o + 2] * P[o + 5]
+                c21 = P[o + 2] * P[o + 4] - P[o + 0] * P[o + 6]
+                c22 = P[o + 0] * P[o + 5] - P[o + 1] * P[o + 4]
+                det = P[o + 0] * c00 + P[o + 1] * c01 + P[o + 2] * c02
                 inv = 1.0 / det if det != 0.0 else 1.0
                 NP[o + 0] = c00 * inv
                 NP[o + 1] = c01 * inv
@@ -514,5 +860,30 @@ def crowd_kernel(  # type: ignore[no-untyped-def]
                 NP[o + 8] = c20 * inv
                 NP[o + 9] = c21 * inv
                 NP[o + 10] = c22 * inv
-        # skin
-        _skin_one(P, NP, po, idx, wts, K, pos, nrm, out_p, out_n, n * V * 3, V, do_normals)
+
+
+@numba.njit(cache=True, boundscheck=False, nogil=True, parallel=True)
+def crowd_skin_kernel(  # type: ignore[no-untyped-def]
+    N, pal_start, vert_start, infl_start, Ks, pos, nrm, idx, wts, P, NP, G, shared, out_p, out_n, do_normals,
+):
+    """Skin every (character, mesh) pair in parallel; mesh ``m`` of character ``n`` goes to
+    ``out[(N·vert_start[m] + n·V_m)·3 :]`` (each mesh's characters contiguous, ``(N, V_m, 3)``)."""
+    M = Ks.shape[0]
+    Ptot = pal_start[M]
+    for i in numba.prange(N * M):
+        n = i // M
+        m = i - n * M
+        V = vert_start[m + 1] - vert_start[m]
+        K = Ks[m]
+        po = (n * Ptot + pal_start[m]) * 16
+        do = (N * vert_start[m] + n * V) * 3
+        vs = vert_start[m] * 3
+        ia = infl_start[m]
+        src_p = pos[vs:vs + 3 * V]
+        src_n = nrm[vs:vs + 3 * V]
+        ii = idx[ia:ia + K * V]
+        ww = wts[ia:ia + K * V]
+        if do_normals and shared[i]:
+            _skin_one_shared(P, po, G, 12 * i, ii, ww, K, src_p, src_n, out_p, out_n, do, V)
+        else:
+            _skin_one(P, NP, po, ii, ww, K, src_p, src_n, out_p, out_n, do, V, do_normals)

@@ -1,18 +1,26 @@
-"""Many characters of one scene, sampled, blended and skinned per frame in one numba call.
+"""Many characters of one scene, sampled, blended and skinned per frame in two numba calls.
 
 :class:`Crowd` packs the scene's clips (every channel's keys of every track, matrix keys split
 into scale/rotation/translation once, so in-between poses stay rigid), the rest pose, the
-skeleton and one skinned mesh into flat arrays. :meth:`Crowd.update` takes per-character clip
-times and weights and runs, for every character: key search and interpolation, normalised
-blending (as :func:`~.blending.blend_normalized`: per-joint weights normalised above 1, the rest
-pose filling in below 1, quaternions sign-aligned and renormalised), local-to-model, bone
-palettes (``offset @ combined`` plus the inverse-transpose for normals) and fused LBS of
-positions and normals (:mod:`._kernels`). It equals
-``SceneAnimator(scene, matrix_interpolation="rigid").evaluate_blend(..., mode="normalized")``
-followed by skinning (tests check it), at a fraction of the cost.
+skeleton and its skinned meshes into flat arrays. :meth:`Crowd.update` takes per-character clip
+times and weights and runs, for every character in parallel (numba ``prange``, both cores):
+key search and interpolation; blending -- ``mode="normalized"`` as
+:func:`~.blending.blend_normalized` (per-joint weights normalised above 1, the rest pose filling
+in below 1, quaternions sign-aligned and renormalised) or ``mode="book"``, the book's difference
+blend :func:`~.blending.blend_book` (``L = O + Σ w·(A - O)``); per-clip joint ``masks``;
+``additive`` clips layered on top as :func:`~.blending.blend_additive`; local-to-model; every
+skinned mesh's bone palette (``offset @ combined``); then fused LBS of positions and normals for
+every (character, mesh) pair (:mod:`._kernels`). When a character's palette entries share one
+``Pᵢ·Pᵢᵀ`` (rigid bones under one bind scale, as tiny.x) the normals come from the same blend as
+the positions (exact, see :func:`.skinning.shared_normal_correction`). It equals
+``SceneAnimator(scene, matrix_interpolation="rigid", normalize_rotations=True).evaluate_blend``
+followed by skinning (tests check every mode against it), at a fraction of the cost.
 """
 
 from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -20,39 +28,89 @@ from numpy.typing import ArrayLike, NDArray
 from ..math import quat
 from .animator import SceneAnimator
 from .sampling import CHANNELS, bound_ticks, decompose
-from .skinning import aligned_empty
+from .skinning import SHARED_NORMAL_TOL, aligned_empty
 
 __all__ = ["Crowd"]
 
-def _kernel():  # type: ignore[no-untyped-def]
-    from ._kernels import crowd_kernel
 
-    return crowd_kernel
+def _kernels():  # type: ignore[no-untyped-def]
+    from ._kernels import crowd_pose_kernel, crowd_skin_kernel
+
+    return crowd_pose_kernel, crowd_skin_kernel
 
 
 class Crowd:
-    """``n`` copies of a scene's character: one skinned mesh, the given animation sets.
+    """``n`` copies of a scene's character: its skinned meshes, the given animation sets.
 
     >>> crowd = Crowd(SceneAnimator(scene), ["walk", "wave"], n=1000)      # doctest: +SKIP
     >>> positions, normals = crowd.update(times, weights)                  # (n, V, 3) float32 each
+
+    ``sets`` are the blended clips, ``additive`` the clips added on top (columns after ``sets`` in
+    ``times``/``weights``); ``masks`` per-joint weights ``(F,)`` per column (a sequence aligned
+    with the columns, or a mapping column → mask); ``reference`` the additive clips' reference
+    locals ``(F, 4, 4)`` (default the rest pose); ``meshes`` the skinned meshes to pose (default
+    all; ``mesh_index`` one). :attr:`positions`/:attr:`normals` are the first mesh's outputs,
+    :meth:`mesh_output` any mesh's. ``threads`` caps numba's threads for :meth:`update`.
     """
 
-    def __init__(self, animator: SceneAnimator, sets: list[str | None] | None = None, n: int = 1, *, mesh_index: int | None = None, normals: bool = True) -> None:
+    def __init__(
+        self,
+        animator: SceneAnimator,
+        sets: list[str | None] | None = None,
+        n: int = 1,
+        *,
+        additive: Sequence[str | None] = (),
+        mode: Literal["normalized", "book"] = "normalized",
+        masks: Sequence[ArrayLike | None] | Mapping[int, ArrayLike] | None = None,
+        reference: ArrayLike | None = None,
+        meshes: Sequence[int] | None = None,
+        mesh_index: int | None = None,
+        normals: bool = True,
+        threads: int | None = None,
+    ) -> None:
         self.animator = animator
         self.n = int(n)
-        self.clips = [animator.clip(s) for s in (sets if sets is not None else [c.name for c in animator.clips])]
+        if mode not in ("normalized", "book"):
+            raise ValueError(f"unknown blend mode {mode!r} (expected 'normalized' or 'book')")
+        self.mode = mode
+        base = sets if sets is not None else [c.name for c in animator.clips]
+        names = list(base) + list(additive)
+        self.clips = [animator.clip(s) for s in names]
         if any(c is None for c in self.clips):
-            raise KeyError(f"unknown animation set in {sets!r}")
-        if mesh_index is None:
-            mesh_index = next((i for i, b in enumerate(animator.skins) if b is not None), None)
-            if mesh_index is None:
+            raise KeyError(f"unknown animation set in {names!r}")
+        self.additive = np.array([False] * len(base) + [True] * len(additive), dtype=np.bool_)
+        F = len(animator.skeleton.parents)
+        self.masks = np.ones((max(len(names), 1), F))
+        if masks is not None:
+            items = masks.items() if isinstance(masks, Mapping) else enumerate(masks)
+            for c, mk in items:
+                if mk is None:
+                    continue
+                if not 0 <= int(c) < len(names):
+                    raise ValueError(f"mask for column {c}, but there are {len(names)} clip columns")
+                mk = np.asarray(mk, dtype=np.float64)
+                if mk.shape != (F,):
+                    raise ValueError(f"mask for column {c} has shape {mk.shape}, expected ({F},) (one weight per frame)")
+                self.masks[int(c)] = mk
+        ref = animator.skeleton.rest if reference is None else np.asarray(reference, dtype=np.float64)
+        if ref.shape != (F, 4, 4):
+            raise ValueError(f"reference has shape {ref.shape}, expected ({F}, 4, 4)")
+        self.ref_s, self.ref_q, self.ref_t = (np.ascontiguousarray(x) for x in decompose(ref))
+        if mesh_index is not None:
+            meshes = [mesh_index]
+        if meshes is None:
+            meshes = [i for i, b in enumerate(animator.skins) if b is not None]
+            if not meshes:
                 raise ValueError("the scene has no skinned mesh")
-        binding = animator.skins[mesh_index]
-        if binding is None:
-            raise ValueError(f"mesh {mesh_index} is not skinned")
-        self.binding = binding
-        self.mesh_index = mesh_index
-        self.do_normals = bool(normals and binding.normals is not None)
+        for i in meshes:
+            if not 0 <= i < len(animator.skins) or animator.skins[i] is None:
+                raise ValueError(f"mesh {i} is not skinned")
+        self.meshes = list(meshes)
+        self.bindings = [animator.skins[i] for i in self.meshes]
+        self.binding = self.bindings[0]
+        self.mesh_index = self.meshes[0]
+        self.do_normals = bool(normals and all(b.normals is not None for b in self.bindings))
+        self.threads = threads
         self._pack()
 
     def _pack(self) -> None:
@@ -110,24 +168,42 @@ class Crowd:
         self.rest_s, self.rest_q, self.rest_t = (np.ascontiguousarray(x) for x in decompose(sk.rest))
         self.rest_local = np.ascontiguousarray(sk.rest)
         self.parents = np.ascontiguousarray(sk.parents, dtype=np.int64)
-        b = self.binding
-        self.bone_frames = np.ascontiguousarray(b.bone_frames, dtype=np.int64)
-        self.offsets = np.ascontiguousarray(b.offsets)
-        self.mesh_frame = -1 if b.mesh_frame is None else int(b.mesh_frame)
-        dt = b.positions.dtype
-        self.pos = np.ascontiguousarray(b.positions).reshape(-1)
-        self.nrm = np.ascontiguousarray(b.normals if b.normals is not None else b.positions).reshape(-1)
-        self.idx = np.ascontiguousarray(b.indices).reshape(-1)
-        self.wts = np.ascontiguousarray(b.weights).reshape(-1)
-        self.K = b.indices.shape[1]
-        npal = b.n_bones + 1
-        self.P = aligned_empty((self.n * npal * 16,), dt)
-        self.NP = aligned_empty((self.n * npal * 16,), dt)
+        bs = self.bindings
+        self.bone_frames = np.ascontiguousarray(np.concatenate([b.bone_frames for b in bs]), dtype=np.int64)
+        self.offsets = np.ascontiguousarray(np.concatenate([b.offsets for b in bs]))
+        self.pal_start = np.concatenate([[0], np.cumsum([b.n_bones + 1 for b in bs])]).astype(np.int64)
+        self.mesh_frames = np.array([-1 if b.mesh_frame is None else int(b.mesh_frame) for b in bs], dtype=np.int64)
+        self.vert_start = np.concatenate([[0], np.cumsum([b.n_vertices for b in bs])]).astype(np.int64)
+        self.infl_start = np.concatenate([[0], np.cumsum([b.indices.size for b in bs])]).astype(np.int64)
+        self.Ks = np.array([b.indices.shape[1] for b in bs], dtype=np.int64)
+        dt = np.result_type(*[b.positions.dtype for b in bs])
+        itype = np.result_type(*[b.indices.dtype for b in bs])
+        self.pos = np.ascontiguousarray(np.concatenate([b.positions.reshape(-1) for b in bs]), dtype=dt)
+        self.nrm = np.ascontiguousarray(np.concatenate([(b.normals if b.normals is not None else b.positions).reshape(-1) for b in bs]), dtype=dt)
+        self.idx = np.ascontiguousarray(np.concatenate([b.indices.reshape(-1) for b in bs]), dtype=itype)
+        self.wts = np.ascontiguousarray(np.concatenate([b.weights.reshape(-1) for b in bs]), dtype=dt)
+        N, M, F = self.n, len(bs), len(self.parents)
+        ptot = int(self.pal_start[-1])
+        self.P = aligned_empty((N * ptot * 16,), dt)
+        self.NP = aligned_empty((N * ptot * 16,), dt)
         self.P[:] = 0
         self.NP[:] = 0
-        V = b.n_vertices
-        self.positions = np.empty((self.n, V, 3), dt)
-        self.normals = np.empty((self.n, V, 3), dt) if self.do_normals else np.zeros((1, 1, 3), dt)
+        self.G = np.zeros(N * M * 12, dt)
+        self.shared = np.zeros(N * M, np.bool_)
+        #: local and combined (model) matrices of every character after :meth:`update`, ``(n, F, 4, 4)``
+        self.local = np.zeros((N, F, 4, 4))
+        self.model = np.zeros((N, F, 4, 4))
+        vtot = int(self.vert_start[-1])
+        self._out_p = np.empty(N * vtot * 3, dt)
+        self._out_n = np.empty(N * vtot * 3, dt) if self.do_normals else np.zeros(3, dt)
+        self.mesh_positions: list[NDArray] = []
+        self.mesh_normals: list[NDArray | None] = []
+        for m, b in enumerate(bs):
+            a, V = N * int(self.vert_start[m]) * 3, b.n_vertices
+            self.mesh_positions.append(self._out_p[a : a + N * V * 3].reshape(N, V, 3))
+            self.mesh_normals.append(self._out_n[a : a + N * V * 3].reshape(N, V, 3) if self.do_normals else None)
+        self.positions = self.mesh_positions[0]
+        self.normals = self.mesh_normals[0] if self.do_normals else np.zeros((1, 1, 3), dt)
 
     def ticks(self, times: ArrayLike, loop: bool | str = True) -> NDArray[np.float64]:
         """Seconds ``(n,)`` or ``(n, C)`` → bounded ticks ``(n, C)`` per clip."""
@@ -141,22 +217,46 @@ class Crowd:
 
     def update_ticks(self, ticks: ArrayLike, weights: ArrayLike) -> tuple[NDArray, NDArray | None]:
         """Pose and skin every character from bounded ``ticks (n, C)`` and ``weights (n, C)``."""
-        ticks = np.ascontiguousarray(np.broadcast_to(np.asarray(ticks, dtype=np.float64), (self.n, len(self.clips))))
-        weights = np.ascontiguousarray(np.broadcast_to(np.asarray(weights, dtype=np.float64), (self.n, len(self.clips))))
-        _kernel()(
-            ticks, weights, self.clip_start, self.track_joint, self.has,
-            self.off, self.times_s, self.val_s, self.times_r, self.val_r, self.times_p, self.val_p, self.times_m, self.ms, self.mq, self.mt,
-            self.rest_s, self.rest_q, self.rest_t, self.rest_local, self.parents,
-            self.bone_frames, self.offsets, self.mesh_frame,
-            self.pos, self.nrm, self.idx, self.wts, self.K,
-            self.P, self.NP, self.positions.reshape(-1), self.normals.reshape(-1), self.do_normals,
-        )
+        C = len(self.clips)
+        ticks = np.ascontiguousarray(np.broadcast_to(np.asarray(ticks, dtype=np.float64), (self.n, C)))
+        weights = np.ascontiguousarray(np.broadcast_to(np.asarray(weights, dtype=np.float64), (self.n, C)))
+        pose_k, skin_k = _kernels()
+        import numba
+
+        before = numba.get_num_threads()
+        if self.threads is not None:
+            numba.set_num_threads(max(1, min(int(self.threads), numba.config.NUMBA_NUM_THREADS)))
+        try:
+            pose_k(
+                ticks, weights, 1 if self.mode == "book" else 0,
+                self.clip_start, self.track_joint, self.has, self.additive, self.masks,
+                self.off, self.times_s, self.val_s, self.times_r, self.val_r, self.times_p, self.val_p, self.times_m, self.ms, self.mq, self.mt,
+                self.rest_s, self.rest_q, self.rest_t, self.rest_local, self.parents, self.ref_s, self.ref_q, self.ref_t,
+                self.bone_frames, self.offsets, self.pal_start, self.mesh_frames, self.do_normals, SHARED_NORMAL_TOL,
+                self.local, self.model, self.P, self.NP, self.G, self.shared, 4 * numba.get_num_threads(),
+            )
+            skin_k(
+                self.n, self.pal_start, self.vert_start, self.infl_start, self.Ks, self.pos, self.nrm, self.idx, self.wts,
+                self.P, self.NP, self.G, self.shared, self._out_p, self._out_n, self.do_normals,
+            )
+        finally:
+            if self.threads is not None:
+                numba.set_num_threads(before)
         return self.positions, (self.normals if self.do_normals else None)
 
     def update(self, times: ArrayLike, weights: ArrayLike, loop: bool | str = True) -> tuple[NDArray, NDArray | None]:
         """Pose and skin every character at ``times`` seconds (``(n,)`` or ``(n, C)``) with ``weights (n, C)``."""
         return self.update_ticks(self.ticks(times, loop), weights)
 
-    def palettes(self) -> NDArray:
-        """The last update's bone palettes, ``(n, B + 1, 4, 4)``."""
-        return self.P.reshape(self.n, -1, 4, 4)
+    def mesh_output(self, mesh_index: int) -> tuple[NDArray, NDArray | None]:
+        """The last update's ``(positions, normals)`` ``(n, V, 3)`` of scene mesh ``mesh_index``."""
+        if mesh_index not in self.meshes:
+            raise ValueError(f"mesh {mesh_index} is not posed by this crowd (it has {self.meshes})")
+        m = self.meshes.index(mesh_index)
+        return self.mesh_positions[m], self.mesh_normals[m]
+
+    def palettes(self, mesh_index: int | None = None) -> NDArray:
+        """The last update's bone palettes of a mesh (default the first), ``(n, B + 1, 4, 4)``."""
+        m = 0 if mesh_index is None else self.meshes.index(mesh_index)
+        allp = self.P.reshape(self.n, -1, 4, 4)
+        return allp[:, int(self.pal_start[m]) : int(self.pal_start[m + 1])]

@@ -265,6 +265,32 @@ def pack_palette(palette: ArrayLike, dtype: np.dtype | type = np.float32) -> NDA
     return out
 
 
+#: Relative tolerance on ``Pᵢ·Pᵢᵀ = D`` for normals to share the position blend.
+SHARED_NORMAL_TOL = 1e-5
+
+
+def shared_normal_correction(palette: ArrayLike, tol: float = SHARED_NORMAL_TOL) -> tuple[NDArray[np.bool_], F64]:
+    """Per character of ``(N, P, 4, 4)`` palettes: can normals share the position blend, and ``G``.
+
+    When every entry's 3x3 part has the same ``D = Pᵢ·Pᵢᵀ`` (rigid bones, possibly under one common
+    bind scale), ``Pᵢ⁻ᵀ = D⁻¹·Pᵢ`` exactly, so ``Σ wᵢ·Pᵢ⁻ᵀ = D⁻¹·Σ wᵢ·Pᵢ``: the normal is
+    ``(n·G)·M`` with ``G = D⁻¹`` and ``M`` the blended position matrix, one blend instead of two.
+    Returns ``(ok (N,), G (N, 3, 4))`` (``G`` padded with a zero 4th column; identity where not ok).
+    """
+    pal = np.asarray(palette, dtype=np.float64)
+    a = pal[..., :3, :3]
+    d = a @ np.swapaxes(a, -1, -2)
+    scale = np.abs(d).max(axis=(-3, -2, -1))
+    ok = np.abs(d - d[:, :1]).max(axis=(-3, -2, -1)) <= tol * np.maximum(scale, 1e-300)
+    det = np.linalg.det(d[:, 0])
+    ok &= np.abs(det) > 1e-12 * scale**3
+    G = np.zeros(ok.shape + (3, 4))
+    G[..., :3, :3] = np.eye(3)
+    if ok.any():
+        G[ok, :3, :3] = np.linalg.inv(d[ok, 0])
+    return ok, G
+
+
 def lbs_numba(
     positions: NDArray,
     normals: NDArray | None,
@@ -294,7 +320,9 @@ def lbs_numba(
         raise ValueError(f"lbs_numba: palette index {int(indices.max())} but only {n_pal} entries")
     P = pack_palette(pal, dtype)
     do_n = normals is not None
-    NP = pack_palette(normal_palette(pal), dtype) if do_n else P
+    shared, G = shared_normal_correction(pal.reshape(n_chars, n_pal, 4, 4))
+    G = np.ascontiguousarray(G, dtype=dtype).reshape(-1)
+    NP = pack_palette(normal_palette(pal), dtype) if do_n and not shared.all() else P
     if out is None:
         out = np.empty(lead + (V, 3), dtype)
     if do_n and out_normals is None:
@@ -302,7 +330,7 @@ def lbs_numba(
     src_n = np.ascontiguousarray(normals, dtype=dtype).reshape(-1) if do_n else np.zeros(3, dtype)
     dst_n = out_normals.reshape(-1) if do_n else np.zeros(3, dtype)  # type: ignore[union-attr]
     _kernel()(
-        P, NP, np.ascontiguousarray(indices).reshape(-1), np.ascontiguousarray(weights, dtype=dtype).reshape(-1), K,
+        P, NP, G, shared, np.ascontiguousarray(indices).reshape(-1), np.ascontiguousarray(weights, dtype=dtype).reshape(-1), K,
         np.ascontiguousarray(positions).reshape(-1), src_n, out.reshape(-1), dst_n, n_chars, V, n_pal, do_n,
     )
     return out, (out_normals if do_n else None)
