@@ -93,7 +93,11 @@ def run(quick: bool = False) -> list[Result]:
     clip = an.clips[0]
     key_dt = 80.0  # tiny's keys are every 80 ticks: Panda's "frames"
     n_frames = int(round(clip.length / key_dt)) + 1
-    crowd = Crowd(an, [None, None], n=n)
+    import os
+
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    crowds = {1: Crowd(an, [None, None], n=n, threads=1), cores: Crowd(an, [None, None], n=n, threads=cores)}
+    crowd = crowds[cores]
     weights = np.full((n, 2), 0.5)
     phase = np.arange(n)
 
@@ -102,10 +106,14 @@ def run(quick: bool = False) -> list[Result]:
         b = ((f + phase + n_frames // 2) % n_frames) * key_dt
         return np.stack([a, b], axis=1)
 
-    crowd.update_ticks(ticks_at(0), weights)  # compile / load the cached kernel
+    for c in crowds.values():
+        c.update_ticks(ticks_at(0), weights)  # compile / load the cached kernel
     p0 = crowd.positions[0].copy()
     crowd.update_ticks(ticks_at(1), weights)
     moved = float((np.abs(crowd.positions[0] - p0).max(axis=1) > 1e-6).mean())
+    crowds[1].update_ticks(ticks_at(1), weights)
+    if not np.array_equal(crowds[1].positions, crowd.positions):
+        raise RuntimeError("Crowd with one thread and with all threads disagree")
     proc = subprocess.Popen([sys.executable, "-c", PANDA, str(tiny), str(n), str(frames), str(reps)],
                             stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
@@ -113,25 +121,33 @@ def run(quick: bool = False) -> list[Result]:
         if not line:
             raise RuntimeError(f"Panda3D run failed: {proc.stderr.read().strip().splitlines()[-1:]}")  # type: ignore[union-attr]
         panda = json.loads(line)
-        times, ptimes = [], []
-        for r in range(reps):  # alternate kinema and Panda repetitions so both see the same load
-            t = time.perf_counter()
-            for f in range(frames):
-                crowd.update_ticks(ticks_at(2 + r * frames + f), weights)
-            times.append((time.perf_counter() - t) / frames)
+        ktimes: dict[int, list[float]] = {k: [] for k in crowds}
+        ptimes = []
+        for r in range(reps):  # alternate kinema (1 core, all cores) and Panda repetitions so all see the same load
+            for k, c in crowds.items():
+                t = time.perf_counter()
+                for f in range(frames):
+                    c.update_ticks(ticks_at(2 + r * frames + f), weights)
+                ktimes[k].append((time.perf_counter() - t) / frames)
             proc.stdin.write("go\n")  # type: ignore[union-attr]
             proc.stdin.flush()  # type: ignore[union-attr]
             ptimes.append(json.loads(proc.stdout.readline())["rep"])  # type: ignore[union-attr]
     finally:
         proc.kill()
         proc.wait()
-    k_best, k_med = min(times), float(np.median(times))
     panda["best"], panda["median"] = min(ptimes), float(np.median(ptimes))
     V = crowd.binding.n_vertices
+    one_best, one_med = min(ktimes[1]), float(np.median(ktimes[1]))
+    k_best, k_med = min(ktimes[cores]), float(np.median(ktimes[cores]))
+    shared = float(crowd.shared.mean())
     return [
         Result(
+            f"characters_{n}_fps_1core", 1.0 / one_best, "frames/s", peer="Panda3D Actor blend + CPU skinning (1 core)", peer_value=1.0 / panda["best"],
+            notes=f"kinema on one thread: {one_best * 1e3:.1f} ms/frame (median {one_med * 1e3:.1f}); normals from the position blend for {shared:.0%} of the characters",
+        ),
+        Result(
             f"characters_{n}_fps", 1.0 / k_best, "frames/s", peer="Panda3D Actor blend + CPU skinning", peer_value=1.0 / panda["best"],
-            notes=f"{n} x tiny.x ({V} vertices, <=2 influences, positions+normals), 2-set blend; kinema {k_best * 1e3:.1f} ms/frame "
+            notes=f"kinema on {cores} threads (goal 60 fps); {n} x tiny.x ({V} vertices, <=2 influences, positions+normals), 2-set blend; kinema {k_best * 1e3:.1f} ms/frame "
             f"(median {k_med * 1e3:.1f}), Panda {panda['best'] * 1e3:.1f} ms (median {panda['median'] * 1e3:.1f}); "
             f"moved fraction kinema {moved:.3f} / Panda {panda['moved']:.3f}; Panda created {panda['chars']} actors in {panda['create']:.1f} s",
         ),

@@ -125,8 +125,11 @@ def machine() -> str:
 
 
 def single_thread_env() -> None:
-    """Pin BLAS to one thread for single-core figures (set before NumPy is imported)."""
-    for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):
+    """Pin BLAS to one thread for single-core figures (set before NumPy is imported).
+
+    numba keeps all cores: the kernels that use several (``Crowd``) say so and are also measured
+    with one thread (``numba.set_num_threads``); the others are serial."""
+    for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ.setdefault(var, "1")
 
 

@@ -638,7 +638,7 @@ def _sample_track(tr, T, has, off, times_s, val_s, times_r, val_r, times_p, val_
         _compose(s3, q4, t3, m3)
 
 
-@numba.njit(cache=True, boundscheck=False, nogil=True, parallel=True)
+@_njit
 def crowd_pose_kernel(  # type: ignore[no-untyped-def]
     ticks, weights, mode,                 # (N, C) bounded ticks and weights; 0 normalised, 1 book (difference)
     clip_start, track_joint, has, additive, masks,  # (C+1,), (T,), (T, 4), (C,) bool, (C, F)
@@ -646,37 +646,34 @@ def crowd_pose_kernel(  # type: ignore[no-untyped-def]
     rest_s, rest_q, rest_t, rest_local, parents, ref_s, ref_q, ref_t,
     bone_frames, offsets, pal_start, mesh_frames, do_normals, tol,
     local, model, P, NP, G, shared,       # outputs: (N, F, 4, 4) x 2, palettes (N·Ptot·16), normal palettes, (N·M·12), (N·M)
-    nchunks,                              # characters are split into this many chunks (a few per thread)
+    n0, n1,                               # the characters [n0, n1) (callers run chunks on several threads: no GIL)
 ):
-    """Per character (in parallel): sample, blend (normalised or the book's difference blend, masks),
-    add the additive clips, local -> model, then every mesh's palette (``offset @ combined``, the
-    mesh-frame entry last) and either the shared normal correction or the inverse-transpose palette."""
-    N = ticks.shape[0]
+    """Per character: sample, blend (normalised or the book's difference blend, masks), add the
+    additive clips, local -> model, then every mesh's palette (``offset @ combined``, the mesh-frame
+    entry last) and either the shared normal correction or the inverse-transpose palette."""
     F = parents.shape[0]
-    nchunks = max(1, min(N, nchunks))
-    for chunk in numba.prange(nchunks):  # scratch allocated once per chunk of characters
-        acc = np.zeros((F, 11))
-        accm = np.zeros((F, 4, 4))
-        s3 = np.empty(3)
-        q4 = np.empty(4)
-        t3 = np.empty(3)
-        qm = np.empty(4)
-        q5 = np.empty(4)
-        m1 = np.empty((4, 4))
-        m2 = np.empty((4, 4))
-        m3 = np.empty((4, 4))
-        pal = np.empty((4, 4))
-        bs = np.empty(3)
-        bq = np.empty(4)
-        bt = np.empty(3)
-        two = np.zeros((2, 4))
-        for n in range(chunk * N // nchunks, (chunk + 1) * N // nchunks):
-            _pose_one(n, ticks, weights, mode, clip_start, track_joint, has, additive, masks,
-                      off, times_s, val_s, times_r, val_r, times_p, val_p, times_m, ms, mq, mt,
-                      rest_s, rest_q, rest_t, rest_local, parents, ref_s, ref_q, ref_t,
-                      bone_frames, offsets, pal_start, mesh_frames, do_normals, tol,
-                      local, model, P, NP, G, shared,
-                      acc, accm, s3, q4, t3, qm, q5, m1, m2, m3, pal, bs, bq, bt, two)
+    acc = np.zeros((F, 11))
+    accm = np.zeros((F, 4, 4))
+    s3 = np.empty(3)
+    q4 = np.empty(4)
+    t3 = np.empty(3)
+    qm = np.empty(4)
+    q5 = np.empty(4)
+    m1 = np.empty((4, 4))
+    m2 = np.empty((4, 4))
+    m3 = np.empty((4, 4))
+    pal = np.empty((4, 4))
+    bs = np.empty(3)
+    bq = np.empty(4)
+    bt = np.empty(3)
+    two = np.zeros((2, 4))
+    for n in range(n0, n1):
+        _pose_one(n, ticks, weights, mode, clip_start, track_joint, has, additive, masks,
+                  off, times_s, val_s, times_r, val_r, times_p, val_p, times_m, ms, mq, mt,
+                  rest_s, rest_q, rest_t, rest_local, parents, ref_s, ref_q, ref_t,
+                  bone_frames, offsets, pal_start, mesh_frames, do_normals, tol,
+                  local, model, P, NP, G, shared,
+                  acc, accm, s3, q4, t3, qm, q5, m1, m2, m3, pal, bs, bq, bt, two)
 
 
 @_njit
@@ -862,28 +859,28 @@ def _pose_one(  # type: ignore[no-untyped-def]
                 NP[o + 10] = c22 * inv
 
 
-@numba.njit(cache=True, boundscheck=False, nogil=True, parallel=True)
+@_njit
 def crowd_skin_kernel(  # type: ignore[no-untyped-def]
-    N, pal_start, vert_start, infl_start, Ks, pos, nrm, idx, wts, P, NP, G, shared, out_p, out_n, do_normals,
+    N, pal_start, vert_start, infl_start, Ks, pos, nrm, idx, wts, P, NP, G, shared, out_p, out_n, do_normals, n0, n1,
 ):
-    """Skin every (character, mesh) pair in parallel; mesh ``m`` of character ``n`` goes to
+    """Skin every mesh of the characters ``[n0, n1)``; mesh ``m`` of character ``n`` goes to
     ``out[(N·vert_start[m] + n·V_m)·3 :]`` (each mesh's characters contiguous, ``(N, V_m, 3)``)."""
     M = Ks.shape[0]
     Ptot = pal_start[M]
-    for i in numba.prange(N * M):
-        n = i // M
-        m = i - n * M
-        V = vert_start[m + 1] - vert_start[m]
-        K = Ks[m]
-        po = (n * Ptot + pal_start[m]) * 16
-        do = (N * vert_start[m] + n * V) * 3
-        vs = vert_start[m] * 3
-        ia = infl_start[m]
-        src_p = pos[vs:vs + 3 * V]
-        src_n = nrm[vs:vs + 3 * V]
-        ii = idx[ia:ia + K * V]
-        ww = wts[ia:ia + K * V]
-        if do_normals and shared[i]:
-            _skin_one_shared(P, po, G, 12 * i, ii, ww, K, src_p, src_n, out_p, out_n, do, V)
-        else:
-            _skin_one(P, NP, po, ii, ww, K, src_p, src_n, out_p, out_n, do, V, do_normals)
+    for n in range(n0, n1):
+        for m in range(M):
+            i = n * M + m
+            V = vert_start[m + 1] - vert_start[m]
+            K = Ks[m]
+            po = (n * Ptot + pal_start[m]) * 16
+            do = (N * vert_start[m] + n * V) * 3
+            vs = vert_start[m] * 3
+            ia = infl_start[m]
+            src_p = pos[vs:vs + 3 * V]
+            src_n = nrm[vs:vs + 3 * V]
+            ii = idx[ia:ia + K * V]
+            ww = wts[ia:ia + K * V]
+            if do_normals and shared[i]:
+                _skin_one_shared(P, po, G, 12 * i, ii, ww, K, src_p, src_n, out_p, out_n, do, V)
+            else:
+                _skin_one(P, NP, po, ii, ww, K, src_p, src_n, out_p, out_n, do, V, do_normals)

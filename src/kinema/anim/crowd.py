@@ -3,7 +3,8 @@
 :class:`Crowd` packs the scene's clips (every channel's keys of every track, matrix keys split
 into scale/rotation/translation once, so in-between poses stay rigid), the rest pose, the
 skeleton and its skinned meshes into flat arrays. :meth:`Crowd.update` takes per-character clip
-times and weights and runs, for every character in parallel (numba ``prange``, both cores):
+times and weights and runs, for chunks of characters on a thread pool (the numba kernels
+release the GIL, so every core works):
 key search and interpolation; blending -- ``mode="normalized"`` as
 :func:`~.blending.blend_normalized` (per-joint weights normalised above 1, the rest pose filling
 in below 1, quaternions sign-aligned and renormalised) or ``mode="book"``, the book's difference
@@ -19,7 +20,9 @@ followed by skinning (tests check every mode against it), at a fraction of the c
 
 from __future__ import annotations
 
+import os
 from collections.abc import Mapping, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from typing import Literal
 
 import numpy as np
@@ -50,7 +53,8 @@ class Crowd:
     with the columns, or a mapping column → mask); ``reference`` the additive clips' reference
     locals ``(F, 4, 4)`` (default the rest pose); ``meshes`` the skinned meshes to pose (default
     all; ``mesh_index`` one). :attr:`positions`/:attr:`normals` are the first mesh's outputs,
-    :meth:`mesh_output` any mesh's. ``threads`` caps numba's threads for :meth:`update`.
+    :meth:`mesh_output` any mesh's. ``threads`` is how many threads :meth:`update` runs chunks of characters on (default: the
+    cores this process may use).
     """
 
     def __init__(
@@ -111,6 +115,8 @@ class Crowd:
         self.mesh_index = self.meshes[0]
         self.do_normals = bool(normals and all(b.normals is not None for b in self.bindings))
         self.threads = threads
+        self._pool: ThreadPoolExecutor | None = None
+        self._pool_size = 0
         self._pack()
 
     def _pack(self) -> None:
@@ -221,28 +227,51 @@ class Crowd:
         ticks = np.ascontiguousarray(np.broadcast_to(np.asarray(ticks, dtype=np.float64), (self.n, C)))
         weights = np.ascontiguousarray(np.broadcast_to(np.asarray(weights, dtype=np.float64), (self.n, C)))
         pose_k, skin_k = _kernels()
-        import numba
+        N = self.n
 
-        before = numba.get_num_threads()
-        if self.threads is not None:
-            numba.set_num_threads(max(1, min(int(self.threads), numba.config.NUMBA_NUM_THREADS)))
-        try:
+        def work(n0: int, n1: int) -> None:
             pose_k(
                 ticks, weights, 1 if self.mode == "book" else 0,
                 self.clip_start, self.track_joint, self.has, self.additive, self.masks,
                 self.off, self.times_s, self.val_s, self.times_r, self.val_r, self.times_p, self.val_p, self.times_m, self.ms, self.mq, self.mt,
                 self.rest_s, self.rest_q, self.rest_t, self.rest_local, self.parents, self.ref_s, self.ref_q, self.ref_t,
                 self.bone_frames, self.offsets, self.pal_start, self.mesh_frames, self.do_normals, SHARED_NORMAL_TOL,
-                self.local, self.model, self.P, self.NP, self.G, self.shared, 4 * numba.get_num_threads(),
+                self.local, self.model, self.P, self.NP, self.G, self.shared, n0, n1,
             )
             skin_k(
-                self.n, self.pal_start, self.vert_start, self.infl_start, self.Ks, self.pos, self.nrm, self.idx, self.wts,
-                self.P, self.NP, self.G, self.shared, self._out_p, self._out_n, self.do_normals,
+                N, self.pal_start, self.vert_start, self.infl_start, self.Ks, self.pos, self.nrm, self.idx, self.wts,
+                self.P, self.NP, self.G, self.shared, self._out_p, self._out_n, self.do_normals, n0, n1,
             )
-        finally:
-            if self.threads is not None:
-                numba.set_num_threads(before)
+
+        threads = self._threads()
+        if threads <= 1 or N < 2:
+            work(0, N)
+        else:
+            # chunks of characters on a thread pool (the kernels release the GIL): a few chunks per
+            # thread, taken as threads free up, so a thread the OS preempts does not hold the frame
+            if self._pool is None or self._pool_size != threads:
+                self.close()
+                self._pool = ThreadPoolExecutor(max_workers=threads, thread_name_prefix="kinema-crowd")
+                self._pool_size = threads
+            chunks = min(N, 4 * threads)
+            bounds = [N * i // chunks for i in range(chunks + 1)]
+            for f in [self._pool.submit(work, a, b) for a, b in zip(bounds[:-1], bounds[1:]) if b > a]:
+                f.result()
         return self.positions, (self.normals if self.do_normals else None)
+
+    def _threads(self) -> int:
+        if self.threads is not None:
+            return max(1, int(self.threads))
+        try:
+            return len(os.sched_getaffinity(0))
+        except AttributeError:  # pragma: no cover - not Linux
+            return os.cpu_count() or 1
+
+    def close(self) -> None:
+        """Stop the worker threads (a later :meth:`update` starts them again)."""
+        if self._pool is not None:
+            self._pool.shutdown(wait=True)
+            self._pool = None
 
     def update(self, times: ArrayLike, weights: ArrayLike, loop: bool | str = True) -> tuple[NDArray, NDArray | None]:
         """Pose and skin every character at ``times`` seconds (``(n,)`` or ``(n, C)``) with ``weights (n, C)``."""
