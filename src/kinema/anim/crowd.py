@@ -71,6 +71,7 @@ class Crowd:
         mesh_index: int | None = None,
         normals: bool = True,
         threads: int | None = None,
+        skin: bool = True,
     ) -> None:
         self.animator = animator
         self.n = int(n)
@@ -115,6 +116,8 @@ class Crowd:
         self.mesh_index = self.meshes[0]
         self.do_normals = bool(normals and all(b.normals is not None for b in self.bindings))
         self.threads = threads
+        #: False: :meth:`update` poses and builds palettes only (GPU skinning draws from :meth:`palettes`)
+        self.skin = bool(skin)
         self._pool: ThreadPoolExecutor | None = None
         self._pool_size = 0
         self._pack()
@@ -238,6 +241,8 @@ class Crowd:
                 self.bone_frames, self.offsets, self.pal_start, self.mesh_frames, self.do_normals, SHARED_NORMAL_TOL,
                 self.local, self.model, self.P, self.NP, self.G, self.shared, n0, n1,
             )
+            if not self.skin:
+                return
             skin_k(
                 N, self.pal_start, self.vert_start, self.infl_start, self.Ks, self.pos, self.nrm, self.idx, self.wts,
                 self.P, self.NP, self.G, self.shared, self._out_p, self._out_n, self.do_normals, n0, n1,

@@ -1,0 +1,237 @@
+"""100 animated tiny.x in one 640x480 frame, read back: kinema (moderngl/llvmpipe) vs Panda3D Actors.
+
+A 10 x 10 wall of Tinys, each at its own frame of the clip (character ``i`` at frame ``f + i``),
+seen from the front so the whole wall fills the view with Panda's default 30° vertical field of
+view; a new pose for every character every frame, every frame read back to RAM.
+
+* kinema ``gpu``: :class:`kinema.anim.crowd.Crowd` poses the 100 skeletons and builds their palettes
+  (one call, ``skin=False``); the renderer skins in the vertex shader, one palette upload and one
+  draw per character and material, all characters sharing the mesh's buffers.
+* kinema ``cpu``: the same Crowd also skins positions and normals (all cores); the renderer
+  uploads each character's vertices.
+* Panda3D: 100 ``Actor``s of the same file (its own DirectX loader), ``pose()`` per actor per
+  frame, CPU skinning (its GPU skinning is unavailable on llvmpipe), unlit textured, p3headlessgl
+  (the same llvmpipe). Its repetitions alternate with kinema's so both see the same load.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from .bench_render import FOV_Y_DEG, SIZE
+from .common import REPO, Result, book_file
+
+NAME = "render_crowd"
+
+GRID = 10  # GRID x GRID characters
+SPACING = 1.1  # times the character's largest extent
+
+
+def _panda_server(path: str, n: int) -> None:
+    """Subprocess: GRID x GRID Actors; ``rep N`` renders N frames and answers ``fps F``."""
+    from panda3d.core import loadPrcFileData
+
+    loadPrcFileData("", "\n".join([
+        "load-file-type p3ptloader", "window-type offscreen", f"win-size {SIZE[0]} {SIZE[1]}", "sync-video false",
+        "load-display p3headlessgl", "audio-library-name null", "notify-level-device fatal", "notify-level-chan error",
+        "model-cache-dir ", "hardware-animated-vertices false", "notify-level error", "default-directnotify-level error",
+    ]))
+    from direct.actor.Actor import Actor
+    from direct.showbase.ShowBase import ShowBase
+    from panda3d.core import GraphicsOutput, Texture, Vec3
+
+    base = ShowBase()
+    base.disableMouse()
+    actors = [Actor(path) for _ in range(n)]
+    lo, hi = actors[0].getTightBounds()
+    ext = hi - lo
+    step = SPACING * max(ext[0], ext[2])
+    ctrls = []
+    for i, a in enumerate(actors):
+        a.reparentTo(base.render)
+        a.setPos((i % GRID) * step, 0.0, (i // GRID) * step)
+        ctrls.append(a.getAnimControl(a.getAnimNames()[0]))
+    nf = ctrls[0].getNumFrames()
+    glo, ghi = base.render.getTightBounds()
+    center = (glo + ghi) / 2
+    radius = (ghi - glo).length() / 2
+    base.camLens.setFov(FOV_Y_DEG * SIZE[0] / SIZE[1], FOV_Y_DEG)
+    base.camLens.setNearFar(radius * 0.2, radius * 10)
+    base.cam.setPos(center + Vec3(0, -radius / math.tan(math.radians(FOV_Y_DEG) / 2) * 0.75, 0))
+    base.cam.lookAt(center)
+    tex = Texture()
+    base.win.addRenderTexture(tex, GraphicsOutput.RTMCopyRam)
+    counter = [0]
+
+    def pose_task(task):  # type: ignore[no-untyped-def]
+        f = counter[0]
+        for i, c in enumerate(ctrls):
+            c.pose((f + i) % nf)
+        counter[0] += 1
+        return task.cont
+
+    base.taskMgr.add(pose_task, "pose", sort=-100)
+    for _ in range(5):
+        base.taskMgr.step()
+    print("ready", flush=True)
+    for line in sys.stdin:
+        cmd = line.split()
+        if cmd and cmd[0] == "rep":
+            frames = int(cmd[1])
+            t0 = time.perf_counter()
+            for _ in range(frames):
+                base.taskMgr.step()
+            print(f"fps {frames / (time.perf_counter() - t0)}", flush=True)
+        else:
+            break
+    import numpy as np
+
+    img = np.frombuffer(bytes(tex.getRamImageAs("RGB")), np.uint8).reshape(tex.getYSize(), tex.getXSize(), 3)
+    coverage = float((np.abs(img.astype(int) - img[0, 0].astype(int)).sum(axis=2) > 24).mean())
+    print("done " + json.dumps({"coverage": coverage, "actors": n}), flush=True)
+
+
+class PandaCrowd:
+    """The Panda3D process, kept alive so its repetitions alternate with kinema's."""
+
+    def __init__(self, path: Path, n: int) -> None:
+        code = f"import bench.bench_render_crowd as b; b._panda_server({str(path)!r}, {n})"
+        self.proc = subprocess.Popen([sys.executable, "-c", code], cwd=REPO, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                     stderr=subprocess.PIPE, text=True)
+        self.fps: list[float] = []
+        if self._line() != "ready":
+            err = self.proc.stderr.read() if self.proc.stderr else ""
+            raise RuntimeError(f"Panda3D crowd did not start: {err.strip().splitlines()[-1:]}")
+
+    def _line(self) -> str:
+        assert self.proc.stdout is not None
+        while True:
+            line = self.proc.stdout.readline()
+            if not line or line.startswith(("ready", "fps ", "done ")):
+                return line.strip()
+
+    def rep(self, frames: int) -> None:
+        assert self.proc.stdin is not None
+        self.proc.stdin.write(f"rep {frames}\n")
+        self.proc.stdin.flush()
+        self.fps.append(float(self._line().split()[1]))
+
+    def close(self) -> dict:
+        assert self.proc.stdin is not None
+        self.proc.stdin.write("quit\n")
+        self.proc.stdin.flush()
+        line = self._line()
+        self.proc.wait(timeout=60)
+        return json.loads(line[5:]) if line.startswith("done ") else {}
+
+
+class KinemaCrowd:
+    """kinema's side: Crowd poses (and for ``cpu`` skins), the renderer draws 100 drawables."""
+
+    def __init__(self, path: Path, n: int, skinning: str) -> None:
+        import numpy as np
+
+        import kinema
+        from kinema.anim import SceneAnimator
+        from kinema.anim.crowd import Crowd
+        from kinema.math import mat4
+        from kinema.render.renderer import Renderer
+        from kinema.scene import Camera
+
+        self.np = np
+        an = SceneAnimator(kinema.load(path), matrix_interpolation="rigid", normalize_rotations=True, warn=False)
+        self.crowd = Crowd(an, [None], n=n, skin=(skinning == "cpu"))
+        self.mesh = an.scene.meshes[self.crowd.mesh_index]
+        lo, hi = an.bounds()
+        ext = hi - lo
+        step = SPACING * max(ext[0], ext[1])
+        self.worlds = [mat4.translation([(i % GRID) * step, (i // GRID) * step, 0.0]) for i in range(n)]
+        # the mesh frame's rest transform is inside the palette / skinned positions (model space)
+        glo = lo
+        ghi = hi + np.array([(GRID - 1) * step, (GRID - 1) * step, 0.0])
+        center = (glo + ghi) / 2
+        radius = float(np.linalg.norm(ghi - glo)) / 2
+        dist = radius / math.tan(math.radians(FOV_Y_DEG) / 2) * 0.75
+        self.camera = Camera(eye=center + np.array([0.0, 0.0, -dist]), target=center, fov_y=math.radians(FOV_Y_DEG),
+                             near=radius * 0.2, far=radius * 10)
+        self.renderer = Renderer(SIZE, samples=0, texture_dirs=[path.parent])
+        self.skinning = skinning
+        self.key_dt = 80.0
+        self.n_frames = int(round(self.crowd.clips[0].length / self.key_dt)) + 1
+        self.phase = np.arange(n)
+        self.count = 0
+        self.fps: list[float] = []
+        for _ in range(5):
+            self.frame()
+
+    def frame(self) -> None:
+        from kinema.scene import Drawable, Snapshot
+
+        np = self.np
+        ticks = (((self.count + self.phase) % self.n_frames) * self.key_dt)[:, None]
+        self.count += 1
+        cr = self.crowd
+        cr.update_ticks(ticks, np.ones((cr.n, 1)))
+        if self.skinning == "gpu":
+            pal = cr.palettes()
+            ds = [Drawable(self.mesh, world=w, bones=pal[i]) for i, w in enumerate(self.worlds)]
+        else:
+            ds = [Drawable(self.mesh, world=w, positions=cr.positions[i], normals=cr.normals[i]) for i, w in enumerate(self.worlds)]
+        self.renderer.render(Snapshot(ds, self.camera))
+        self.renderer.read()
+
+    def rep(self, frames: int) -> None:
+        t0 = time.perf_counter()
+        for _ in range(frames):
+            self.frame()
+        self.fps.append(frames / (time.perf_counter() - t0))
+
+    def close(self) -> dict:
+        img = self.renderer.read()
+        coverage = float((self.np.abs(img.astype(int) - img[0, 0].astype(int)).sum(axis=2) > 24).mean())
+        info = {"coverage": coverage, "gpu_skinned": self.renderer.stats.gpu_skinned, "cpu_skinned": self.renderer.stats.cpu_skinned,
+                "draw_calls": self.renderer.stats.draw_calls}
+        self.renderer.release()
+        self.crowd.close()
+        return info
+
+
+def run(quick: bool = False) -> list[Result]:
+    tiny = book_file(4, "tiny.x")
+    n = GRID * GRID
+    reps, frames = (2, 5) if quick else (5, 20)
+    try:
+        peer: PandaCrowd | None = PandaCrowd(tiny, n)
+        peer_error = ""
+    except (RuntimeError, OSError) as e:
+        peer, peer_error = None, str(e)
+    ours = {s: KinemaCrowd(tiny, n, s) for s in ("gpu", "cpu")}
+    for _ in range(reps):  # alternate, so all see the same machine load
+        for k in ours.values():
+            k.rep(frames)
+        if peer is not None:
+            peer.rep(frames)
+    p_info = peer.close() if peer is not None else {}
+    results = []
+    for s, k in ours.items():
+        info = k.close()
+        notes = (f"{n} characters, readback, best of {reps} x {frames} frames, median {statistics.median(k.fps):.1f} fps, "
+                 f"coverage {info['coverage']:.1%}, {info['draw_calls']} draw calls")
+        if peer is not None:
+            notes += f"; Panda median {statistics.median(peer.fps):.1f} fps, coverage {p_info.get('coverage', 0):.1%}"
+        else:
+            notes += f"; peer not run: {peer_error}"
+        results.append(Result(f"render_crowd_{n}_{s}_skinning", max(k.fps), "fps", peer="Panda3D 100 Actors, p3headlessgl (llvmpipe)",
+                              peer_value=max(peer.fps) if peer is not None else None, notes=notes))
+    return results
+
+
+if __name__ == "__main__":  # pragma: no cover
+    for res in run(quick="--quick" in sys.argv):
+        print(res.line())
