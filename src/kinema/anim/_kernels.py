@@ -220,7 +220,7 @@ _normal_w1, _normal_w2, _normal_w3, _normal_w4 = (_make(False, normalize=True, w
 
 # ------------------------------------------------------------- fused position + normal, one blend
 
-def _make_pn(wide: bool, fixed_k: int):  # type: ignore[no-untyped-def]
+def _make_pn(wide: bool, fixed_k: int, pairs: bool = False):  # type: ignore[no-untyped-def]
     """Position and normal of one vertex from ONE blended palette matrix ``M = Σ w·P``.
 
     ``dst_p = [p 1]·M`` and ``dst_n = normalize((n·G)·M₃)``, with ``G`` (3 rows of 4 floats at
@@ -234,12 +234,12 @@ def _make_pn(wide: bool, fixed_k: int):  # type: ignore[no-untyped-def]
         if not _typecheck(P, idx, w, src_p, dst_p) or not (src_n == src_p and dst_n == dst_p and G.dtype == P.dtype):
             return None
         sig = types.void(P, p_off, idx, w, i_off, K, src_p, src_n, s_off, G, g_off, dst_p, dst_n, d_off)
-        return sig, _codegen_pn(idx.dtype.signed, wide, fixed_k)
+        return sig, _codegen_pn(idx.dtype.signed, wide, fixed_k, pairs)
 
     return kernel
 
 
-def _codegen_pn(signed: bool, wide: bool, fixed_k: int):  # type: ignore[no-untyped-def]
+def _codegen_pn(signed: bool, wide: bool, fixed_k: int, pairs: bool = False):  # type: ignore[no-untyped-def]
     def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
         Pa, poff, ia, wa, ioff, kk, spa, sna, soff, Ga, goff, dpa, dna, doff = args
         at = signature.args
@@ -266,29 +266,44 @@ def _codegen_pn(signed: bool, wide: bool, fixed_k: int):  # type: ignore[no-unty
             row = builder.load(builder.bitcast(row_ptr, v16.as_pointer()), align=align)
             return builder.fmul(_splat(builder, wk, 16), row, flags=_FAST)
 
-        if fixed_k:
-            acc = _tree_sum(builder, [term(builder.add(ioff, ir.Constant(_I64, k))) for k in range(fixed_k)])
-        else:
-            acc = _accumulate(builder, kk, ioff, term, v16)
-        rows = [_quarter(builder, acc, 4 * r) for r in range(4)]
-
         def comp(ptr: ir.Value, off: ir.Value, c: int) -> ir.Value:
             return builder.load(builder.gep(ptr, [builder.add(off, ir.Constant(_I64, c))]))
 
-        def xform(v: list, use_t: bool) -> ir.Value:
+        def xform(rows: list, v: list, use_t: bool) -> ir.Value:
             r = builder.fmul(_splat(builder, v[0], 4), rows[0], flags=_FAST)
             r = builder.fadd(r, builder.fmul(_splat(builder, v[1], 4), rows[1], flags=_FAST), flags=_FAST)
             r = builder.fadd(r, builder.fmul(_splat(builder, v[2], 4), rows[2], flags=_FAST), flags=_FAST)
             return builder.fadd(r, rows[3], flags=_FAST) if use_t else r
 
-        _store3(builder, xform([comp(spd, soff, c) for c in range(3)], True), dpd, doff, wide, ft, align)
-        g = [builder.load(builder.bitcast(builder.gep(Gd, [builder.add(goff, ir.Constant(_I64, 4 * r))]), v4.as_pointer()), align=align) for r in range(3)]
-        n = [comp(snd, soff, c) for c in range(3)]
-        m = builder.fmul(_splat(builder, n[0], 4), g[0], flags=_FAST)
-        m = builder.fadd(m, builder.fmul(_splat(builder, n[1], 4), g[1], flags=_FAST), flags=_FAST)
-        m = builder.fadd(m, builder.fmul(_splat(builder, n[2], 4), g[2], flags=_FAST), flags=_FAST)
-        mn = xform([builder.extract_element(m, ir.Constant(_I32, c)) for c in range(3)], False)
-        _store3(builder, _normalize4(builder, mn, ft), dnd, doff, wide, ft, align)
+        def c64(x: int) -> ir.Value:
+            return ir.Constant(_I64, x)
+
+        # ``pairs``: two consecutive vertices, their steps interleaved so the two dependency chains
+        # overlap (the loop is bound by the chain blend -> transform -> normalise, not by throughput)
+        verts = [(ioff, soff, doff)]
+        if pairs:
+            verts.append((builder.add(ioff, c64(fixed_k)), builder.add(soff, c64(3)), builder.add(doff, c64(3))))
+        accs = []
+        for io, _, _ in verts:
+            if fixed_k:
+                accs.append(_tree_sum(builder, [term(builder.add(io, c64(k))) for k in range(fixed_k)]))
+            else:
+                accs.append(_accumulate(builder, kk, io, term, v16))
+        rows_l = [[_quarter(builder, acc, 4 * r) for r in range(4)] for acc in accs]
+        g = [builder.load(builder.bitcast(builder.gep(Gd, [builder.add(goff, c64(4 * r))]), v4.as_pointer()), align=align) for r in range(3)]
+        ps = [xform(rows, [comp(spd, so, c) for c in range(3)], True) for rows, (_, so, _) in zip(rows_l, verts)]
+        ms_ = []
+        for _, so, _ in verts:
+            n = [comp(snd, so, c) for c in range(3)]
+            m = builder.fmul(_splat(builder, n[0], 4), g[0], flags=_FAST)
+            m = builder.fadd(m, builder.fmul(_splat(builder, n[1], 4), g[1], flags=_FAST), flags=_FAST)
+            ms_.append(builder.fadd(m, builder.fmul(_splat(builder, n[2], 4), g[2], flags=_FAST), flags=_FAST))
+        mns = [xform(rows, [builder.extract_element(m, ir.Constant(_I32, c)) for c in range(3)], False) for rows, m in zip(rows_l, ms_)]
+        nns = [_normalize4(builder, mn, ft) for mn in mns]
+        for p_, (_, _, do) in zip(ps, verts):
+            _store3(builder, p_, dpd, do, wide, ft, align)
+        for n_, (_, _, do) in zip(nns, verts):
+            _store3(builder, n_, dnd, do, wide, ft, align)
         return context.get_dummy_value()
 
     return codegen
@@ -298,6 +313,8 @@ def _codegen_pn(signed: bool, wide: bool, fixed_k: int):  # type: ignore[no-unty
 blend_transform_pn = _make_pn(False, 0)
 blend_transform_pn_w = _make_pn(True, 0)
 _pn_w1, _pn_w2, _pn_w3, _pn_w4 = (_make_pn(True, k) for k in (1, 2, 3, 4))
+#: Two consecutive vertices per call (wide stores: both must be followed by another vertex).
+_pn2_w1, _pn2_w2, _pn2_w3, _pn2_w4 = (_make_pn(True, k, pairs=True) for k in (1, 2, 3, 4))
 
 
 _njit = numba.njit(cache=True, boundscheck=False, nogil=True)
@@ -307,23 +324,27 @@ _inline = numba.njit(cache=True, boundscheck=False, nogil=True, inline="always")
 
 @_njit
 def _skin_one_shared(P, po, G, go, idx, w, K, src_p, src_n, dst_p, dst_n, do, n_verts):  # type: ignore[no-untyped-def]
-    """:func:`_skin_one` with normals from the same blend (``G``: the shared normal correction at ``go``)."""
+    """:func:`_skin_one` with normals from the same blend (``G``: the shared normal correction at ``go``).
+
+    Influence counts 1-4 go two vertices per call (interleaved chains, ~10 % faster), then one."""
     last = n_verts - 1
+    pairs = last // 2  # vertices 0 .. 2·pairs - 1, each followed by another one (wide stores)
     if K == 1:
-        for v in range(last):
-            _pn_w1(P, po, idx, w, v * K, K, src_p, src_n, 3 * v, G, go, dst_p, dst_n, do + 3 * v)
+        for h in range(pairs):
+            _pn2_w1(P, po, idx, w, 2 * h * K, K, src_p, src_n, 6 * h, G, go, dst_p, dst_n, do + 6 * h)
     elif K == 2:
-        for v in range(last):
-            _pn_w2(P, po, idx, w, v * K, K, src_p, src_n, 3 * v, G, go, dst_p, dst_n, do + 3 * v)
+        for h in range(pairs):
+            _pn2_w2(P, po, idx, w, 2 * h * K, K, src_p, src_n, 6 * h, G, go, dst_p, dst_n, do + 6 * h)
     elif K == 3:
-        for v in range(last):
-            _pn_w3(P, po, idx, w, v * K, K, src_p, src_n, 3 * v, G, go, dst_p, dst_n, do + 3 * v)
+        for h in range(pairs):
+            _pn2_w3(P, po, idx, w, 2 * h * K, K, src_p, src_n, 6 * h, G, go, dst_p, dst_n, do + 6 * h)
     elif K == 4:
-        for v in range(last):
-            _pn_w4(P, po, idx, w, v * K, K, src_p, src_n, 3 * v, G, go, dst_p, dst_n, do + 3 * v)
+        for h in range(pairs):
+            _pn2_w4(P, po, idx, w, 2 * h * K, K, src_p, src_n, 6 * h, G, go, dst_p, dst_n, do + 6 * h)
     else:
-        for v in range(last):
-            blend_transform_pn_w(P, po, idx, w, v * K, K, src_p, src_n, 3 * v, G, go, dst_p, dst_n, do + 3 * v)
+        pairs = 0
+    for v in range(2 * pairs, last):
+        blend_transform_pn_w(P, po, idx, w, v * K, K, src_p, src_n, 3 * v, G, go, dst_p, dst_n, do + 3 * v)
     if last >= 0:
         blend_transform_pn(P, po, idx, w, last * K, K, src_p, src_n, 3 * last, G, go, dst_p, dst_n, do + 3 * last)
 
