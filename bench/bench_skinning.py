@@ -14,6 +14,11 @@ numba loop, which like this kernel pays the write-allocate, reaches about half o
 figure). 1M vertices (44 MB) and a 512 MB copy between calls keep it out of the (480 MB) L3.
 The bandwidth copy (NumPy ``copyto`` of 512 MB float32) and the skinning calls alternate, so both
 see the same machine load; each figure is the best over the repetitions.
+
+Normals: the bones here are rigid, so every palette entry has the same ``P·Pᵀ`` and
+``lbs_numba`` takes the normals from the position blend (one blend per vertex instead of two,
+exact: :func:`kinema.anim.skinning.shared_normal_correction`); sheared palettes fall back to
+blending the inverse-transposes.
 """
 
 from __future__ import annotations
