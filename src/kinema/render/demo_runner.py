@@ -74,7 +74,7 @@ def _headless(demo: Demo, args: argparse.Namespace, size: tuple[int, int], durat
     if kind == "video" and video_path.suffix.lower() != ".gif" and (size[0] % 2 or size[1] % 2):
         raise InputError(f"H.264 video needs an even width and height, got {size[0]}x{size[1]}", expected="e.g. 640x480")
 
-    renderer = Renderer(size, samples=int(_opt(args, "samples", 4)), anisotropy=8.0,
+    renderer = Renderer(size, samples=int(_opt(args, "samples", 4)), anisotropy=float(getattr(demo, "anisotropy", 8.0)),  # a demo may lower it (llvmpipe cost)
                         specular=bool(getattr(demo, "specular", False)))
     overlays = Overlays(skeleton=bool(_opt(args, "skeleton", False)))
     records: dict[str, list[np.ndarray]] = {}
@@ -89,7 +89,7 @@ def _headless(demo: Demo, args: argparse.Namespace, size: tuple[int, int], durat
     written: list[tuple[str, Path]] = []
     if kind == "image":
         if moment is not None:
-            render_still(renderer, snap(float(moment)), video_path, overlays)
+            render_still(renderer, snap(float(moment)), video_path, overlays, time=float(moment))
             written.append(("picture", video_path))
             times = np.array([float(moment)])
         else:
@@ -105,7 +105,8 @@ def _headless(demo: Demo, args: argparse.Namespace, size: tuple[int, int], durat
             if i in idx:
                 kept[t] = img
 
-        render_video(renderer, snap, times, fps, video_path, overlays, label=demo.name, on_frame=keep)
+        render_video(renderer, snap, times, fps, video_path, overlays, label=demo.name, on_frame=keep,
+                     audio=demo.audio_track(), audio_loop=demo.audio_loop)
         written.append(("video", video_path))
         if sheet_path is not None:
             sel = times[sorted(idx)]

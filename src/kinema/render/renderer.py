@@ -31,6 +31,7 @@ from .context import headless_context
 from .meshgpu import MeshGPU, palette_texels, world_normal_matrix
 from .glsl import build_program
 from .textures import TextureCache
+from .animtex import AnimatedTextures
 
 __all__ = ["Renderer", "Overlays", "LIGHT_COLOR", "SHADING"]
 
@@ -72,6 +73,7 @@ class _Item:
     vao: moderngl.VertexArray
     mode: str
     data: object
+    morph: object | None = None  # render/morph.py's MorphFrame: bound with the item
 
 
 @dataclass
@@ -114,7 +116,9 @@ class Renderer:
             raise ValueError(f"shading must be one of {SHADING}, got {shading!r}")
         self.shading = shading
         self.specular = specular
+        self.morph_method = "auto"  # GPU morph targets: "auto", "streams" or "texture" (render/morph.py)
         self.textures = TextureCache(self.ctx, texture_dirs, anisotropy)
+        self.animated = AnimatedTextures(self.ctx, self.textures)  # video textures, texture matrices (animtex)
         self.stats = FrameStats()
         self._meshes: "weakref.WeakKeyDictionary[Mesh, MeshGPU]" = weakref.WeakKeyDictionary()
         ctx = self.ctx
@@ -176,12 +180,13 @@ class Renderer:
             self._bg_tex.release()
         self._bg_tex = None if image is None else self.textures.upload(np.asarray(image, np.uint8), mipmaps=False)
 
-    def program(self, purpose: str = "mesh", palette: str | None = None, influences: int = 0) -> moderngl.Program:
+    def program(self, purpose: str = "mesh", palette: str | None = None, influences: int = 0, morph: str | None = None) -> moderngl.Program:
         """A compiled variant (made on first use, then cached): ``purpose`` "mesh" (drawing, with
         the renderer's current ``shading``) or "feedback" (transform feedback), ``palette`` None (no
-        skinning), "ubo" or "texture", and the skinned mesh's influence count."""
+        skinning), "ubo" or "texture", the skinned mesh's influence count, and ``morph`` None or a
+        morph variant of :mod:`.morph` ("texture", "streams<n>")."""
         shading = self.shading if purpose == "mesh" else ""
-        key = (purpose, palette, influences if palette else 0, shading)
+        key = (purpose, palette, influences if palette else 0, shading, morph)
         prog = self._programs.get(key)
         if prog is None:
             defines: list[str] = []
@@ -191,6 +196,10 @@ class Renderer:
                 defines += ["SKINNING", f"INFLUENCES {max(1, min(influences, 8))}"]
                 if palette == "ubo":
                     defines += ["PALETTE_UBO", f"PALETTE_VEC4 {self.max_ubo_bones * 7}"]
+            if morph:
+                from .morph import morph_defines
+
+                defines += morph_defines(morph)
             if purpose == "mesh":
                 prog = build_program(self.ctx, "mesh.vert.glsl", "mesh.frag.glsl", defines=tuple(defines))
                 _set(prog, "u_texture", 0)
@@ -245,6 +254,10 @@ class Renderer:
         g = self.mesh_gpu(d.mesh)
         if d.positions is not None:
             p, n = g.posed_arrays(d.positions, d.normals)
+        elif d.morph_weights is not None and d.mesh.n_morph_targets:  # morph (then skin) on the GPU, read back
+            from .morph import gpu_morph
+
+            p, n = gpu_morph(self, d.mesh, d.morph_weights, d.bones if g.skin_vbo is not None else None)
         elif d.bones is not None and g.skin_vbo is not None:
             p, n = self.gpu_skin(d.mesh, d.bones)
         else:
@@ -270,6 +283,7 @@ class Renderer:
         ctx = self.ctx
         assert self._fbo is not None
         stats = self.stats = FrameStats()
+        self.animated.new_frame()  # video textures update once per frame (kinema.render.animtex)
         self._fbo.use()
         ctx.viewport = (0, 0, *self.size)
         bg = tuple(float(c) for c in snapshot.background[:3])
@@ -314,12 +328,12 @@ class Renderer:
                     depth = float((mat4.transform_points(g.bind_positions.mean(0, keepdims=True).astype(np.float64), d.world) @ view[:3, 2] + view[3, 2])[0])
                     transparent.append((depth, item, mi, first, count, mat))
                     continue
-                self._draw_subset(item, mat, first, count, stats)
+                self._draw_subset(item, mat, first, count, stats, mi)
         if transparent:
             ctx.enable(moderngl.BLEND)
             ctx.blend_func = moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA
             for depth, item, mi, first, count, mat in sorted(transparent, key=lambda t: -t[0]):
-                self._draw_subset(item, mat, first, count, stats)
+                self._draw_subset(item, mat, first, count, stats, mi)
             ctx.disable(moderngl.BLEND)
 
         # Overlays
@@ -397,6 +411,10 @@ class Renderer:
             vao = g.vao(self.ctx, prog, f"mesh-{self.shading}", dynamic=True, skinned=False)
             stats.cpu_skinned += 1
             return _Item(d, g, prog, vao, "cpu", (rp, rn))
+        if d.morph_weights is not None and mesh.n_morph_targets:  # GPU morph, then skinning (render/morph.py)
+            from .morph import prepare_morph
+
+            return prepare_morph(self, d, g, stats)
         if d.bones is not None and g.skin_vbo is not None:
             texels = palette_texels(d.bones, g.n_bones)
             kind = g.palette_kind(texels, self.max_ubo_bones)
@@ -411,6 +429,8 @@ class Renderer:
     def _activate(self, item: "_Item") -> None:
         """Put ``item``'s posed data in its mesh's buffers (unless they hold it already) and bind it."""
         g = item.g
+        if item.morph is not None:  # morph weights of this drawable (render/morph.py)
+            item.morph.bind(item.prog)  # type: ignore[attr-defined]
         if item.mode == "static":
             return
         if g.active is not item:
@@ -427,13 +447,17 @@ class Renderer:
         prog["u_world"].write(gl_matrix_bytes(w))
         _write(prog, "u_world_normal", gl_matrix_bytes(world_normal_matrix(w)))
 
-    def _draw_subset(self, item: "_Item", mat: Material, first: int, count: int, stats: FrameStats) -> None:
+    def _draw_subset(self, item: "_Item", mat: Material, first: int, count: int, stats: FrameStats, mi: int = -1) -> None:
         # World matrix and posed data are set per subset: transparent subsets come after other meshes.
         d, g, prog, vao = item.d, item.g, item.prog, item.vao
         self._activate(item)
         self._set_world(prog, d.world)
         _set(prog, "u_vertex_color", g.color_vbo is not None)
-        tex = self.textures.get(mat) if g.uv_vbo is not None or mat.image is not None else None
+        # -- animated textures (kinema.render.animtex): texture matrix, video / per-frame image --
+        _write(prog, "u_tex_matrix", self.animated.matrix_bytes(d, mi))
+        tex = self.animated.texture(d, mi, mat) if g.uv_vbo is not None else None
+        if tex is None:
+            tex = self.textures.get(mat) if g.uv_vbo is not None or mat.image is not None else None
         if tex is not None and g.uv_vbo is not None:
             tex.use(0)
             _set(prog, "u_textured", True)
@@ -551,6 +575,7 @@ class Renderer:
         for a in self._attachments:
             a.release()
         self._attachments = []
+        self.animated.release()  # video decoders and their textures
         self.size = (0, 0)
 
 
