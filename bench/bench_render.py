@@ -80,19 +80,7 @@ def _panda_server(path: str, pipe: str, mode: str, readback: bool) -> None:
     base.taskMgr.add(pose_task, "pose", sort=-100)
     for _ in range(10):
         base.taskMgr.step()
-    print("ready", flush=True)
-    for line in sys.stdin:
-        cmd = line.split()
-        if cmd and cmd[0] == "rep":
-            frames = int(cmd[1])
-            t0 = time.perf_counter()
-            for _ in range(frames):
-                base.taskMgr.step()
-            if not readback:
-                base.graphicsEngine.syncFrame()
-            print(f"fps {frames / (time.perf_counter() - t0)}", flush=True)
-        else:
-            break
+    serve(base, sync=not readback)
     coverage = None
     if tex is not None:
         import numpy as np
@@ -104,11 +92,29 @@ def _panda_server(path: str, pipe: str, mode: str, readback: bool) -> None:
     print("done " + json.dumps(info), flush=True)
 
 
+def serve(base, sync: bool = False) -> None:  # type: ignore[no-untyped-def]
+    """Panda side of the protocol: print ``ready``, then step ``N`` frames per ``rep N`` line on stdin
+    and answer ``fps F``; any other line ends it."""
+    print("ready", flush=True)
+    for line in sys.stdin:
+        cmd = line.split()
+        if not cmd or cmd[0] != "rep":
+            break
+        frames = int(cmd[1])
+        t0 = time.perf_counter()
+        for _ in range(frames):
+            base.taskMgr.step()
+        if sync:
+            base.graphicsEngine.syncFrame()
+        print(f"fps {frames / (time.perf_counter() - t0)}", flush=True)
+
+
 class PandaRunner:
     """A Panda3D process kept alive so its repetitions can alternate with kinema's (fair under load)."""
 
-    def __init__(self, path: Path, pipe: str, mode: str, readback: bool = True) -> None:
-        code = f"import bench.bench_render as b; b._panda_server({str(path)!r}, {pipe!r}, {mode!r}, {readback})"
+    def __init__(self, path: Path, pipe: str, mode: str, readback: bool = True, code: str | None = None) -> None:
+        if code is None:
+            code = f"import bench.bench_render as b; b._panda_server({str(path)!r}, {pipe!r}, {mode!r}, {readback})"
         self.proc = subprocess.Popen([sys.executable, "-c", code], cwd=REPO, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                      stderr=subprocess.PIPE, text=True)
         self.fps: list[float] = []

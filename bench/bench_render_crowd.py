@@ -19,13 +19,12 @@ from __future__ import annotations
 import json
 import math
 import statistics
-import subprocess
 import sys
 import time
 from pathlib import Path
 
-from .bench_render import FOV_Y_DEG, SIZE
-from .common import REPO, Result, book_file
+from .bench_render import FOV_Y_DEG, SIZE, PandaRunner, serve
+from .common import Result, book_file
 
 NAME = "render_crowd"
 
@@ -79,17 +78,7 @@ def _panda_server(path: str, n: int) -> None:
     base.taskMgr.add(pose_task, "pose", sort=-100)
     for _ in range(5):
         base.taskMgr.step()
-    print("ready", flush=True)
-    for line in sys.stdin:
-        cmd = line.split()
-        if cmd and cmd[0] == "rep":
-            frames = int(cmd[1])
-            t0 = time.perf_counter()
-            for _ in range(frames):
-                base.taskMgr.step()
-            print(f"fps {frames / (time.perf_counter() - t0)}", flush=True)
-        else:
-            break
+    serve(base)
     import numpy as np
 
     img = np.frombuffer(bytes(tex.getRamImageAs("RGB")), np.uint8).reshape(tex.getYSize(), tex.getXSize(), 3)
@@ -97,38 +86,9 @@ def _panda_server(path: str, n: int) -> None:
     print("done " + json.dumps({"coverage": coverage, "actors": n}), flush=True)
 
 
-class PandaCrowd:
-    """The Panda3D process, kept alive so its repetitions alternate with kinema's."""
-
-    def __init__(self, path: Path, n: int) -> None:
-        code = f"import bench.bench_render_crowd as b; b._panda_server({str(path)!r}, {n})"
-        self.proc = subprocess.Popen([sys.executable, "-c", code], cwd=REPO, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-                                     stderr=subprocess.PIPE, text=True)
-        self.fps: list[float] = []
-        if self._line() != "ready":
-            err = self.proc.stderr.read() if self.proc.stderr else ""
-            raise RuntimeError(f"Panda3D crowd did not start: {err.strip().splitlines()[-1:]}")
-
-    def _line(self) -> str:
-        assert self.proc.stdout is not None
-        while True:
-            line = self.proc.stdout.readline()
-            if not line or line.startswith(("ready", "fps ", "done ")):
-                return line.strip()
-
-    def rep(self, frames: int) -> None:
-        assert self.proc.stdin is not None
-        self.proc.stdin.write(f"rep {frames}\n")
-        self.proc.stdin.flush()
-        self.fps.append(float(self._line().split()[1]))
-
-    def close(self) -> dict:
-        assert self.proc.stdin is not None
-        self.proc.stdin.write("quit\n")
-        self.proc.stdin.flush()
-        line = self._line()
-        self.proc.wait(timeout=60)
-        return json.loads(line[5:]) if line.startswith("done ") else {}
+def panda_crowd(path: Path, n: int) -> PandaRunner:
+    """The Panda3D process (kept alive so its repetitions alternate with kinema's)."""
+    return PandaRunner(path, "p3headlessgl", "anim", code=f"import bench.bench_render_crowd as b; b._panda_server({str(path)!r}, {n})")
 
 
 class KinemaCrowd:
@@ -207,7 +167,7 @@ def run(quick: bool = False) -> list[Result]:
     n = GRID * GRID
     reps, frames = (2, 5) if quick else (5, 20)
     try:
-        peer: PandaCrowd | None = PandaCrowd(tiny, n)
+        peer: PandaRunner | None = panda_crowd(tiny, n)
         peer_error = ""
     except (RuntimeError, OSError) as e:
         peer, peer_error = None, str(e)

@@ -611,6 +611,12 @@ def _qmul(a, b, out):  # type: ignore[no-untyped-def]
     out[3] = aw * bw - ax * bx - ay * by - az * bz
 
 
+@_inline
+def _lerp3(vals, k1, k2, s, out):  # type: ignore[no-untyped-def]
+    for i in range(3):
+        out[i] = vals[k1, i] + s * (vals[k2, i] - vals[k1, i])
+
+
 @_njit
 def _sample_track(tr, T, has, off, times_s, val_s, times_r, val_r, times_p, val_p, times_m, ms, mq, mt,  # type: ignore[no-untyped-def]
                   s3, q4, t3, qm, m1, m2, m3, want_matrix):
@@ -628,31 +634,26 @@ def _sample_track(tr, T, has, off, times_s, val_s, times_r, val_r, times_p, val_
     t3[2] = 0.0
     if has[tr, 0]:
         k1, k2, s = _search(times_s, off[0, tr], off[0, tr + 1], T)
-        for i in range(3):
-            s3[i] = val_s[k1, i] + s * (val_s[k2, i] - val_s[k1, i])
+        _lerp3(val_s, k1, k2, s, s3)
     if has[tr, 1]:
         k1, k2, s = _search(times_r, off[1, tr], off[1, tr + 1], T)
         _slerp(val_r, k1, k2, s, q4)
     if has[tr, 2]:
         k1, k2, s = _search(times_p, off[2, tr], off[2, tr + 1], T)
-        for i in range(3):
-            t3[i] = val_p[k1, i] + s * (val_p[k2, i] - val_p[k1, i])
+        _lerp3(val_p, k1, k2, s, t3)
     if has[tr, 3]:
         k1, k2, s = _search(times_m, off[3, tr], off[3, tr + 1], T)
         _slerp(mq, k1, k2, s, qm)
-        if has[tr, 0] or has[tr, 1] or has[tr, 2]:
-            # S·R·T·Mkey: compose both, multiply, split again
+        mixed = has[tr, 0] or has[tr, 1] or has[tr, 2]
+        if mixed:  # S·R·T·Mkey: compose both, multiply, split again
             _compose(s3, q4, t3, m1)
-            for i in range(3):
-                s3[i] = ms[k1, i] + s * (ms[k2, i] - ms[k1, i])
-                t3[i] = mt[k1, i] + s * (mt[k2, i] - mt[k1, i])
+        _lerp3(ms, k1, k2, s, s3)
+        _lerp3(mt, k1, k2, s, t3)
+        if mixed:
             _compose(s3, qm, t3, m2)
             _matmul4(m1, m2, m3)
             _decompose(m3, s3, q4, t3)
             return
-        for i in range(3):
-            s3[i] = ms[k1, i] + s * (ms[k2, i] - ms[k1, i])
-            t3[i] = mt[k1, i] + s * (mt[k2, i] - mt[k1, i])
         for i in range(4):
             q4[i] = qm[i]
     if want_matrix:
@@ -724,20 +725,22 @@ def _pose_one(  # type: ignore[no-untyped-def]
         for tr in range(clip_start[c], clip_start[c + 1]):
             j = track_joint[tr]
             w = wc * masks[c, j]
+            if (w <= 0.0) if mode == 0 else (w == 0.0):  # normalised: negative weights count as 0
+                continue
+            if has[tr, 3] and not (has[tr, 0] or has[tr, 1] or has[tr, 2]):
+                # matrix keys only (the usual .X track), inline: a call passing arrays costs ~200 ns
+                # of reference counting, more than the sampling itself
+                k1, k2, s = _search(times_m, off[3, tr], off[3, tr + 1], T)
+                _slerp(mq, k1, k2, s, q4)
+                for i in range(3):
+                    s3[i] = ms[k1, i] + s * (ms[k2, i] - ms[k1, i])
+                    t3[i] = mt[k1, i] + s * (mt[k2, i] - mt[k1, i])
+                if mode == 1:
+                    _compose(s3, q4, t3, m3)
+            else:
+                _sample_track(tr, T, has, off, times_s, val_s, times_r, val_r, times_p, val_p, times_m, ms, mq, mt,
+                              s3, q4, t3, qm, m1, m2, m3, mode == 1)
             if mode == 0:
-                if w <= 0.0:
-                    continue
-                if has[tr, 3] and not (has[tr, 0] or has[tr, 1] or has[tr, 2]):
-                    # matrix keys only (the usual .X track), inline: a call passing arrays costs ~200 ns
-                    # of reference counting, more than the sampling itself
-                    k1, k2, s = _search(times_m, off[3, tr], off[3, tr + 1], T)
-                    _slerp(mq, k1, k2, s, q4)
-                    for i in range(3):
-                        s3[i] = ms[k1, i] + s * (ms[k2, i] - ms[k1, i])
-                        t3[i] = mt[k1, i] + s * (mt[k2, i] - mt[k1, i])
-                else:
-                    _sample_track(tr, T, has, off, times_s, val_s, times_r, val_r, times_p, val_p, times_m, ms, mq, mt,
-                                  s3, q4, t3, qm, m1, m2, m3, False)
                 d = q4[0] * rest_q[j, 0] + q4[1] * rest_q[j, 1] + q4[2] * rest_q[j, 2] + q4[3] * rest_q[j, 3]
                 sg = w if d >= 0.0 else -w
                 for i in range(3):
@@ -747,18 +750,6 @@ def _pose_one(  # type: ignore[no-untyped-def]
                     acc[j, 3 + i] += sg * q4[i]
                 acc[j, 10] += w
             else:
-                if w == 0.0:
-                    continue
-                if has[tr, 3] and not (has[tr, 0] or has[tr, 1] or has[tr, 2]):
-                    k1, k2, s = _search(times_m, off[3, tr], off[3, tr + 1], T)
-                    _slerp(mq, k1, k2, s, q4)
-                    for i in range(3):
-                        s3[i] = ms[k1, i] + s * (ms[k2, i] - ms[k1, i])
-                        t3[i] = mt[k1, i] + s * (mt[k2, i] - mt[k1, i])
-                    _compose(s3, q4, t3, m3)
-                else:
-                    _sample_track(tr, T, has, off, times_s, val_s, times_r, val_r, times_p, val_p, times_m, ms, mq, mt,
-                                  s3, q4, t3, qm, m1, m2, m3, True)
                 for a in range(4):
                     for b in range(4):
                         accm[j, a, b] += w * (m3[a, b] - rest_local[j, a, b])
