@@ -282,7 +282,7 @@ def _codegen_pn(signed: bool, wide: bool, fixed_k: int, pairs: bool = False):  #
         # overlap (the loop is bound by the chain blend -> transform -> normalise, not by throughput)
         verts = [(ioff, soff, doff)]
         if pairs:
-            verts.append((builder.add(ioff, c64(fixed_k)), builder.add(soff, c64(3)), builder.add(doff, c64(3))))
+            verts.append((builder.add(ioff, c64(fixed_k) if fixed_k else kk), builder.add(soff, c64(3)), builder.add(doff, c64(3))))
         accs = []
         for io, _, _ in verts:
             if fixed_k:
@@ -312,9 +312,8 @@ def _codegen_pn(signed: bool, wide: bool, fixed_k: int, pairs: bool = False):  #
 #: Fused position + normal through one blend (see :func:`_make_pn`); ``_pn`` any K, ``_pn_wN`` wide stores, K = N.
 blend_transform_pn = _make_pn(False, 0)
 blend_transform_pn_w = _make_pn(True, 0)
-_pn_w1, _pn_w2, _pn_w3, _pn_w4 = (_make_pn(True, k) for k in (1, 2, 3, 4))
 #: Two consecutive vertices per call (wide stores: both must be followed by another vertex).
-_pn2_w1, _pn2_w2, _pn2_w3, _pn2_w4 = (_make_pn(True, k, pairs=True) for k in (1, 2, 3, 4))
+_pn2_w = _make_pn(True, 0, pairs=True)
 
 
 _njit = numba.njit(cache=True, boundscheck=False, nogil=True)
@@ -326,23 +325,11 @@ _inline = numba.njit(cache=True, boundscheck=False, nogil=True, inline="always")
 def _skin_one_shared(P, po, G, go, idx, w, K, src_p, src_n, dst_p, dst_n, do, n_verts):  # type: ignore[no-untyped-def]
     """:func:`_skin_one` with normals from the same blend (``G``: the shared normal correction at ``go``).
 
-    Influence counts 1-4 go two vertices per call (interleaved chains, ~10 % faster), then one."""
+    Two vertices per call (interleaved dependency chains, ~10 % faster), the last one alone."""
     last = n_verts - 1
     pairs = last // 2  # vertices 0 .. 2·pairs - 1, each followed by another one (wide stores)
-    if K == 1:
-        for h in range(pairs):
-            _pn2_w1(P, po, idx, w, 2 * h * K, K, src_p, src_n, 6 * h, G, go, dst_p, dst_n, do + 6 * h)
-    elif K == 2:
-        for h in range(pairs):
-            _pn2_w2(P, po, idx, w, 2 * h * K, K, src_p, src_n, 6 * h, G, go, dst_p, dst_n, do + 6 * h)
-    elif K == 3:
-        for h in range(pairs):
-            _pn2_w3(P, po, idx, w, 2 * h * K, K, src_p, src_n, 6 * h, G, go, dst_p, dst_n, do + 6 * h)
-    elif K == 4:
-        for h in range(pairs):
-            _pn2_w4(P, po, idx, w, 2 * h * K, K, src_p, src_n, 6 * h, G, go, dst_p, dst_n, do + 6 * h)
-    else:
-        pairs = 0
+    for h in range(pairs):
+        _pn2_w(P, po, idx, w, 2 * h * K, K, src_p, src_n, 6 * h, G, go, dst_p, dst_n, do + 6 * h)
     for v in range(2 * pairs, last):
         blend_transform_pn_w(P, po, idx, w, v * K, K, src_p, src_n, 3 * v, G, go, dst_p, dst_n, do + 3 * v)
     if last >= 0:
@@ -350,27 +337,27 @@ def _skin_one_shared(P, po, G, go, idx, w, K, src_p, src_n, dst_p, dst_n, do, n_
 
 
 @_njit
+def _gram(P, o):  # type: ignore[no-untyped-def]
+    """The 6 distinct entries ``(00, 11, 22, 01, 02, 12)`` of ``A·Aᵀ``, ``A`` the 3x3 part of the entry at ``P[o:]``."""
+    return (P[o + 0] * P[o + 0] + P[o + 1] * P[o + 1] + P[o + 2] * P[o + 2],
+            P[o + 4] * P[o + 4] + P[o + 5] * P[o + 5] + P[o + 6] * P[o + 6],
+            P[o + 8] * P[o + 8] + P[o + 9] * P[o + 9] + P[o + 10] * P[o + 10],
+            P[o + 0] * P[o + 4] + P[o + 1] * P[o + 5] + P[o + 2] * P[o + 6],
+            P[o + 0] * P[o + 8] + P[o + 1] * P[o + 9] + P[o + 2] * P[o + 10],
+            P[o + 4] * P[o + 8] + P[o + 5] * P[o + 9] + P[o + 6] * P[o + 10])
+
+
+@_njit
 def shared_normal_matrix(P, po, n_pal, G, go, tol):  # type: ignore[no-untyped-def]
     """If every entry of the palette at ``P[po:]`` has the same ``D = Pᵢ₃·Pᵢ₃ᵀ`` (to ``tol`` relative),
     write ``D⁻¹`` as 3 rows of 4 at ``G[go:]`` and return True (normals may then share the blend)."""
-    d00 = P[po + 0] * P[po + 0] + P[po + 1] * P[po + 1] + P[po + 2] * P[po + 2]
-    d11 = P[po + 4] * P[po + 4] + P[po + 5] * P[po + 5] + P[po + 6] * P[po + 6]
-    d22 = P[po + 8] * P[po + 8] + P[po + 9] * P[po + 9] + P[po + 10] * P[po + 10]
-    d01 = P[po + 0] * P[po + 4] + P[po + 1] * P[po + 5] + P[po + 2] * P[po + 6]
-    d02 = P[po + 0] * P[po + 8] + P[po + 1] * P[po + 9] + P[po + 2] * P[po + 10]
-    d12 = P[po + 4] * P[po + 8] + P[po + 5] * P[po + 9] + P[po + 6] * P[po + 10]
+    d00, d11, d22, d01, d02, d12 = _gram(P, po)
     scale = max(d00, d11, d22)
     if not scale > 0.0:
         return False
     lim = tol * scale
     for b in range(1, n_pal):
-        o = po + 16 * b
-        e00 = P[o + 0] * P[o + 0] + P[o + 1] * P[o + 1] + P[o + 2] * P[o + 2]
-        e11 = P[o + 4] * P[o + 4] + P[o + 5] * P[o + 5] + P[o + 6] * P[o + 6]
-        e22 = P[o + 8] * P[o + 8] + P[o + 9] * P[o + 9] + P[o + 10] * P[o + 10]
-        e01 = P[o + 0] * P[o + 4] + P[o + 1] * P[o + 5] + P[o + 2] * P[o + 6]
-        e02 = P[o + 0] * P[o + 8] + P[o + 1] * P[o + 9] + P[o + 2] * P[o + 10]
-        e12 = P[o + 4] * P[o + 8] + P[o + 5] * P[o + 9] + P[o + 6] * P[o + 10]
+        e00, e11, e22, e01, e02, e12 = _gram(P, po + 16 * b)
         if (abs(e00 - d00) > lim or abs(e11 - d11) > lim or abs(e22 - d22) > lim
                 or abs(e01 - d01) > lim or abs(e02 - d02) > lim or abs(e12 - d12) > lim):
             return False
