@@ -27,7 +27,7 @@ import sys
 import time
 from pathlib import Path
 
-from .common import REPO, Result, book_file
+from .common import REPO, Result, book_file, serve_reps
 
 NAME = "render"
 
@@ -80,7 +80,7 @@ def _panda_server(path: str, pipe: str, mode: str, readback: bool) -> None:
     base.taskMgr.add(pose_task, "pose", sort=-100)
     for _ in range(10):
         base.taskMgr.step()
-    serve(base, sync=not readback)
+    serve_reps(base.taskMgr.step, None if readback else base.graphicsEngine.syncFrame)
     coverage = None
     if tex is not None:
         import numpy as np
@@ -90,23 +90,6 @@ def _panda_server(path: str, pipe: str, mode: str, readback: bool) -> None:
         coverage = float((np.abs(img.astype(int) - bg).sum(axis=2) > 24).mean())
     info = {"coverage": coverage, "renderer": base.win.getGsg().getDriverRenderer(), "frames_in_anim": nf}
     print("done " + json.dumps(info), flush=True)
-
-
-def serve(base, sync: bool = False) -> None:  # type: ignore[no-untyped-def]
-    """Panda side of the protocol: print ``ready``, then step ``N`` frames per ``rep N`` line on stdin
-    and answer ``fps F``; any other line ends it."""
-    print("ready", flush=True)
-    for line in sys.stdin:
-        cmd = line.split()
-        if not cmd or cmd[0] != "rep":
-            break
-        frames = int(cmd[1])
-        t0 = time.perf_counter()
-        for _ in range(frames):
-            base.taskMgr.step()
-        if sync:
-            base.graphicsEngine.syncFrame()
-        print(f"fps {frames / (time.perf_counter() - t0)}", flush=True)
 
 
 class PandaRunner:

@@ -23,8 +23,8 @@ import sys
 import time
 from pathlib import Path
 
-from .bench_render import FOV_Y_DEG, SIZE, PandaRunner, serve
-from .common import Result, book_file
+from .bench_render import FOV_Y_DEG, SIZE, PandaRunner
+from .common import Result, book_file, serve_reps
 
 NAME = "render_crowd"
 
@@ -78,7 +78,7 @@ def _panda_server(path: str, n: int) -> None:
     base.taskMgr.add(pose_task, "pose", sort=-100)
     for _ in range(5):
         base.taskMgr.step()
-    serve(base)
+    serve_reps(base.taskMgr.step)
     import numpy as np
 
     img = np.frombuffer(bytes(tex.getRamImageAs("RGB")), np.uint8).reshape(tex.getYSize(), tex.getXSize(), 3)

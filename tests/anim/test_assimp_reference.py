@@ -1,11 +1,17 @@
 """Acceptance: posed vertices and combined matrices agree with an independent evaluation of Assimp's
-export, at every key time, for every animated corpus file (and the book's tiny.x files), to 1e-4 of
-the model's size. Skips without the assimp CLI or ../shared; .X files skip until kinema reads them.
+export, at every key time and every moment halfway between two, for every animated corpus file
+(and the book's tiny.x files), to 1e-4 of the model's size, every vertex both ways. Files whose
+rotation keys are not unit quaternions (generated here from corpus files) pose as rotations.
+Skips (outside CI) without the assimp CLI or ../shared.
+
+The one exclusion: nodes whose channel Assimp cannot represent (:meth:`Reference.broken_nodes`:
+tiny.x's ``Dummy01``, ``Dummy02``, ``Dummy16``, whose matrix keys mirror, which Assimp turns into
+non-unit "quaternions") have their matrices left out; they move no vertex (asserted), so every
+vertex is still compared.
 """
 
 from __future__ import annotations
 
-import importlib.util
 
 import numpy as np
 import pytest
@@ -73,7 +79,7 @@ def _pairs_close(bind_a, posed_a, pairs, posed_b, tol, skip_a=None):
     return worst
 
 
-def _compare(rel, tmp_path, tick_shift: float, max_times: int = 12, load_opts=None, assimp_src=None, **ref_opts):
+def _compare(rel, tmp_path, tick_shift: float, load_opts=None, assimp_src=None, **ref_opts):
     """kinema's evaluation of ``rel`` against Assimp's of ``assimp_src`` (default the same file)."""
     exe = need_assimp()
     src = shared_path(*rel.split("/")) if isinstance(rel, str) else rel
@@ -84,9 +90,8 @@ def _compare(rel, tmp_path, tick_shift: float, max_times: int = 12, load_opts=No
     lo, hi = anim.bounds()
     size = float(np.linalg.norm(hi - lo))
     tol = 1e-4 * size
-    times = ref.key_times(0)
-    if len(times) > max_times:  # keep the test quick: first, last and evenly spaced keys
-        times = times[np.unique(np.linspace(0, len(times) - 1, max_times).round().astype(int))]
+    keys = ref.key_times(0)
+    times = np.sort(np.concatenate([keys, (keys[1:] + keys[:-1]) / 2]))  # every key and halfway between
     checked = 0
     broken = ref.broken_nodes(0)
     stored, _, _ = ref.skinned(None)
@@ -94,8 +99,12 @@ def _compare(rel, tmp_path, tick_shift: float, max_times: int = 12, load_opts=No
     match = 1e-5 * size  # the JSON export prints 6 significant digits
     ab = _pairs(stored, ours_stored, match)
     ba = _pairs(ours_stored, stored, match)
+    # Between matrix keys D3DX lerps element-wise, Assimp decomposes and slerps: kinema's
+    # matrix_interpolation="rigid" is the latter (docs/differences.md), so halfway moments use it.
+    rigid = SceneAnimator(scene, dtype=np.float64, warn=False, matrix_interpolation="rigid")
     for t in times:
-        pose = anim.evaluate_ticks(t + tick_shift, None, loop=False)
+        an = anim if t in set(keys.tolist()) else rigid
+        pose = an.evaluate_ticks(t + tick_shift, None, loop=False)
         mats = ref.file_matrices(t, **ref_opts)
         for name, m in mats.items():
             j = anim.skeleton.find(name)
@@ -105,13 +114,13 @@ def _compare(rel, tmp_path, tick_shift: float, max_times: int = 12, load_opts=No
             np.testing.assert_allclose(pose.model[j, :3, :3], m[:3, :3], atol=1e-4 * max(1.0, np.abs(m[:3, :3]).max()), err_msg=f"{name} at {t}")
             checked += 1
         _, posed, trusted = ref.skinned(t, **ref_opts)
-        ours_posed = anim.posed_vertices(pose)
+        ours_posed = an.posed_vertices(pose)
         _pairs_close(stored, posed, ab, ours_posed, tol, skip_a=~trusted)
         # the other way round, skipping our vertices that sit where an untrusted Assimp vertex sits
         skip = np.zeros(len(ours_stored), dtype=bool)
         skip[ba[0][~trusted[ba[1]]]] = True
         _pairs_close(ours_stored, ours_posed, ba, posed, tol, skip_a=skip)
-        assert trusted.mean() > 0.5, "too few vertices Assimp can represent"
+        assert trusted.all(), f"{int((~trusted).sum())} vertices moved by {sorted(broken)} were not compared"
     assert checked > 0
 
 
@@ -136,19 +145,74 @@ def test_ms3d_default_matches_milkshape_reading_of_assimp_export(rel, tmp_path):
 
 
 @pytest.mark.shared
+@pytest.mark.assimp
+@pytest.mark.slow
 @pytest.mark.parametrize("rel", XFILES)
 def test_x_matches_assimp(rel, tmp_path):
-    if importlib.util.find_spec("kinema.scene.from_x") is None:
-        pytest.skip("the .X reader (kinema.scene.from_x) has not landed yet")
     _compare(rel, tmp_path, tick_shift=0.0)
+
+
+#: Corpus files whose rotation keys are rewritten with norms 0.9978-1.0022 (the held-out Blender
+#: file of issue #10 had norms down to 0.9978).
+NON_UNIT = ["corpus/x/assimp/models/anim_test.x", "corpus/x/assimp/models-nonbsd/dwarf.x", "corpus/x/assimp/models/Testwuson.X"]
+
+
+@pytest.mark.shared
+@pytest.mark.assimp
+@pytest.mark.slow
+@pytest.mark.parametrize("rel", NON_UNIT)
+def test_non_unit_rotation_keys_pose_as_rotations_like_assimp(rel, tmp_path):
+    """Scale every rotation key of a corpus file by a factor in [0.9978, 1.0022] and write it with
+    kinema's writer. A unit key is what Irrlicht's loader and glTF make of such a key, so kinema's
+    reading of the rewritten file must pose as Assimp's reading of the *original* file: every
+    vertex, every key and halfway between, to 1e-4 of the size; the rotation channel's matrices
+    orthonormal to 1e-6. (Assimp's own reading of the rewritten file is no oracle: its
+    .X importer turns keys into matrices and decomposes them again, which skews a non-unit key by
+    up to 0.1 degrees.) The book option ``normalize_rotations=False`` shrinks the limbs by the
+    norm squared: it must differ by far more."""
+    from kinema.scene.to_x import save_x
+
+    scene = kinema.load(shared_path(*rel.split("/")))
+    rng = np.random.default_rng(10)
+    changed = 0
+    for s in scene.animation_sets:
+        for a in s.animations:
+            if a.rotation is not None and len(a.rotation):
+                f = rng.uniform(0.9978, 1.0022, size=(len(a.rotation), 1))
+                a.rotation.values = np.asarray(a.rotation.values) * f
+                changed += len(f)
+    assert changed > 0, "the file has no rotation keys"
+    out = tmp_path / "non_unit.x"
+    save_x(scene, out)
+    norms = np.concatenate([np.linalg.norm(a.rotation.values, axis=1) for s in kinema.load(out).animation_sets
+                            for a in s.animations if a.rotation is not None and len(a.rotation)])
+    assert norms.min() < 0.999 and norms.max() > 1.001  # the written file really is non-unit
+    _compare(out, tmp_path, tick_shift=0.0, assimp_src=shared_path(*rel.split("/")))
+    from kinema.anim.sampling import Clip
+    from kinema.anim.skeleton import Skeleton
+
+    rewritten = kinema.load(out)
+    clip = Clip.from_set(rewritten.animation_sets[0], Skeleton(rewritten.frames))
+    clip.scale = clip.scale.build([], (3,))  # the rotation channel alone: R of S.R.T
+    clip.position = clip.position.build([], (3,))
+    times = np.unique(clip.rotation.times)
+    times = np.concatenate([times, (times[1:] + times[:-1]) / 2])
+    r = clip.sample(times)[..., np.isin(np.arange(clip.n_tracks), clip.rotation.tracks), :3, :3]
+    np.testing.assert_allclose(r @ np.swapaxes(r, -1, -2), np.broadcast_to(np.eye(3), r.shape), atol=1e-6)
+    r0 = clip.sample(times, normalize_rotations=False)[..., np.isin(np.arange(clip.n_tracks), clip.rotation.tracks), :3, :3]
+    assert np.abs(r0 @ np.swapaxes(r0, -1, -2) - np.eye(3)).max() > 1e-3  # the book option: not rotations
+    book = SceneAnimator(kinema.load(out), dtype=np.float64, warn=False, normalize_rotations=False)
+    unit = SceneAnimator(kinema.load(out), dtype=np.float64, warn=False)
+    t = unit.clips[0].length / 2
+    lo, hi = unit.bounds()
+    gap = np.abs(book.posed_vertices(book.evaluate_ticks(t, None, loop=False)) - unit.posed_vertices(unit.evaluate_ticks(t, None, loop=False))).max()
+    assert gap > 2e-4 * np.linalg.norm(hi - lo)
 
 
 @pytest.mark.shared
 @pytest.mark.parametrize("rel", MS3D)
 def test_ms3d_converted_to_x_reads_the_same_in_assimp(rel, tmp_path):
     """``kinema convert in.ms3d out.x``: Assimp's reading of the written .X equals kinema's of the .ms3d."""
-    if importlib.util.find_spec("kinema.scene.to_x") is None:
-        pytest.skip("the .X writer has not landed yet")
     from kinema.cli import main
 
     import subprocess

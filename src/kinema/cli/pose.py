@@ -19,7 +19,7 @@ import sys
 from pathlib import Path
 
 from ..errors import InputError
-from ..outputs import atomic_output
+from ..outputs import atomic_output, check_writable
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -34,6 +34,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="how times past the end map into the set (default: book = wrap with period length+1)")
     p.add_argument("--json", action="store_true", help="print the combined frame matrices as JSON")
     p.add_argument("--vertices", type=Path, metavar="OUT.npy", help="save all meshes' posed positions as an (N, 3) .npy array")
+    p.add_argument("--force", action="store_true", help="overwrite an existing --vertices file")
     p.set_defaults(func=run)
 
 
@@ -48,6 +49,8 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"bad time {t}", expected="a finite number")
     if args.vertices is not None and args.vertices.suffix.lower() != ".npy":
         raise InputError("--vertices must name a .npy file", path=args.vertices)
+    if args.vertices is not None:
+        check_writable(args.vertices, force=args.force)
     scene = load(args.file)
     anim = SceneAnimator(scene, dtype=np.float64, warn=False)
     morph_set = _morph_set(scene, args.set_name)  # morph sets (kinema.morph) play beside skeletal ones
@@ -73,7 +76,7 @@ def run(args: argparse.Namespace) -> int:
             verts = ScenePlayer(scene).posed_vertices(t, args.set_name, ticks=ticks, loop=args.loop)
         else:
             verts = anim.posed_vertices(pose)
-        with atomic_output(args.vertices, force=True) as tmp, open(tmp, "wb") as fh:
+        with atomic_output(args.vertices, force=args.force) as tmp, open(tmp, "wb") as fh:
             np.save(fh, verts.astype(np.float64))
     if args.json:
         frames: dict[str, list[float]] = {}
@@ -114,7 +117,7 @@ def _morph_pose(args: argparse.Namespace, scene, ms, t: float) -> int:  # type: 
     label = f"morph set {ms.name!r} at tick {ticks:g}: {ms.key_names[int(k1)]!r} -> {ms.key_names[int(k2)]!r}, s = {float(s):.6g}"
     if args.vertices is not None:
         verts = ScenePlayer(scene).posed_vertices(0.0, ms.name, ticks=ticks, loop=args.loop)
-        with atomic_output(args.vertices, force=True) as tmp, open(tmp, "wb") as fh:
+        with atomic_output(args.vertices, force=args.force) as tmp, open(tmp, "wb") as fh:
             np.save(fh, verts.astype(np.float64))
     if args.json:
         json.dump({"frames": {}, "morph": {"set": ms.name, "tick": float(ticks), "source": ms.key_names[int(k1)],

@@ -30,7 +30,7 @@ from ..scene import Drawable, Material, Mesh, Snapshot, Sprite
 from .context import headless_context
 from .meshgpu import MeshGPU, palette_texels, world_normal_matrix
 from .glsl import build_program
-from .textures import TextureCache
+from .textures import TextureCache, default_anisotropy
 from .animtex import AnimatedTextures
 
 __all__ = ["Renderer", "Overlays", "LIGHT_COLOR", "SHADING"]
@@ -93,7 +93,8 @@ class Renderer:
     default render state (lighting off): colour = diffuse × texture. ``shading`` is "vertex"
     (D3D fixed-function Gouraud, default) or "pixel". ``specular`` turns on specular highlights
     (D3D's ``SPECULARENABLE``: off by default, and the book never turns it on). Textures are trilinear
-    mipmapped; ``anisotropy`` > 1 adds anisotropic filtering (sharper ground planes, slower on llvmpipe).
+    mipmapped; ``anisotropy`` > 1 adds anisotropic filtering (sharper ground planes, slower on llvmpipe);
+    ``None`` picks :func:`~kinema.render.textures.default_anisotropy` (8 on a GPU, off on llvmpipe).
     """
 
     def __init__(
@@ -105,7 +106,7 @@ class Renderer:
         texture_dirs: Iterable[str | Path] = (),
         lighting: bool = True,
         background_image: U8 | None = None,
-        anisotropy: float = 1.0,
+        anisotropy: float | None = 1.0,
         shading: str = "vertex",
         specular: bool = False,
     ) -> None:
@@ -116,6 +117,8 @@ class Renderer:
             raise ValueError(f"shading must be one of {SHADING}, got {shading!r}")
         self.shading = shading
         self.specular = specular
+        if anisotropy is None:  # issue #10: auto, safe on software rasterisers
+            anisotropy = default_anisotropy(self.ctx)
         self.morph_method = "auto"  # GPU morph targets: "auto", "streams" or "texture" (render/morph.py)
         self.textures = TextureCache(self.ctx, texture_dirs, anisotropy)
         self.animated = AnimatedTextures(self.ctx, self.textures)  # video textures, texture matrices (animtex)
@@ -335,6 +338,14 @@ class Renderer:
             for depth, item, mi, first, count, mat in sorted(transparent, key=lambda t: -t[0]):
                 self._draw_subset(item, mat, first, count, stats, mi)
             ctx.disable(moderngl.BLEND)
+
+        # Particles (kinema.render.particles, ch. 12): after the meshes, depth-tested against them.
+        if snapshot.particles:
+            if getattr(self, "_particles", None) is None:
+                from .particles import ParticleRenderer
+                self._particles = ParticleRenderer(ctx)
+            stats.draw_calls += self._particles.draw(snapshot.particles, view, cam.projection(self.aspect), view_proj, self.size, (cam.near, cam.far), self._fbo)
+            ctx.enable(moderngl.DEPTH_TEST)
 
         # Overlays
         wire_items = [it for it in prepared if it is not None and (ov.wireframe or it.d.wireframe)]
@@ -566,6 +577,9 @@ class Renderer:
         self.ctx.copy_framebuffer(target, self._resolve)
 
     def release(self) -> None:
+        if getattr(self, "_particles", None) is not None:  # kinema.render.particles (ch. 12)
+            self._particles.release()
+            self._particles = None
         for g in list(self._meshes.values()):
             g.release()
         self._meshes = weakref.WeakKeyDictionary()
