@@ -129,7 +129,7 @@ def single_thread_env() -> None:
     """Pin BLAS to one thread for single-core figures (set before NumPy is imported).
 
     numba keeps all cores: the kernels that use several (``Crowd``) say so and are also measured
-    with one thread (``numba.set_num_threads``); the others are serial."""
+    with one thread (``Crowd(threads=1)``); the others are serial."""
     for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ.setdefault(var, "1")
 
