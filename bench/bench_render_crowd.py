@@ -24,7 +24,7 @@ import time
 from pathlib import Path
 
 from .bench_render import FOV_Y_DEG, SIZE, PandaRunner
-from .common import Result, book_file, serve_reps
+from .common import Result, book_file, coverage, serve_reps
 
 NAME = "render_crowd"
 
@@ -82,8 +82,7 @@ def _panda_server(path: str, n: int) -> None:
     import numpy as np
 
     img = np.frombuffer(bytes(tex.getRamImageAs("RGB")), np.uint8).reshape(tex.getYSize(), tex.getXSize(), 3)
-    coverage = float((np.abs(img.astype(int) - img[0, 0].astype(int)).sum(axis=2) > 24).mean())
-    print("done " + json.dumps({"coverage": coverage, "actors": n}), flush=True)
+    print("done " + json.dumps({"coverage": coverage(img), "actors": n}), flush=True)
 
 
 def panda_crowd(path: Path, n: int) -> PandaRunner:
@@ -153,9 +152,7 @@ class KinemaCrowd:
         self.fps.append(frames / (time.perf_counter() - t0))
 
     def close(self) -> dict:
-        img = self.renderer.read()
-        coverage = float((self.np.abs(img.astype(int) - img[0, 0].astype(int)).sum(axis=2) > 24).mean())
-        info = {"coverage": coverage, "gpu_skinned": self.renderer.stats.gpu_skinned, "cpu_skinned": self.renderer.stats.cpu_skinned,
+        info = {"coverage": coverage(self.renderer.read()), "gpu_skinned": self.renderer.stats.gpu_skinned, "cpu_skinned": self.renderer.stats.cpu_skinned,
                 "draw_calls": self.renderer.stats.draw_calls}
         self.renderer.release()
         self.crowd.close()

@@ -157,3 +157,11 @@ def serve_reps(step: Callable[[], object], after_rep: Callable[[], object] | Non
         if after_rep is not None:
             after_rep()
         print(f"fps {frames / (time.perf_counter() - t0)}", flush=True)
+
+
+def coverage(img) -> float:  # type: ignore[no-untyped-def]
+    """Fraction of an ``(H, W, 3)`` picture's pixels that differ from its top-left (background) pixel."""
+    import numpy as np
+
+    a = np.asarray(img).astype(int)
+    return float((np.abs(a - a[0, 0]).sum(axis=2) > 24).mean())
