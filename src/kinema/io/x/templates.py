@@ -572,18 +572,24 @@ template ClothSprings { <8C08B088-728E-46c8-BE87-72672B81DB11> DWORD NumSprings;
 """
 
 
-@lru_cache(maxsize=1)
-def _book_base() -> TemplateRegistry:
+def _frozen_layer(text: str, label: str, parent: TemplateRegistry | None) -> TemplateRegistry:
+    """A registry layer holding the templates declared in ``text`` (shared, so frozen at version 0)."""
     from .lexer import tokenize_text
 
-    reg = TemplateRegistry(parent=_standard_base())
-    tk = tokenize_text(BOOK_TEMPLATES.encode("ascii"), "<book templates>")
+    reg = TemplateRegistry(parent=parent)
+    tk = tokenize_text(text.encode("ascii"), label)
     t = 0
     while t < len(tk):
         tmpl, t = parse_template(tk, t, reg)
         reg.add(tmpl)
+    # freeze: the base is shared; user registrations go to child layers
     reg.version = 0
     return reg
+
+
+@lru_cache(maxsize=1)
+def _book_base() -> TemplateRegistry:
+    return _frozen_layer(BOOK_TEMPLATES, "<book templates>", _standard_base())
 
 
 def book_names() -> list[str]:
@@ -593,18 +599,7 @@ def book_names() -> list[str]:
 
 @lru_cache(maxsize=1)
 def _standard_base() -> TemplateRegistry:
-    reg = TemplateRegistry()
-    from .lexer import tokenize_text
-
-    data = STANDARD_TEMPLATES.encode("ascii")
-    tk = tokenize_text(data, "<standard templates>")
-    t = 0
-    while t < len(tk):
-        tmpl, t = parse_template(tk, t, reg)
-        reg.add(tmpl)
-    # freeze: the base is shared; user registrations go to child layers
-    reg.version = 0
-    return reg
+    return _frozen_layer(STANDARD_TEMPLATES, "<standard templates>", None)
 
 
 def standard_names() -> list[str]:
