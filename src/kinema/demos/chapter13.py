@@ -120,6 +120,9 @@ class _HeroCape:
             self.cloth.colliders.add_plane((0, 1, 0), 0.0)
         self.frames = 0
         self._first = True
+        if self.solver != "book":  # on the hero from the first picture (t = 0 draws before any step)
+            self.cloth.transform = self.placement(0.0)
+            self.cloth.place()
 
     def placement(self, t: float) -> F64:
         a = t  # Angle = t_ms / 1000
