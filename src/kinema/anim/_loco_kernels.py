@@ -13,36 +13,19 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
+from ._kernels import _compose, _search
+from ._kernels import _matmul4 as _mul
+
 _LERP = 0.001  # D3DX slerp falls back to lerp below this 1 - |cos|
 
 
 @njit(cache=True, inline="always")
-def _search(times, off, n, t):
-    """k1, k2, s on keys times[off:off+n] (the last key with time <= t, clamped)."""
-    lo, hi = 0, n - 1
-    if t <= times[off]:
-        return off, off + (1 if n > 1 else 0), 0.0
-    if t >= times[off + n - 1]:
-        return off + n - 1, off + n - 1, 0.0
-    while hi - lo > 1:
-        mid = (lo + hi) // 2
-        if times[off + mid] <= t:
-            lo = mid
-        else:
-            hi = mid
-    k1 = off + lo
-    k2 = k1 + 1
-    dt = times[k2] - times[k1]
-    s = (t - times[k1]) / dt if dt != 0.0 else 0.0
-    return k1, k2, min(max(s, 0.0), 1.0)
-
-
-@njit(cache=True, inline="always")
 def _keys(shared, sk1, sk2, ss, times, off, n, t):
-    """The clip's shared key search (offsets relative to a track's first key) or the track's own."""
+    """The clip's shared key search (offsets relative to a track's first key) or the track's own
+    (the crowd kernels' key search: the last key at or before ``t``, clamped)."""
     if shared:
         return off + sk1, off + sk2, ss
-    return _search(times, off, n, t)
+    return _search(times, off, off + n, t)
 
 
 @njit(cache=True, inline="always")
@@ -65,26 +48,6 @@ def _slerp(a, b, s, normalize, out):
         if n > 0.0:
             for i in range(4):
                 out[i] /= n
-
-
-@njit(cache=True, inline="always")
-def _compose(s, q, t, m):
-    """S·R(q)·T as kinema's row-vector matrix (q not normalised, as mat4.rotation_quaternion)."""
-    x, y, z, w = q[0], q[1], q[2], q[3]
-    r00, r01, r02 = 1 - 2 * (y * y + z * z), 2 * (x * y + z * w), 2 * (x * z - y * w)
-    r10, r11, r12 = 2 * (x * y - z * w), 1 - 2 * (x * x + z * z), 2 * (y * z + x * w)
-    r20, r21, r22 = 2 * (x * z + y * w), 2 * (y * z - x * w), 1 - 2 * (x * x + y * y)
-    m[0, 0], m[0, 1], m[0, 2], m[0, 3] = s[0] * r00, s[0] * r01, s[0] * r02, 0.0
-    m[1, 0], m[1, 1], m[1, 2], m[1, 3] = s[1] * r10, s[1] * r11, s[1] * r12, 0.0
-    m[2, 0], m[2, 1], m[2, 2], m[2, 3] = s[2] * r20, s[2] * r21, s[2] * r22, 0.0
-    m[3, 0], m[3, 1], m[3, 2], m[3, 3] = t[0], t[1], t[2], 1.0
-
-
-@njit(cache=True, inline="always")
-def _mul(a, b, out):
-    for i in range(4):
-        for j in range(4):
-            out[i, j] = a[i, 0] * b[0, j] + a[i, 1] * b[1, j] + a[i, 2] * b[2, j] + a[i, 3] * b[3, j]
 
 
 @njit(cache=True, inline="always")
@@ -299,7 +262,7 @@ def loco_kernel(
             shared = shared_n[c] > 0
             sk1, sk2, ss = 0, 0, 0.0
             if shared:
-                sk1, sk2, ss = _search(shared_times, shared_off[c], shared_n[c], tick)
+                sk1, sk2, ss = _search(shared_times, shared_off[c], shared_off[c] + shared_n[c], tick)
                 sk1 -= shared_off[c]
                 sk2 -= shared_off[c]
             for a in range(clip_t0[c], clip_t1[c]):
