@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from kinema.anim import Skeleton
-from kinema.anim.ik import Leg, aim_ik, axis_angle_matrix, chain_ik, fabrik, place_feet, rotation_between, two_bone_ik
+from kinema.anim.ik import Leg, aim_ik, chain_ik, fabrik, place_feet, rotation_between, two_bone_ik
 from kinema.assets import character
 from kinema.math import mat4
 
@@ -15,15 +15,6 @@ def chain_skeleton(l1=1.0, l2=0.7):
     rest = np.stack([mat4.translation([0, 0, 0]), mat4.translation([0, 2.0, 0]), mat4.translation([0, -l1, 0]),
                      mat4.translation([0, -l2, 0]), mat4.translation([0, 0, -0.2])])
     return Skeleton.from_arrays(names, parents, rest)
-
-
-def test_axis_angle_matches_mat4():
-    rng = np.random.default_rng(1)
-    for _ in range(5):
-        ax = rng.normal(size=3)
-        ax /= np.linalg.norm(ax)
-        ang = rng.uniform(-3, 3)
-        np.testing.assert_allclose(axis_angle_matrix(ax, ang), mat4.rotation_axis(ax, ang)[:3, :3], atol=1e-12)
 
 
 def test_rotation_between_maps_directions_including_opposite():

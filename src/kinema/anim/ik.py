@@ -21,10 +21,10 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..math import mat4
 from .skeleton import Skeleton
 
 __all__ = [
-    "axis_angle_matrix",
     "rotation_between",
     "rotate_joint",
     "two_bone_positions",
@@ -51,21 +51,6 @@ def _any_perpendicular(v: F64) -> F64:
     return _unit(np.cross(v, a))
 
 
-def axis_angle_matrix(axis: ArrayLike, angle: ArrayLike) -> F64:
-    """Row-vector rotation matrices ``(..., 3, 3)``: ``v @ R`` turns ``v`` by ``angle`` about unit ``axis``
-    (the same sense as :func:`kinema.math.mat4.rotation_axis`)."""
-    k = np.asarray(axis, dtype=np.float64)
-    th = np.asarray(angle, dtype=np.float64)
-    c, s = np.cos(th)[..., None, None], np.sin(th)[..., None, None]
-    kx, ky, kz = k[..., 0], k[..., 1], k[..., 2]
-    zero = np.zeros_like(kx)
-    # [k]x as the column-vector cross matrix; the row-vector matrix is the transpose of Rodrigues'.
-    K = np.stack([np.stack([zero, -kz, ky], -1), np.stack([kz, zero, -kx], -1), np.stack([-ky, kx, zero], -1)], -2)
-    kk = k[..., :, None] * k[..., None, :]
-    eye = np.broadcast_to(np.eye(3), K.shape)
-    return c * eye - s * K + (1.0 - c) * kk
-
-
 def rotation_between(a: ArrayLike, b: ArrayLike) -> F64:
     """The smallest rotation ``R`` (``(..., 3, 3)``, row-vector) with ``unit(a) @ R == unit(b)``."""
     a = _unit(np.asarray(a, dtype=np.float64))
@@ -76,11 +61,7 @@ def rotation_between(a: ArrayLike, b: ArrayLike) -> F64:
     c = np.sum(a * b, axis=-1)
     angle = np.arctan2(s, c)
     axis = np.where((s > 1e-12)[..., None], axis / np.maximum(s, _EPS)[..., None], _any_perpendicular(a))
-    return axis_angle_matrix(axis, angle)
-
-
-def _inverse(m: F64) -> F64:
-    return np.linalg.inv(m)
+    return mat4.rotation_axis(axis, angle)[..., :3, :3]
 
 
 def rotate_joint(skeleton: Skeleton, local: F64, model: F64, joint: int, rotation: ArrayLike) -> tuple[F64, F64]:
@@ -93,7 +74,7 @@ def rotate_joint(skeleton: Skeleton, local: F64, model: F64, joint: int, rotatio
     m = model[..., joint, :, :].copy()
     m[..., :3, :3] = m[..., :3, :3] @ R
     p = skeleton.parents[joint]
-    local[..., joint, :, :] = m @ _inverse(model[..., p, :, :]) if p >= 0 else m
+    local[..., joint, :, :] = m @ np.linalg.inv(model[..., p, :, :]) if p >= 0 else m
     model[..., joint, :, :] = m
     sub = skeleton.descendants(joint, include_self=False)
     for c in sub:  # depth-first order: parents before children
@@ -230,7 +211,7 @@ def aim_ik(
     angle = np.minimum(full, limit) * weight
     n = np.cross(d0, want)
     n = np.where((np.linalg.norm(n, axis=-1) > 1e-12)[..., None], _unit(n), _any_perpendicular(d0))
-    R = axis_angle_matrix(n, angle)
+    R = mat4.rotation_axis(n, angle)[..., :3, :3]
     local, model = rotate_joint(skeleton, local, model, joint, R)
     return local, model, angle
 

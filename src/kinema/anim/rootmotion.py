@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..math import mat4
 from .animator import SceneAnimator
 
 __all__ = ["RootMotion", "extract", "motion_matrix"]
@@ -33,14 +34,8 @@ def motion_matrix(yaw: ArrayLike, dx: ArrayLike, dz: ArrayLike) -> F64:
     """``Ry(yaw) · T(dx, 0, dz)`` as row-vector matrices ``(..., 4, 4)`` (+Y up, D3DX ``RotationY``)."""
     yaw = np.asarray(yaw, dtype=np.float64)
     dx, dz = np.broadcast_arrays(np.asarray(dx, dtype=np.float64), np.asarray(dz, dtype=np.float64))
-    shape = np.broadcast_shapes(yaw.shape, dx.shape)
-    m = np.zeros(shape + (4, 4))
-    c, s = np.cos(yaw), np.sin(yaw)
-    m[..., 0, 0], m[..., 0, 2] = c, -s
-    m[..., 2, 0], m[..., 2, 2] = s, c
-    m[..., 1, 1] = 1.0
+    m = mat4.rotation_y(np.broadcast_to(yaw, np.broadcast_shapes(yaw.shape, dx.shape)))
     m[..., 3, 0], m[..., 3, 2] = dx, dz
-    m[..., 3, 3] = 1.0
     return m
 
 
