@@ -173,7 +173,10 @@ def _time_chunks(step_chunk, steps: int) -> float:
     return time.perf_counter() - t0
 
 
-KINEMA_VARIANTS = {"default": {}, "iterations=4": {"iterations": 4}}
+# default: both cores (islands on numba's threads), joints solved along each doll's tree;
+# threads=1: the same on one core; gauss_seidel: the joints solved one at a time like the contacts
+# (the solver before the tree solve)
+KINEMA_VARIANTS = {"default": {}, "threads=1": {"threads": 1}, "gauss_seidel": {"direct_joints": False}}
 
 
 def measure(n: int, substeps: int, steps: int, reps: int) -> dict:
@@ -201,7 +204,8 @@ def measure(n: int, substeps: int, steps: int, reps: int) -> dict:
                 b = world.bodies
                 out["kinema"][name] = {
                     "check": (float(b.x[:, 1].min()), float(b.x[:, 1].mean()), float(world.joints.gaps(b).max())),
-                    "config": f"iterations={world.config.iterations}, velocity_iterations<={world.config.velocity_iterations}",
+                    "config": (f"iterations={world.config.iterations}, velocity_iterations<={world.config.velocity_iterations}, "
+                               f"direct_joints={world.config.direct_joints}, threads={world._workers()}"),
                 }
     finally:
         pybullet.disconnect(cid)
@@ -233,6 +237,10 @@ def run(quick: bool = False) -> list[Result]:
                 suffix = "" if name == "default" else "_" + name.replace("=", "")
                 results.append(Result(f"ragdoll_steps_per_s_N{n}_sub{substeps}{suffix}", k["best"], "steps/s",
                                       peer="pybullet rigid", peer_value=m["pybullet_best"], notes=notes))
+                if name == "default":  # the joints' accuracy: worst gap at the end (ratio = pybullet / kinema)
+                    results.append(Result(f"ragdoll_worst_joint_gap_mm_N{n}_sub{substeps}", kc[2] * 1000, "mm",
+                                          peer="pybullet rigid", peer_value=pc[2] * 1000, higher_is_better=False,
+                                          notes=f"kinema {kc[2] * 1000:.3f} mm, pybullet {pc[2] * 1000:.3f} mm, after {steps} steps"))
     return results
 
 

@@ -18,7 +18,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..errors import InputError
 from ..timing import FixedStep
-from . import xpbd
+from . import jointtree, xpbd
 from .bodies import Bodies
 from .colliders import Colliders
 from .joints import Joints
@@ -55,6 +55,14 @@ class WorldConfig:
     contact_passes: int = 2
     self_collision: bool = True
     max_steps_per_advance: int = 8
+    #: solve the rigid ball joints of each doll together, exactly, along its tree
+    #: (:mod:`kinema.physics.jointtree`); False: Gauss-Seidel over the joints like everything else
+    direct_joints: bool = True
+    #: in the last joint pass of a substep, bodies resting on static geometry count this many
+    #: times heavier, so closing the joints moves the free limbs instead of pushing into the ground
+    ground_mass_scale: float = 10.0
+    #: worker threads for independent islands (0: numba's thread count, e.g. ``NUMBA_NUM_THREADS``)
+    threads: int = 0
 
     def validate(self) -> None:
         if not (0 < self.dt <= MAX_DT + 1e-12):
@@ -98,6 +106,7 @@ class World:
         self._buffers: dict[str, np.ndarray] = {}
         self._stats = np.zeros(8, np.int64)
         self._excluded_cache: tuple | None = None
+        self._forest_cache: tuple | None = None
 
     # -- building ------------------------------------------------------------------------------
     def add_body(self, shape, position, orientation=None, **kw) -> int:
@@ -183,6 +192,28 @@ class World:
             keys.append(np.array([a * n + b for a, b in self.excluded_pairs], np.int64))
         return np.unique(np.concatenate(keys)) if keys else np.zeros(0, np.int64)
 
+    def _forest(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(direct (J,) int8, nodes (Nn, 4) int32, tree_start)``: the joints solved along their trees."""
+        from .jointtree import build_forest
+        from .xpbd import J_COMPLIANCE
+
+        jb, jp = self.joints.bodies, self.joints.params
+        ok = (jp[:, J_COMPLIANCE] == 0.0) if self.config.direct_joints else np.zeros(len(jb), bool)
+        static = self.bodies.inv_mass == 0.0
+        key = (len(self.bodies), len(jb), ok.tobytes(), static.tobytes())
+        if self._forest_cache is not None and self._forest_cache[0] == key:
+            return self._forest_cache[1]
+        nodes, tree_start, direct = build_forest(jb, ok, self.bodies.inv_mass)
+        self._forest_cache = (key, (direct, nodes, tree_start))
+        return direct, nodes, tree_start
+
+    def _workers(self) -> int:
+        """Threads the islands are spread over: ``config.threads``, or numba's thread count."""
+        import numba
+
+        t = self.config.threads or numba.get_num_threads()
+        return max(1, min(int(t), numba.config.NUMBA_NUM_THREADS))
+
     def step(self, n: int = 1) -> None:
         """Run ``n`` fixed steps of ``config.dt``; user forces apply during them and are then cleared."""
         cfg = self.config
@@ -200,10 +231,11 @@ class World:
         scratch = self._buf("scratch", (nb, xpbd.S_COLS))[:nb]
         jl = self._buf("jl", (max(len(self.joints), 1), 4))[: len(self.joints)]
         radius = self._buf("radius", (nb,))[:nb]
-        buf = self._buf("nbuf", (8, 9))
-        poly = self._buf("poly", (16, 3))
-        tmp = self._buf("tmp", (16, 3))
-        pts = self._buf("pts", (16, 7))
+        jdirect, nodes, tree_start = self._forest()
+        local = self._buf("local", (nb,), np.int64)[:nb]
+        tw = self._buf("tw", (max(len(nodes), 1), jointtree.W_COLS))
+        mscale = self._buf("mscale", (nb,))[:nb]
+        mscale[:] = 1.0
         g = np.asarray(cfg.gravity, np.float64)
         c = self.colliders
         done = 0
@@ -216,7 +248,8 @@ class World:
                 c.planes, c.plane_material, c.spheres, c.sphere_material, c.boxes, c.box_material, pairs, radius,
                 self.joints.bodies, self.joints.params, g, cfg.dt, cfg.substeps, cfg.iterations, cfg.velocity_iterations,
                 cfg.linear_damping, cfg.angular_damping, cfg.contact_margin, cfg.depenetration_speed,
-                cfg.contact_passes, ci, cf, scratch, jl, buf, poly, tmp, pts, stats,
+                cfg.contact_passes, ci, cf, scratch, jl, stats,
+                jdirect, nodes, tree_start, tw, mscale, cfg.ground_mass_scale, local, self._workers(),
             )
             done += k
             if done < n:  # grow the buffers and go on

@@ -29,13 +29,15 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from ._vec import (
     add, cross, dot, inv_inertia_mul, norm, qconj, qexp_axis, qlog, qmul, qnormalize,
     qadd_rotvec, qrot, qrot_inv, scale, sub, unit,
 )
+from . import jointtree
 from .broadphase import sweep_pairs
+from .islands import build_islands
 from .narrowphase import MAX_PAIR_CONTACTS, SPHERE, collide, collide_plane
 
 _J = dict(cache=True, nogil=True, error_model="numpy")
@@ -128,10 +130,11 @@ def _free_rotation(q, w, inv_i, h):
 
 
 @njit(**_J)
-def _predict(x, q, v, w, inv_m, inv_i, force, torque, gravity, h, lin_damp, ang_damp, scratch):
+def _predict(x, q, v, w, inv_m, inv_i, force, torque, gravity, h, lin_damp, ang_damp, scratch, bl):
     dl = math.exp(-lin_damp * h)
     da = math.exp(-ang_damp * h)
-    for i in range(x.shape[0]):
+    for ii in range(bl.shape[0]):
+        i = bl[ii]
         for j in range(3):
             scratch[i, S_XP + j] = x[i, j]
             scratch[i, S_VP + j] = v[i, j]
@@ -206,11 +209,11 @@ def _reach(v, w, bound, i, h):
 
 @njit(**_J)
 def _contacts(x, q, v, w, inv_m, shape, dims, bound, mat, planes, plane_mat, spheres, sphere_mat,
-              boxes, box_mat, pairs, npairs, margin, max_push, h, ci, cf, scratch, buf, poly, tmp, pts):
+              boxes, box_mat, pairs, npairs, margin, max_push, h, ci, cf, scratch, buf, poly, tmp, pts, bl):
     k = 0
-    n = x.shape[0]
     ident = (0.0, 0.0, 0.0, 1.0)
-    for i in range(n):
+    for ii in range(bl.shape[0]):
+        i = bl[ii]
         if inv_m[i] == 0.0:
             continue
         xi = _v3(x, i)
@@ -258,7 +261,8 @@ def _contacts(x, q, v, w, inv_m, shape, dims, bound, mat, planes, plane_mat, sph
             k = _emit(ci, cf, k, a, b, _v3o(buf, c, 0), _v3o(buf, c, 3), _v3o(buf, c, 6), x, q, v, w, scratch, e, mu, max_push)
     # planes last: Gauss-Seidel ends every pass on them, so the ground wins where a limb is
     # wedged between it and an obstacle
-    for i in range(n):
+    for ii in range(bl.shape[0]):
+        i = bl[ii]
         if inv_m[i] == 0.0:
             continue
         xi = _v3(x, i)
@@ -339,8 +343,11 @@ def _body_pose(x, q, i, local):
 
 
 @njit(**_J)
-def _solve_joints(x, q, inv_m, inv_i, ji, jf, jl, h):
-    for j in range(ji.shape[0]):
+def _solve_joints(x, q, inv_m, inv_i, ji, jf, jl, h, jdirect, jlist):
+    """One Gauss-Seidel pass over the joints ``jlist``: angular parts, and the ball part of those
+    not in the direct tree solve (``jdirect[j] == 0``)."""
+    for jj in range(jlist.shape[0]):
+        j = jlist[jj]
         a = ji[j, 0]
         b = ji[j, 1]
         qa = _q4(q, a) if a >= 0 else (0.0, 0.0, 0.0, 1.0)
@@ -384,6 +391,8 @@ def _solve_joints(x, q, inv_m, inv_i, ji, jf, jl, h):
                     elif phi < tmin:
                         jl[j, 3] += _angular_constraint(q, inv_m, inv_i, a, b, scale(nm, -1.0), tmin - phi, lc, 0.0, h)
         # ball joint: the two anchors coincide
+        if jdirect[j]:
+            continue
         pa, qa, ra = _body_pose(x, q, a, (jf[j, J_LA], jf[j, J_LA + 1], jf[j, J_LA + 2]))
         pb, qb, rb = _body_pose(x, q, b, (jf[j, J_LB], jf[j, J_LB + 1], jf[j, J_LB + 2]))
         d = sub(pb, pa)
@@ -469,8 +478,9 @@ def _q4o(a, i, o):
 
 
 @njit(**_J)
-def _update_velocities(x, q, v, w, inv_m, scratch, h):
-    for i in range(x.shape[0]):
+def _update_velocities(x, q, v, w, inv_m, scratch, h, bl):
+    for ii in range(bl.shape[0]):
+        i = bl[ii]
         if inv_m[i] == 0.0:
             continue
         for j in range(3):
@@ -500,10 +510,11 @@ def _iw_mul(scratch, i, v):
 
 
 @njit(**_J)
-def _prepare_velocities(x, q, inv_m, inv_i, ci, cf, nc, scratch):
+def _prepare_velocities(x, q, inv_m, inv_i, ci, cf, nc, scratch, bl):
     """World inverse inertia per body and world lever arms and normal mass per contact, for the
     velocity passes (poses no longer change in them)."""
-    for i in range(x.shape[0]):
+    for ii in range(bl.shape[0]):
+        i = bl[ii]
         qi = _q4(q, i)
         ii = _v3(inv_i, i)
         for c in range(3):
@@ -546,22 +557,24 @@ def _vel_impulse(v, w, inv_m, scratch, i, r, p):
 
 
 @njit(**_J)
-def _static_blocks(ci, cf, nc, n_bodies):
-    """Per dynamic body, its active contacts with static geometry: ``(start (N+1), contact list)``.
+def _static_blocks(ci, cf, nc, bl, local):
+    """Per dynamic body of the list ``bl``, its active contacts with static geometry: ``(start
+    (len(bl)+1), contact list)`` indexed by the body's place in ``bl`` (``local[body]``).
 
     Bodies with more than ``MAX_BLOCK`` of them stay with the plain Gauss-Seidel pass."""
+    n_bodies = bl.shape[0]
     start = np.zeros(n_bodies + 1, np.int64)
     for k in range(nc):
         cf[k, C_BLOCK] = 0.0
         if ci[k, 1] < 0 and cf[k, C_WN] > 0.0:
-            start[ci[k, 0] + 1] += 1
+            start[local[ci[k, 0]] + 1] += 1
     for i in range(n_bodies):
         start[i + 1] += start[i]
     fill = start[:-1].copy()
     lst = np.empty(max(start[n_bodies], 1), np.int64)
     for k in range(nc):
         if ci[k, 1] < 0 and cf[k, C_WN] > 0.0:
-            a = ci[k, 0]
+            a = local[ci[k, 0]]
             lst[fill[a]] = k
             fill[a] += 1
     for i in range(n_bodies):
@@ -572,18 +585,19 @@ def _static_blocks(ci, cf, nc, n_bodies):
 
 
 @njit(**_J)
-def _solve_blocks(v, w, inv_m, cf, scratch, start, lst, h, v_rest, A, rn, iwrn, rhs, lo, p):
+def _solve_blocks(v, w, inv_m, cf, scratch, start, lst, h, v_rest, A, rn, iwrn, rhs, lo, p, bl):
     """Normal impulses of each body's static contacts solved together (projected Gauss-Seidel on
     the small Delassus matrix until converged): a box landing flat rebounds with exactly ``e`` and
     no spin, which one sweep over the contacts in turn cannot give. Returns the largest change."""
     change = 0.0
-    for i in range(start.shape[0] - 1):
-        m = start[i + 1] - start[i]
+    for li in range(start.shape[0] - 1):
+        m = start[li + 1] - start[li]
         if m == 0 or m > MAX_BLOCK:
             continue
+        i = bl[li]
         im = inv_m[i]
         for j in range(m):
-            k = lst[start[i] + j]
+            k = lst[start[li] + j]
             n = _v3o(cf, k, C_N)
             r = _v3o(cf, k, C_RAW)
             c = cross(r, n)
@@ -598,9 +612,9 @@ def _solve_blocks(v, w, inv_m, cf, scratch, start, lst, h, v_rest, A, rn, iwrn, 
             lo[j] = -cf[k, C_LN] / h - cf[k, C_JN]
             p[j] = 0.0
         for j in range(m):
-            kj = lst[start[i] + j]
+            kj = lst[start[li] + j]
             for l in range(m):
-                kl = lst[start[i] + l]
+                kl = lst[start[li] + l]
                 A[j, l] = im * (cf[kj, C_N] * cf[kl, C_N] + cf[kj, C_N + 1] * cf[kl, C_N + 1] + cf[kj, C_N + 2] * cf[kl, C_N + 2]) \
                     + rn[j, 0] * iwrn[l, 0] + rn[j, 1] * iwrn[l, 1] + rn[j, 2] * iwrn[l, 2]
         for it in range(60):
@@ -621,7 +635,7 @@ def _solve_blocks(v, w, inv_m, cf, scratch, start, lst, h, v_rest, A, rn, iwrn, 
         dw1 = 0.0
         dw2 = 0.0
         for j in range(m):
-            k = lst[start[i] + j]
+            k = lst[start[li] + j]
             cf[k, C_JN] += p[j]
             change = max(change, abs(p[j]) * A[j, j])
             dv0 += p[j] * cf[k, C_N]
@@ -717,11 +731,41 @@ def _normal_part(v, w, inv_m, cf, scratch, k, a, b, ra, rb, n, vrel, wn, lam, h,
 
 
 @njit(**_J)
-def step(x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, force, torque,
-         planes, plane_mat, spheres, sphere_mat, boxes, box_mat, pairs, npairs,
-         ji, jf, gravity, dt, substeps, iterations, vel_iterations, lin_damp, ang_damp, margin,
-         depenetration_speed, contact_passes, ci, cf, scratch, jl, buf, poly, tmp, pts, stats):
-    """Advance all bodies by ``dt``; ``stats`` gets (max contacts in a substep, contacts wanted)."""
+def _trees_factor(x, q, inv_m, inv_i, jf, nodes, tree_start, tl, tw, mscale, scaled):
+    for t in range(tl.shape[0]):
+        jointtree.factor(x, q, inv_m, inv_i, jf, nodes, tree_start[tl[t]], tree_start[tl[t] + 1], tw, mscale, scaled)
+
+
+@njit(**_J)
+def _flag_grounded(x, q, ci, cf, nc, mscale, value):
+    """``mscale[body] = value`` for every body pushed by a contact with static geometry in this
+    substep (resting or landing on the ground)."""
+    for k in range(nc):
+        if ci[k, 1] < 0 and cf[k, C_LN] > 0.0:
+            mscale[ci[k, 0]] = value
+
+
+@njit(**_J)
+def _trees_positions(x, q, ji, jf, nodes, tree_start, tl, tw):
+    for t in range(tl.shape[0]):
+        jointtree.solve_positions(x, q, ji, jf, nodes, tree_start[tl[t]], tree_start[tl[t] + 1], tw)
+
+
+@njit(**_J)
+def _trees_velocities(x, q, v, w, inv_m, ji, jf, nodes, tree_start, tl, tw):
+    for t in range(tl.shape[0]):
+        jointtree.solve_velocities(x, q, v, w, inv_m, ji, jf, nodes, tree_start[tl[t]], tree_start[tl[t] + 1], tw)
+
+
+@njit(**_J)
+def step_island(x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, force, torque,
+                planes, plane_mat, spheres, sphere_mat, boxes, box_mat, pairs, npairs,
+                ji, jf, gravity, dt, substeps, iterations, vel_iterations, lin_damp, ang_damp, margin,
+                depenetration_speed, contact_passes, ci, cf, scratch, jl, stats,
+                jdirect, nodes, tree_start, tw, mscale, ground_scale, bl, jlist, tl, local):
+    """Advance the bodies ``bl`` of one island by ``dt``: its candidate ``pairs``, joints ``jlist``
+    and joint trees ``tl``, its own part of the contact buffers ``ci, cf``. ``stats`` gets (max
+    contacts in a substep, contacts wanted)."""
     h = dt / substeps
     g = math.sqrt(gravity[0] ** 2 + gravity[1] ** 2 + gravity[2] ** 2)
     v_rest = 2.0 * g * h
@@ -731,35 +775,105 @@ def step(x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, force, torque,
     brhs = np.empty(MAX_BLOCK)
     blo = np.empty(MAX_BLOCK)
     bp = np.empty(MAX_BLOCK)
+    buf = np.empty((MAX_PAIR_CONTACTS, 9))
+    poly = np.empty((16, 3))
+    tmp = np.empty((16, 3))
+    pts = np.empty((16, 7))
     max_push = depenetration_speed * h + 2.0 * g * h * h
+    nn = tl.shape[0]
     for s in range(substeps):
-        _predict(x, q, v, w, inv_m, inv_i, force, torque, gravity, h, lin_damp, ang_damp, scratch)
+        _predict(x, q, v, w, inv_m, inv_i, force, torque, gravity, h, lin_damp, ang_damp, scratch, bl)
         want = _contacts(x, q, v, w, inv_m, shape, dims, bound, mat, planes, plane_mat, spheres, sphere_mat,
-                         boxes, box_mat, pairs, npairs, margin, max_push, h, ci, cf, scratch, buf, poly, tmp, pts)
+                         boxes, box_mat, pairs, npairs, margin, max_push, h, ci, cf, scratch, buf, poly, tmp, pts, bl)
         nc = min(want, ci.shape[0])
         if want > stats[1]:
             stats[1] = want
         if nc > stats[0]:
             stats[0] = nc
-        for j in range(jl.shape[0]):
+        for jj in range(jlist.shape[0]):
             for c in range(4):
-                jl[j, c] = 0.0
+                jl[jlist[jj], c] = 0.0
+        if nn:  # one factorisation for the substep's joint passes, at the predicted poses
+            _trees_factor(x, q, inv_m, inv_i, jf, nodes, tree_start, tl, tw, mscale, False)
         for it in range(iterations):
-            _solve_joints(x, q, inv_m, inv_i, ji, jf, jl, h)
+            _solve_joints(x, q, inv_m, inv_i, ji, jf, jl, h, jdirect, jlist)
+            if nn:
+                _trees_positions(x, q, ji, jf, nodes, tree_start, tl, tw)
             _solve_contacts(x, q, inv_m, inv_i, ci, cf, nc, scratch, h)
         # extra sweeps over the contacts alone: corners of one box fixed in turn push each
-        # other back in; a few more passes let them agree, and contacts have the last word
+        # other back in; a few more passes let them agree
         for it in range(contact_passes):
             _solve_contacts(x, q, inv_m, inv_i, ci, cf, nc, scratch, h)
-        _update_velocities(x, q, v, w, inv_m, scratch, h)
+        if nn:
+            # the joints have the last word; the residual is closed mostly by the bodies free to
+            # move: those resting on static geometry count ``ground_scale`` times heavier here
+            _flag_grounded(x, q, ci, cf, nc, mscale, ground_scale)
+            _trees_factor(x, q, inv_m, inv_i, jf, nodes, tree_start, tl, tw, mscale, True)
+            _flag_grounded(x, q, ci, cf, nc, mscale, 1.0)
+            _trees_positions(x, q, ji, jf, nodes, tree_start, tl, tw)
+        _update_velocities(x, q, v, w, inv_m, scratch, h, bl)
         if vel_iterations > 0:
-            _prepare_velocities(x, q, inv_m, inv_i, ci, cf, nc, scratch)
-            start, lst = _static_blocks(ci, cf, nc, x.shape[0])
+            _prepare_velocities(x, q, inv_m, inv_i, ci, cf, nc, scratch, bl)
+            start, lst = _static_blocks(ci, cf, nc, bl, local)
+            if nn:  # the velocity projection uses the physical masses, at the final poses
+                _trees_factor(x, q, inv_m, inv_i, jf, nodes, tree_start, tl, tw, mscale, False)
         for it in range(vel_iterations):
             # stop early once a pass changes no contact velocity by more than 0.01 mm/s
-            ch = _solve_blocks(v, w, inv_m, cf, scratch, start, lst, h, v_rest, bA, brn, biwrn, brhs, blo, bp)
-            if max(ch, _solve_velocities(v, w, inv_m, ci, cf, nc, scratch, h, v_rest)) < 1e-5:
+            ch = _solve_blocks(v, w, inv_m, cf, scratch, start, lst, h, v_rest, bA, brn, biwrn, brhs, blo, bp, bl)
+            ch = max(ch, _solve_velocities(v, w, inv_m, ci, cf, nc, scratch, h, v_rest))
+            if nn:
+                # the joints' velocity constraints, last: contacts' impulses must not open them
+                _trees_velocities(x, q, v, w, inv_m, ji, jf, nodes, tree_start, tl, tw)
+            if ch < 1e-5:
                 break
+    return 0
+
+
+@njit(cache=True, nogil=True, error_model="numpy", parallel=True)
+def _step_islands(x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, force, torque,
+                  planes, plane_mat, spheres, sphere_mat, boxes, box_mat,
+                  ji, jf, gravity, dt, substeps, iterations, vel_iterations, lin_damp, ang_damp, margin,
+                  depenetration_speed, contact_passes, ci, cf, scratch, jl, isl_stats,
+                  jdirect, nodes, tree_start, tw, mscale, ground_scale, local,
+                  bstart, bodies, pstart, ipairs, jstart, joints, tstart, trees, cstart, wstart, wlist):
+    """Every island, the islands of one worker after another, the workers in parallel."""
+    for wk in prange(wstart.shape[0] - 1):
+        for t in range(wstart[wk], wstart[wk + 1]):
+            s = wlist[t]
+            bl = bodies[bstart[s]:bstart[s + 1]]
+            for ii in range(bl.shape[0]):
+                local[bl[ii]] = ii
+            pr = ipairs[pstart[s]:pstart[s + 1]]
+            step_island(x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, force, torque,
+                        planes, plane_mat, spheres, sphere_mat, boxes, box_mat, pr, pr.shape[0],
+                        ji, jf, gravity, dt, substeps, iterations, vel_iterations, lin_damp, ang_damp, margin,
+                        depenetration_speed, contact_passes, ci[cstart[s]:cstart[s + 1]], cf[cstart[s]:cstart[s + 1]],
+                        scratch, jl, isl_stats[s], jdirect, nodes, tree_start, tw, mscale, ground_scale,
+                        bl, joints[jstart[s]:jstart[s + 1]], trees[tstart[s]:tstart[s + 1]], local)
+    return 0
+
+
+@njit(**_J)
+def _step_islands_serial(x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, force, torque,
+                  planes, plane_mat, spheres, sphere_mat, boxes, box_mat,
+                  ji, jf, gravity, dt, substeps, iterations, vel_iterations, lin_damp, ang_damp, margin,
+                  depenetration_speed, contact_passes, ci, cf, scratch, jl, isl_stats,
+                  jdirect, nodes, tree_start, tw, mscale, ground_scale, local,
+                  bstart, bodies, pstart, ipairs, jstart, joints, tstart, trees, cstart, wstart, wlist):
+    """Every island, one after another (no thread pool: one worker)."""
+    for wk in range(wstart.shape[0] - 1):
+        for t in range(wstart[wk], wstart[wk + 1]):
+            s = wlist[t]
+            bl = bodies[bstart[s]:bstart[s + 1]]
+            for ii in range(bl.shape[0]):
+                local[bl[ii]] = ii
+            pr = ipairs[pstart[s]:pstart[s + 1]]
+            step_island(x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, force, torque,
+                        planes, plane_mat, spheres, sphere_mat, boxes, box_mat, pr, pr.shape[0],
+                        ji, jf, gravity, dt, substeps, iterations, vel_iterations, lin_damp, ang_damp, margin,
+                        depenetration_speed, contact_passes, ci[cstart[s]:cstart[s + 1]], cf[cstart[s]:cstart[s + 1]],
+                        scratch, jl, isl_stats[s], jdirect, nodes, tree_start, tw, mscale, ground_scale,
+                        bl, joints[jstart[s]:jstart[s + 1]], trees[tstart[s]:tstart[s + 1]], local)
     return 0
 
 
@@ -767,10 +881,12 @@ def step(x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, force, torque,
 def run(nsteps, x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, force, torque, group, self_collision, excluded,
         planes, plane_mat, spheres, sphere_mat, boxes, box_mat, pairs, radius,
         ji, jf, gravity, dt, substeps, iterations, vel_iterations, lin_damp, ang_damp, margin,
-        depenetration_speed, contact_passes, ci, cf, scratch, jl, buf, poly, tmp, pts, stats):
-    """``nsteps`` steps, each with its own broad phase. Returns the steps done: fewer when the
-    pair or contact buffers must grow first (``stats[2]`` = pairs wanted, ``stats[3]`` = contacts
-    bound); the caller grows them and calls again for the rest."""
+        depenetration_speed, contact_passes, ci, cf, scratch, jl, stats,
+        jdirect, nodes, tree_start, tw, mscale, ground_scale, local, n_workers):
+    """``nsteps`` steps, each with its own broad phase and islands (solved on ``n_workers``
+    threads). Returns the steps done: fewer when the pair or contact buffers must grow first
+    (``stats[2]`` = pairs wanted, ``stats[3]`` = contacts bound); the caller grows them and calls
+    again for the rest."""
     n = x.shape[0]
     g = math.sqrt(gravity[0] ** 2 + gravity[1] ** 2 + gravity[2] ** 2)
     per_body = 8 * planes.shape[0] + 4 * spheres.shape[0] + 8 * boxes.shape[0]
@@ -785,9 +901,29 @@ def run(nsteps, x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, force, torque
             stats[2] = npairs
             stats[3] = need
             return it
-        step(x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, force, torque,
-             planes, plane_mat, spheres, sphere_mat, boxes, box_mat, pairs, npairs,
-             ji, jf, gravity, dt, substeps, iterations, vel_iterations, lin_damp, ang_damp, margin,
-             depenetration_speed, contact_passes, ci, cf, scratch, jl, buf, poly, tmp, pts, stats)
+        bstart, bodies, pstart, ipairs, jstart, joints, tstart, trees, cstart, wstart, wlist = build_islands(
+            inv_m, ji, pairs, npairs, nodes, tree_start, per_body, MAX_PAIR_CONTACTS, n_workers)
+        m = bstart.shape[0] - 1
+        isl_stats = np.zeros((m, 2), np.int64)
+        if n_workers > 1 and m > 1:
+            _step_islands(x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, force, torque,
+                          planes, plane_mat, spheres, sphere_mat, boxes, box_mat,
+                          ji, jf, gravity, dt, substeps, iterations, vel_iterations, lin_damp, ang_damp, margin,
+                          depenetration_speed, contact_passes, ci, cf, scratch, jl, isl_stats,
+                          jdirect, nodes, tree_start, tw, mscale, ground_scale, local,
+                          bstart, bodies, pstart, ipairs, jstart, joints, tstart, trees, cstart, wstart, wlist)
+        else:
+            _step_islands_serial(x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, force, torque,
+                                 planes, plane_mat, spheres, sphere_mat, boxes, box_mat,
+                                 ji, jf, gravity, dt, substeps, iterations, vel_iterations, lin_damp, ang_damp, margin,
+                                 depenetration_speed, contact_passes, ci, cf, scratch, jl, isl_stats,
+                                 jdirect, nodes, tree_start, tw, mscale, ground_scale, local,
+                                 bstart, bodies, pstart, ipairs, jstart, joints, tstart, trees, cstart, wstart, wlist)
+        tot = 0
+        for s in range(m):
+            tot += isl_stats[s, 0]
+            if isl_stats[s, 1] > cstart[s + 1] - cstart[s]:
+                stats[1] = max(stats[1], isl_stats[s, 1])
+        stats[0] = max(stats[0], tot)
         stats[4] = npairs
     return nsteps
