@@ -821,11 +821,11 @@ def step_island(x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, force, torque
             # stop early once a pass changes no contact velocity by more than 0.01 mm/s
             ch = _solve_blocks(v, w, inv_m, cf, scratch, start, lst, h, v_rest, bA, brn, biwrn, brhs, blo, bp, bl)
             ch = max(ch, _solve_velocities(v, w, inv_m, ci, cf, nc, scratch, h, v_rest))
-            if nn:
-                # the joints' velocity constraints, last: contacts' impulses must not open them
-                _trees_velocities(x, q, v, w, inv_m, ji, jf, nodes, tree_start, tl, tw)
             if ch < 1e-5:
                 break
+        if nn:
+            # the joints' velocity constraints, last: contacts' impulses must not open them
+            _trees_velocities(x, q, v, w, inv_m, ji, jf, nodes, tree_start, tl, tw)
     return 0
 
 
