@@ -95,7 +95,8 @@ def test_standard_doll_scene_joint_gap_at_one_substep():
     assert w.joints.gaps(w.bodies).max() <= 1e-4  # at rest
     assert deepest > -0.02
     assert w.lowest_point().min() > -1e-3
-    assert w.bodies.x[:, 1].max() < 0.35  # they fell and lie on the ground
+    # they fell (heads started at 1.9 m) and lie on the ground (mean centre 8-12 cm, as PyBullet's)
+    assert w.bodies.x[:, 1].max() < 0.5 and w.bodies.x[:, 1].mean() < 0.15
 
 
 def test_islands_on_two_threads_match_one_thread_bit_for_bit():

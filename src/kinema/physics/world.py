@@ -29,6 +29,8 @@ __all__ = ["World", "WorldConfig", "MAX_SUBSTEP", "MAX_DT"]
 MAX_SUBSTEP = 1.0 / 120.0
 #: The largest step (s); a longer frame is split by :meth:`World.advance`.
 MAX_DT = 1.0 / 30.0
+#: With ``threads=0``, smaller worlds step on one thread.
+PARALLEL_MIN_BODIES = 256
 
 
 @dataclass
@@ -61,7 +63,8 @@ class WorldConfig:
     #: in the last joint pass of a substep, bodies resting on static geometry count this many
     #: times heavier, so closing the joints moves the free limbs instead of pushing into the ground
     ground_mass_scale: float = 10.0
-    #: worker threads for independent islands (0: numba's thread count, e.g. ``NUMBA_NUM_THREADS``)
+    #: worker threads for independent islands (0: numba's thread count, e.g. ``NUMBA_NUM_THREADS``,
+    #: from ``PARALLEL_MIN_BODIES`` bodies on)
     threads: int = 0
 
     def validate(self) -> None:
@@ -205,13 +208,18 @@ class World:
             return self._forest_cache[1]
         nodes, tree_start, direct = build_forest(jb, ok, self.bodies.inv_mass)
         self._forest_cache = (key, (direct, nodes, tree_start))
+        self._buffers.pop("tw", None)  # no factorisation kept for the new trees
+        self._tvalid = np.zeros(len(tree_start) - 1, np.int8)
         return direct, nodes, tree_start
 
     def _workers(self) -> int:
-        """Threads the islands are spread over: ``config.threads``, or numba's thread count."""
+        """Threads the islands are spread over: ``config.threads``, or numba's thread count for
+        worlds of at least ``PARALLEL_MIN_BODIES`` bodies (smaller steps cost less than waking a thread)."""
         import numba
 
-        t = self.config.threads or numba.get_num_threads()
+        t = self.config.threads
+        if not t:
+            t = numba.get_num_threads() if len(self.bodies) >= PARALLEL_MIN_BODIES else 1
         return max(1, min(int(t), numba.config.NUMBA_NUM_THREADS))
 
     def step(self, n: int = 1) -> None:
@@ -249,7 +257,7 @@ class World:
                 self.joints.bodies, self.joints.params, g, cfg.dt, cfg.substeps, cfg.iterations, cfg.velocity_iterations,
                 cfg.linear_damping, cfg.angular_damping, cfg.contact_margin, cfg.depenetration_speed,
                 cfg.contact_passes, ci, cf, scratch, jl, stats,
-                jdirect, nodes, tree_start, tw, mscale, cfg.ground_mass_scale, local, self._workers(),
+                jdirect, nodes, tree_start, tw, mscale, cfg.ground_mass_scale, local, self._tvalid, self._workers(),
             )
             done += k
             if done < n:  # grow the buffers and go on

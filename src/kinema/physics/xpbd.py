@@ -731,9 +731,14 @@ def _normal_part(v, w, inv_m, cf, scratch, k, a, b, ra, rb, n, vrel, wn, lam, h,
 
 
 @njit(**_J)
-def _trees_factor(x, q, inv_m, inv_i, jf, nodes, tree_start, tl, tw, mscale, scaled):
+def _trees_factor(x, q, inv_m, inv_i, jf, nodes, tree_start, tl, tw, mscale, scaled, tvalid, only_stale):
+    """Factor the trees ``tl`` (with ``only_stale``: those without a physical factorisation kept
+    from the previous substep's velocity pass). ``tvalid[tree]`` says whether ``tw`` holds one."""
     for t in range(tl.shape[0]):
+        if only_stale and tvalid[tl[t]]:
+            continue
         jointtree.factor(x, q, inv_m, inv_i, jf, nodes, tree_start[tl[t]], tree_start[tl[t] + 1], tw, mscale, scaled)
+        tvalid[tl[t]] = 0 if scaled else 1
 
 
 @njit(**_J)
@@ -762,7 +767,7 @@ def step_island(x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, force, torque
                 planes, plane_mat, spheres, sphere_mat, boxes, box_mat, pairs, npairs,
                 ji, jf, gravity, dt, substeps, iterations, vel_iterations, lin_damp, ang_damp, margin,
                 depenetration_speed, contact_passes, ci, cf, scratch, jl, stats,
-                jdirect, nodes, tree_start, tw, mscale, ground_scale, bl, jlist, tl, local):
+                jdirect, nodes, tree_start, tw, mscale, ground_scale, bl, jlist, tl, local, tvalid):
     """Advance the bodies ``bl`` of one island by ``dt``: its candidate ``pairs``, joints ``jlist``
     and joint trees ``tl``, its own part of the contact buffers ``ci, cf``. ``stats`` gets (max
     contacts in a substep, contacts wanted)."""
@@ -793,8 +798,11 @@ def step_island(x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, force, torque
         for jj in range(jlist.shape[0]):
             for c in range(4):
                 jl[jlist[jj], c] = 0.0
-        if nn:  # one factorisation for the substep's joint passes, at the predicted poses
-            _trees_factor(x, q, inv_m, inv_i, jf, nodes, tree_start, tl, tw, mscale, False)
+        if nn:
+            # the joint passes of the iterations reuse the velocity pass's factorisation of the
+            # substep before (poses one substep older: the Newton steps stay within the same
+            # first-order error as the iterations' own motion), else factor at the predicted poses
+            _trees_factor(x, q, inv_m, inv_i, jf, nodes, tree_start, tl, tw, mscale, False, tvalid, True)
         for it in range(iterations):
             _solve_joints(x, q, inv_m, inv_i, ji, jf, jl, h, jdirect, jlist)
             if nn:
@@ -808,7 +816,7 @@ def step_island(x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, force, torque
             # the joints have the last word; the residual is closed mostly by the bodies free to
             # move: those resting on static geometry count ``ground_scale`` times heavier here
             _flag_grounded(x, q, ci, cf, nc, mscale, ground_scale)
-            _trees_factor(x, q, inv_m, inv_i, jf, nodes, tree_start, tl, tw, mscale, True)
+            _trees_factor(x, q, inv_m, inv_i, jf, nodes, tree_start, tl, tw, mscale, True, tvalid, False)
             _flag_grounded(x, q, ci, cf, nc, mscale, 1.0)
             _trees_positions(x, q, ji, jf, nodes, tree_start, tl, tw)
         _update_velocities(x, q, v, w, inv_m, scratch, h, bl)
@@ -816,7 +824,7 @@ def step_island(x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, force, torque
             _prepare_velocities(x, q, inv_m, inv_i, ci, cf, nc, scratch, bl)
             start, lst = _static_blocks(ci, cf, nc, bl, local)
             if nn:  # the velocity projection uses the physical masses, at the final poses
-                _trees_factor(x, q, inv_m, inv_i, jf, nodes, tree_start, tl, tw, mscale, False)
+                _trees_factor(x, q, inv_m, inv_i, jf, nodes, tree_start, tl, tw, mscale, False, tvalid, False)
         for it in range(vel_iterations):
             # stop early once a pass changes no contact velocity by more than 0.01 mm/s
             ch = _solve_blocks(v, w, inv_m, cf, scratch, start, lst, h, v_rest, bA, brn, biwrn, brhs, blo, bp, bl)
@@ -834,7 +842,7 @@ def _step_islands(x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, force, torq
                   planes, plane_mat, spheres, sphere_mat, boxes, box_mat,
                   ji, jf, gravity, dt, substeps, iterations, vel_iterations, lin_damp, ang_damp, margin,
                   depenetration_speed, contact_passes, ci, cf, scratch, jl, isl_stats,
-                  jdirect, nodes, tree_start, tw, mscale, ground_scale, local,
+                  jdirect, nodes, tree_start, tw, mscale, ground_scale, local, tvalid,
                   bstart, bodies, pstart, ipairs, jstart, joints, tstart, trees, cstart, wstart, wlist):
     """Every island, the islands of one worker after another, the workers in parallel."""
     for wk in prange(wstart.shape[0] - 1):
@@ -849,7 +857,7 @@ def _step_islands(x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, force, torq
                         ji, jf, gravity, dt, substeps, iterations, vel_iterations, lin_damp, ang_damp, margin,
                         depenetration_speed, contact_passes, ci[cstart[s]:cstart[s + 1]], cf[cstart[s]:cstart[s + 1]],
                         scratch, jl, isl_stats[s], jdirect, nodes, tree_start, tw, mscale, ground_scale,
-                        bl, joints[jstart[s]:jstart[s + 1]], trees[tstart[s]:tstart[s + 1]], local)
+                        bl, joints[jstart[s]:jstart[s + 1]], trees[tstart[s]:tstart[s + 1]], local, tvalid)
     return 0
 
 
@@ -858,7 +866,7 @@ def _step_islands_serial(x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, forc
                   planes, plane_mat, spheres, sphere_mat, boxes, box_mat,
                   ji, jf, gravity, dt, substeps, iterations, vel_iterations, lin_damp, ang_damp, margin,
                   depenetration_speed, contact_passes, ci, cf, scratch, jl, isl_stats,
-                  jdirect, nodes, tree_start, tw, mscale, ground_scale, local,
+                  jdirect, nodes, tree_start, tw, mscale, ground_scale, local, tvalid,
                   bstart, bodies, pstart, ipairs, jstart, joints, tstart, trees, cstart, wstart, wlist):
     """Every island, one after another (no thread pool: one worker)."""
     for wk in range(wstart.shape[0] - 1):
@@ -873,7 +881,7 @@ def _step_islands_serial(x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, forc
                         ji, jf, gravity, dt, substeps, iterations, vel_iterations, lin_damp, ang_damp, margin,
                         depenetration_speed, contact_passes, ci[cstart[s]:cstart[s + 1]], cf[cstart[s]:cstart[s + 1]],
                         scratch, jl, isl_stats[s], jdirect, nodes, tree_start, tw, mscale, ground_scale,
-                        bl, joints[jstart[s]:jstart[s + 1]], trees[tstart[s]:tstart[s + 1]], local)
+                        bl, joints[jstart[s]:jstart[s + 1]], trees[tstart[s]:tstart[s + 1]], local, tvalid)
     return 0
 
 
@@ -882,7 +890,7 @@ def run(nsteps, x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, force, torque
         planes, plane_mat, spheres, sphere_mat, boxes, box_mat, pairs, radius,
         ji, jf, gravity, dt, substeps, iterations, vel_iterations, lin_damp, ang_damp, margin,
         depenetration_speed, contact_passes, ci, cf, scratch, jl, stats,
-        jdirect, nodes, tree_start, tw, mscale, ground_scale, local, n_workers):
+        jdirect, nodes, tree_start, tw, mscale, ground_scale, local, tvalid, n_workers):
     """``nsteps`` steps, each with its own broad phase and islands (solved on ``n_workers``
     threads). Returns the steps done: fewer when the pair or contact buffers must grow first
     (``stats[2]`` = pairs wanted, ``stats[3]`` = contacts bound); the caller grows them and calls
@@ -910,14 +918,14 @@ def run(nsteps, x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, force, torque
                           planes, plane_mat, spheres, sphere_mat, boxes, box_mat,
                           ji, jf, gravity, dt, substeps, iterations, vel_iterations, lin_damp, ang_damp, margin,
                           depenetration_speed, contact_passes, ci, cf, scratch, jl, isl_stats,
-                          jdirect, nodes, tree_start, tw, mscale, ground_scale, local,
+                          jdirect, nodes, tree_start, tw, mscale, ground_scale, local, tvalid,
                           bstart, bodies, pstart, ipairs, jstart, joints, tstart, trees, cstart, wstart, wlist)
         else:
             _step_islands_serial(x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, force, torque,
                                  planes, plane_mat, spheres, sphere_mat, boxes, box_mat,
                                  ji, jf, gravity, dt, substeps, iterations, vel_iterations, lin_damp, ang_damp, margin,
                                  depenetration_speed, contact_passes, ci, cf, scratch, jl, isl_stats,
-                                 jdirect, nodes, tree_start, tw, mscale, ground_scale, local,
+                                 jdirect, nodes, tree_start, tw, mscale, ground_scale, local, tvalid,
                                  bstart, bodies, pstart, ipairs, jstart, joints, tstart, trees, cstart, wstart, wlist)
         tot = 0
         for s in range(m):
