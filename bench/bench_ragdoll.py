@@ -5,8 +5,11 @@ The scene is the one in ``../shared/notes/peer-baselines.md`` §4: N dolls of 11
 pairs not colliding, dolls on a 2 m grid raised 0.3 m with a random tilt (±0.4 rad) and yaw from
 a fixed seed, a ground plane, dt = 1/240 s, 1000 steps (4.17 s) timed in 4 chunks of 250 after a
 rebuild. PyBullet runs ``rigid`` (btRigidBody + JOINT_POINT2POINT, 50 solver iterations by default);
-kinema runs its default solver settings. Both report steps/s (best and median of the reps), and
-the checks the baseline used: lowest and mean body height at the end, worst joint separation.
+kinema runs its default solver settings (joints solved along each doll's tree, islands on numba's
+threads), and informative variants: ``threads=1`` and ``gauss_seidel`` (the joints one at a time,
+the solver before the tree solve). Both report steps/s (best and median of the reps), and the
+checks the baseline used: lowest and mean body height at the end, worst joint separation (its
+own ``ragdoll_worst_joint_gap_mm_*`` line, ratio = PyBullet's gap / kinema's).
 PyBullet is Z-up and right-handed; kinema is Y-up and left-handed: ``(x, y, z)_bullet -> (x, z, y)``.
 """
 
