@@ -268,10 +268,9 @@ def factor(x, q, inv_m, inv_i, jf, nodes, lo, hi, tw, mscale, scaled):
             side = nodes[k, 3]
             r = _lever(x, q, jf, nodes[k, 1], nodes[p, 1], side)
             sg = 1.0 if side == 1 else -1.0
-            # L (3×6) = s [Dinv, Dinv R]; row t of Dinv R = (row t of Dinv) R = -(row × r)... (R symmetric-skew)
+            # L (3×6) = s [Dinv, Dinv R]; with R = -[r]×, row t of Dinv R is r × (row t of Dinv)
             for t in range(3):
                 d0, d1, d2 = tw[k, W_D + t * 3 + 0], tw[k, W_D + t * 3 + 1], tw[k, W_D + t * 3 + 2]
-                # (d R)_c = sum_u d_u R[u, c]; R = -[r]x: R[u, c] = (e_u × r)... computed as d × r? row·R = -(rᵀ... )
                 # R = [[0, r2, -r1], [-r2, 0, r0], [r1, -r0, 0]]
                 e0 = -d1 * r[2] + d2 * r[1]
                 e1 = d0 * r[2] - d2 * r[0]
