@@ -799,10 +799,10 @@ def step_island(x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, force, torque
             for c in range(4):
                 jl[jlist[jj], c] = 0.0
         if nn:
-            # the joint passes of the iterations reuse the velocity pass's factorisation of the
-            # substep before (poses one substep older: the Newton steps stay within the same
-            # first-order error as the iterations' own motion), else factor at the predicted poses
-            _trees_factor(x, q, inv_m, inv_i, jf, nodes, tree_start, tl, tw, mscale, False, tvalid, True)
+            # one factorisation for the iterations' joint passes, at the predicted poses (reusing
+            # the previous substep's velocity-pass factorisation, only_stale=True, saves one but
+            # let limbs twice as deep into the ground at 1/120 s substeps: measured, not used)
+            _trees_factor(x, q, inv_m, inv_i, jf, nodes, tree_start, tl, tw, mscale, False, tvalid, False)
         for it in range(iterations):
             _solve_joints(x, q, inv_m, inv_i, ji, jf, jl, h, jdirect, jlist)
             if nn:
@@ -829,11 +829,11 @@ def step_island(x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, force, torque
             # stop early once a pass changes no contact velocity by more than 0.01 mm/s
             ch = _solve_blocks(v, w, inv_m, cf, scratch, start, lst, h, v_rest, bA, brn, biwrn, brhs, blo, bp, bl)
             ch = max(ch, _solve_velocities(v, w, inv_m, ci, cf, nc, scratch, h, v_rest))
+            if nn:
+                # the joints' velocity constraints, last: contacts' impulses must not open them
+                _trees_velocities(x, q, v, w, inv_m, ji, jf, nodes, tree_start, tl, tw)
             if ch < 1e-5:
                 break
-        if nn:
-            # the joints' velocity constraints, last: contacts' impulses must not open them
-            _trees_velocities(x, q, v, w, inv_m, ji, jf, nodes, tree_start, tl, tw)
     return 0
 
 
