@@ -195,7 +195,7 @@ def prepare_morph(renderer: "Renderer", d: Drawable, g: MeshGPU, stats: "FrameSt
     assert d.morph_weights is not None
     mf = morph_frame(renderer, d.mesh, g, d.morph_weights)
     variant = mf.variant if mf is not None else None
-    key = f"mesh-{renderer.shading}" + (f"-{mf.vao_key}" if mf is not None else "")
+    key = f"mesh-{renderer._shading_key()}" + (f"-{mf.vao_key}" if mf is not None else "")
     extra = mf.content(renderer.ctx) if mf is not None else []
     if d.bones is not None and g.skin_vbo is not None:
         texels = palette_texels(d.bones, g.n_bones)

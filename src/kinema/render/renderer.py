@@ -188,13 +188,17 @@ class Renderer:
         the renderer's current ``shading``) or "feedback" (transform feedback), ``palette`` None (no
         skinning), "ubo" or "texture", the skinned mesh's influence count, and ``morph`` None or a
         morph variant of :mod:`.morph` ("texture", "streams<n>")."""
-        shading = self.shading if purpose == "mesh" else ""
+        shading = self._shading_key() if purpose == "mesh" else ""
         key = (purpose, palette, influences if palette else 0, shading, morph)
         prog = self._programs.get(key)
         if prog is None:
             defines: list[str] = []
-            if shading == "pixel":
+            if self.shading == "pixel" and purpose == "mesh":
                 defines.append("PER_PIXEL")
+            if self.specular and purpose == "mesh":
+                defines.append("SPECULAR")  # else no specular varying (cheaper per triangle)
+            if self.textures.anisotropy > 1.0 and purpose == "mesh":
+                defines.append("FOOTPRINT_GUARD")  # bounded anisotropic lookups (mesh.frag.glsl)
             if palette is not None:
                 defines += ["SKINNING", f"INFLUENCES {max(1, min(influences, 8))}"]
                 if palette == "ubo":
@@ -215,8 +219,12 @@ class Renderer:
             self._programs[key] = prog
         return prog
 
+    def _shading_key(self) -> str:
+        return self.shading + ("+specular" if self.specular else "") + ("+guard" if self.textures.anisotropy > 1.0 else "")
+
     def _mesh_programs(self) -> list[moderngl.Program]:
-        return [p for k, p in self._programs.items() if k[0] == "mesh" and k[3] == self.shading]
+        key = self._shading_key()
+        return [p for k, p in self._programs.items() if k[0] == "mesh" and k[3] == key]
 
     # -- meshes -----------------------------------------------------------------------------
     def mesh_gpu(self, mesh: Mesh) -> MeshGPU:
@@ -419,7 +427,7 @@ class Renderer:
                 g.upload_posed(self.ctx, rp, rn)  # creates the buffers the vertex array needs
                 g.active = None
             prog = self.program()
-            vao = g.vao(self.ctx, prog, f"mesh-{self.shading}", dynamic=True, skinned=False)
+            vao = g.vao(self.ctx, prog, f"mesh-{self._shading_key()}", dynamic=True, skinned=False)
             stats.cpu_skinned += 1
             return _Item(d, g, prog, vao, "cpu", (rp, rn))
         if d.morph_weights is not None and mesh.n_morph_targets:  # GPU morph, then skinning (render/morph.py)
@@ -430,11 +438,11 @@ class Renderer:
             texels = palette_texels(d.bones, g.n_bones)
             kind = g.palette_kind(texels, self.max_ubo_bones)
             prog = self.program("mesh", kind, g.influences)
-            vao = g.vao(self.ctx, prog, f"mesh-{self.shading}-{kind}", dynamic=False, skinned=True)
+            vao = g.vao(self.ctx, prog, f"mesh-{self._shading_key()}-{kind}", dynamic=False, skinned=True)
             stats.gpu_skinned += 1
             return _Item(d, g, prog, vao, kind, texels)
         prog = self.program()
-        vao = g.vao(self.ctx, prog, f"mesh-{self.shading}", dynamic=False, skinned=False)
+        vao = g.vao(self.ctx, prog, f"mesh-{self._shading_key()}", dynamic=False, skinned=False)
         return _Item(d, g, prog, vao, "static", None)
 
     def _activate(self, item: "_Item") -> None:

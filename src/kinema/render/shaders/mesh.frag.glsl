@@ -9,7 +9,9 @@ in vec3 v_normal;
 in vec4 v_color;
 #else
 in vec4 v_lit;
+#ifdef SPECULAR
 in vec3 v_spec;
+#endif
 #endif
 
 uniform bool u_textured;
@@ -28,6 +30,10 @@ out vec4 f_color;
 // minor axis exceeds one texture width per pixel, or whose major axis exceeds 16 (the largest
 // anisotropy), filters to the texture's mean (its last mip level) on any sampler, so such a quad
 // samples that level at one coordinate the whole quad shares; every other quad is unchanged.
+// Only with anisotropic filtering (FOOTPRINT_GUARD, set by the renderer when anisotropy > 1):
+// an isotropic trilinear lookup already reaches the last level for such a footprint, in bounded
+// time, and the guard's derivatives and per-pixel bias cost llvmpipe ~10 % of a frame.
+#ifdef FOOTPRINT_GUARD
 vec4 sample_texture(vec2 uv) {
     vec2 dx = dFdx(uv), dy = dFdy(uv);
     float rx = length(dx), ry = length(dy);
@@ -36,6 +42,11 @@ vec4 sample_texture(vec2 uv) {
     // a wide quad's are all equal, and its LOD bias reaches the last level.
     return texture(u_texture, wide ? vec2(0.5) : uv, wide ? 64.0 : 0.0);
 }
+#else
+vec4 sample_texture(vec2 uv) {
+    return texture(u_texture, uv);
+}
+#endif
 
 void main() {
     if (u_flat) {
@@ -49,7 +60,11 @@ void main() {
     d3d_light(v_world, v_normal, v_color, lit, spec);
 #else
     lit = v_lit;
+#ifdef SPECULAR
     spec = v_spec;
+#else
+    spec = vec3(0.0);  // specular off (D3D's default): no varying for it
+#endif
 #endif
     f_color = vec4(min(lit.rgb * tex.rgb + spec, vec3(1.0)), lit.a * tex.a);
 }

@@ -2,7 +2,8 @@
 // Meshes in kinema's row-vector convention: matrices are uploaded as stored (row-major bytes),
 // GLSL reads them as their transpose, and M^T * v == (v @ M)^T (see kinema.conventions).
 // Defines added by the renderer: SKINNING (bone palette, see skin.glsl), PER_PIXEL (lighting in
-// mesh.frag instead of here), MORPH_TEXTURE / MORPH_STREAMS n (morph targets, see morph.glsl).
+// mesh.frag instead of here), MORPH_TEXTURE / MORPH_STREAMS n (morph targets, see morph.glsl),
+// SPECULAR (specular highlights on: without it no v_spec varying, one less to set up per triangle).
 uniform mat4 u_world;         // row-vector world matrix
 uniform mat3 u_world_normal;  // row-vector normal matrix inv(world3x3)^T
 uniform mat4 u_view_proj;     // view @ projection @ D3D_TO_GL_CLIP
@@ -29,7 +30,9 @@ out vec4 v_color;
 #else
 #include "lighting.glsl"
 out vec4 v_lit;
+#ifdef SPECULAR
 out vec3 v_spec;
+#endif
 #endif
 
 void main() {
@@ -48,7 +51,12 @@ void main() {
     v_normal = u_world_normal * n;
     v_color = in_color;
 #else
+#ifdef SPECULAR
     d3d_light(w.xyz / w.w, u_world_normal * n, in_color, v_lit, v_spec);
+#else
+    vec3 no_spec;  // specular off: the compiler drops its code
+    d3d_light(w.xyz / w.w, u_world_normal * n, in_color, v_lit, no_spec);
+#endif
 #endif
     gl_Position = u_view_proj * w;
     gl_Position.z -= u_depth_bias * gl_Position.w;
