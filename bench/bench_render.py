@@ -15,6 +15,15 @@ anisotropic filtering), no multisampling. Panda: ``Actor`` through its own Direc
 (Panda's GPU skinning is unavailable on llvmpipe), textured, unlit; pipes ``p3headlessgl``
 (the same llvmpipe) and ``p3tinydisplay`` (Panda's own software rasteriser). Each Panda case
 runs in its own process (one ShowBase per process), kept alive between repetitions.
+
+Like with like (issue #11): ``..._vs_lit_panda`` lights Panda's model as kinema lights its own
+(one white directional light from above and in front plus ambient 0.3, per-vertex fixed-function
+lighting, the model's white material with specular off as in kinema and D3D: Panda would
+otherwise add the file's specular colour with power 0, i.e. white everywhere), and ``..._unlit`` draws kinema unlit (``Renderer(lighting=False)``:
+colour = diffuse x texture) against Panda unlit. What still differs: kinema filters the texture
+trilinearly with mipmaps where Panda's default filter is bilinear without mipmaps (kinema's
+default look is kept); kinema returns the picture top row first as an (H, W, 3) array, Panda keeps
+its RAM copy bottom row first; the light's direction is the same in each side's own axes.
 """
 
 from __future__ import annotations
@@ -36,7 +45,20 @@ DIST_RADII = 3.6
 FOV_Y_DEG = 30.0  # Panda's default lens: 40° x 30°
 
 
-def _panda_server(path: str, pipe: str, mode: str, readback: bool) -> None:
+def _save(img, name: str) -> None:  # type: ignore[no-untyped-def]
+    """With ``KINEMA_BENCH_PICTURES=<folder>``, each side's last frame as ``<folder>/<name>.png``
+    (to look at what the two sides drew)."""
+    import os
+
+    folder = os.environ.get("KINEMA_BENCH_PICTURES")
+    if folder:
+        from PIL import Image
+
+        Path(folder).mkdir(parents=True, exist_ok=True)
+        Image.fromarray(img).save(Path(folder) / f"{name}.png")
+
+
+def _panda_server(path: str, pipe: str, mode: str, readback: bool, lit: bool = False) -> None:
     """Runs in a subprocess: sets Panda3D up, then renders ``N`` frames per ``rep N`` line on stdin
     and answers ``fps F``; ``quit`` answers with the pixel coverage and the GL renderer."""
     from panda3d.core import loadPrcFileData
@@ -64,6 +86,23 @@ def _panda_server(path: str, pipe: str, mode: str, readback: bool) -> None:
     base.camLens.setNearFar(radius * 0.5, radius * 10)
     base.cam.setPos(center + Vec3(0, -DIST_RADII * radius, 0))
     base.cam.lookAt(center)
+    if lit:  # as kinema lights it: Snapshot's default light (0.3, -1, 0.5) in .X axes, ambient 0.3
+        from panda3d.core import AmbientLight, DirectionalLight
+
+        sun = DirectionalLight("sun")
+        sun.setColor((1, 1, 1, 1))
+        sun.setDirection(Vec3(0.3, 0.5, -1.0).normalized())  # Panda: x right, y forward, z up
+        amb = AmbientLight("ambient")
+        amb.setColor((0.3, 0.3, 0.3, 1))
+        base.render.setLight(base.render.attachNewNode(sun))
+        base.render.setLight(base.render.attachNewNode(amb))
+        from panda3d.core import Material
+
+        mat = Material("as kinema")  # tiny.x's white material, specular off (D3D's default, kinema's)
+        mat.setAmbient((1, 1, 1, 1))
+        mat.setDiffuse((1, 1, 1, 1))
+        mat.setSpecular((0, 0, 0, 1))
+        actor.setMaterial(mat, 1)
     tex = None
     if readback:
         tex = Texture()
@@ -88,6 +127,7 @@ def _panda_server(path: str, pipe: str, mode: str, readback: bool) -> None:
         img = np.frombuffer(bytes(tex.getRamImageAs("RGB")), np.uint8).reshape(tex.getYSize(), tex.getXSize(), 3)
         bg = img[0, 0].astype(int)
         coverage = float((np.abs(img.astype(int) - bg).sum(axis=2) > 24).mean())
+        _save(img[::-1], f"panda_{pipe}_{mode}{'_lit' if lit else ''}")
     info = {"coverage": coverage, "renderer": base.win.getGsg().getDriverRenderer(), "frames_in_anim": nf}
     print("done " + json.dumps(info), flush=True)
 
@@ -95,9 +135,9 @@ def _panda_server(path: str, pipe: str, mode: str, readback: bool) -> None:
 class PandaRunner:
     """A Panda3D process kept alive so its repetitions can alternate with kinema's (fair under load)."""
 
-    def __init__(self, path: Path, pipe: str, mode: str, readback: bool = True, code: str | None = None) -> None:
+    def __init__(self, path: Path, pipe: str, mode: str, readback: bool = True, code: str | None = None, lit: bool = False) -> None:
         if code is None:
-            code = f"import bench.bench_render as b; b._panda_server({str(path)!r}, {pipe!r}, {mode!r}, {readback})"
+            code = f"import bench.bench_render as b; b._panda_server({str(path)!r}, {pipe!r}, {mode!r}, {readback}, {lit})"
         self.proc = subprocess.Popen([sys.executable, "-c", code], cwd=REPO, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                      stderr=subprocess.PIPE, text=True)
         self.fps: list[float] = []
@@ -137,7 +177,7 @@ class PandaRunner:
 class KinemaRunner:
     """kinema's side of one case: load, pose (CPU or GPU skinning), render and read back each frame."""
 
-    def __init__(self, path: Path, mode: str, skinning: str = "cpu") -> None:
+    def __init__(self, path: Path, mode: str, skinning: str = "cpu", lighting: bool = True) -> None:
         import numpy as np
 
         import kinema
@@ -153,7 +193,7 @@ class KinemaRunner:
         radius = float(np.linalg.norm(hi - lo)) / 2
         self.camera = Camera(eye=center + np.array([0.0, 0.0, -DIST_RADII * radius]), target=center,
                              fov_y=math.radians(FOV_Y_DEG), near=radius * 0.5, far=radius * 10)
-        self.renderer = Renderer(SIZE, samples=0, texture_dirs=[path.parent])
+        self.renderer = Renderer(SIZE, samples=0, texture_dirs=[path.parent], lighting=lighting)
         self.mode, self.skinning = mode, skinning
         self.clip_seconds = anim.clips[0].length / anim.clips[0].ticks_per_second
         self.fixed = anim.drawables(anim.evaluate(0.0), skinning=skinning)
@@ -186,6 +226,7 @@ class KinemaRunner:
 
         img = self.renderer.read()
         coverage = float((self.np.abs(img.astype(int) - (0, 0, 64)).sum(axis=2) > 24).mean())
+        _save(img, f"kinema_{self.mode}_{self.skinning}{'' if self.renderer.lighting else '_unlit'}")
         info = {"coverage": coverage, "renderer": describe(self.renderer.ctx), "gpu_skinned": self.renderer.stats.gpu_skinned}
         self.renderer.release()
         return info
@@ -195,15 +236,19 @@ def run(quick: bool = False) -> list[Result]:
     tiny = book_file(4, "tiny.x")  # KINEMA_BOOK_DATA, then ../shared (Unavailable says where it looked)
     reps, frames = (3, 50) if quick else (7, 200)
     results: list[Result] = []
-    cases = [("anim", "cpu", "p3headlessgl"), ("anim", "gpu", "p3headlessgl"), ("static", "cpu", "p3headlessgl"),
-             ("anim", "gpu", "p3tinydisplay")]
-    for mode, skinning, pipe in cases:
+    # (mode, kinema skinning, Panda pipe, Panda lit, kinema lit): kinema lit vs Panda unlit are the
+    # original lines; the last three compare like with like (issue #11).
+    cases = [("anim", "cpu", "p3headlessgl", False, True), ("anim", "gpu", "p3headlessgl", False, True),
+             ("static", "cpu", "p3headlessgl", False, True), ("anim", "gpu", "p3tinydisplay", False, True),
+             ("anim", "gpu", "p3headlessgl", True, True), ("anim", "cpu", "p3headlessgl", True, True),
+             ("anim", "gpu", "p3headlessgl", False, False)]
+    for mode, skinning, pipe, panda_lit, kinema_lit in cases:
         try:
-            peer: PandaRunner | None = PandaRunner(tiny, pipe, mode)
+            peer: PandaRunner | None = PandaRunner(tiny, pipe, mode, lit=panda_lit)
         except (RuntimeError, OSError) as e:
             sys.stderr.write(f"bench render: {e}\n")
             peer, peer_error = None, str(e)
-        ours = KinemaRunner(tiny, mode, skinning)
+        ours = KinemaRunner(tiny, mode, skinning, lighting=kinema_lit)
         for _ in range(reps):  # alternate, so both sides see the same machine load
             ours.rep(frames)
             if peer is not None:
@@ -213,12 +258,19 @@ def run(quick: bool = False) -> list[Result]:
         label = f"render_tiny_640x480_{mode}" + (f"_{skinning}_skinning" if mode == "anim" else "")
         if pipe != "p3headlessgl":
             label += "_vs_tinypanda"
+        if panda_lit:
+            label += "_vs_lit_panda"
+        if not kinema_lit:
+            label += "_unlit"
         notes = f"readback, median {statistics.median(ours.fps):.0f} fps, coverage {k_info['coverage']:.1%}"
         if peer is not None:
             notes += f"; Panda median {statistics.median(peer.fps):.0f} fps, coverage {p_info.get('coverage') or 0:.1%}"
         if peer is None:
             notes += f"; peer not run: {peer_error}"
+        notes += "; both lit" if panda_lit and kinema_lit else ("; both unlit" if not (panda_lit or kinema_lit) else "; kinema lit, Panda unlit")
         peer_name = {"p3headlessgl": "Panda3D p3headlessgl (llvmpipe)", "p3tinydisplay": "Panda3D p3tinydisplay (software)"}[pipe]
+        if panda_lit:
+            peer_name = peer_name.replace("Panda3D", "Panda3D lit")
         results.append(Result(label, max(ours.fps), "fps", peer=peer_name if peer else f"{peer_name} (failed)",
                               peer_value=max(peer.fps) if peer else None, notes=notes))
     return results
