@@ -29,6 +29,7 @@ from ..math import mat4
 from ..scene import Drawable, Material, Mesh, Snapshot, Sprite
 from .context import headless_context
 from .meshgpu import MeshGPU, palette_texels, world_normal_matrix
+from .readback import rgba_rows_to_rgb_top_first
 from .glsl import build_program
 from .textures import TextureCache, default_anisotropy
 from .animtex import AnimatedTextures
@@ -144,6 +145,7 @@ class Renderer:
         self._fbo: moderngl.Framebuffer | None = None
         self._resolve: moderngl.Framebuffer | None = None
         self._attachments: list = []
+        self._read_buf: np.ndarray | None = None  # RGBA readback (read)
         self.resize(size)
 
     # -- targets ----------------------------------------------------------------------------
@@ -567,12 +569,15 @@ class Renderer:
     def read(self, alpha: bool = False) -> U8:
         """The last rendered picture, ``(H, W, 3|4)`` uint8, top row first."""
         assert self._resolve is not None
-        # Let GL pack the components (dropping alpha in NumPy is a slow strided copy, ~2 ms at
-        # 640x480); flipping whole rows is a fast contiguous copy.
-        comps = 4 if alpha else 3
-        data = self._resolve.read(components=comps, alignment=1)
-        img = np.frombuffer(data, dtype=np.uint8).reshape(self.size[1], self.size[0], comps)
-        return img[::-1].copy()
+        # RGBA is what llvmpipe copies fastest (RGB costs it a per-pixel conversion, ~0.5 ms at
+        # 640x480); one compiled pass flips the rows and drops alpha (render/readback.py).
+        w, h = self.size
+        if self._read_buf is None or self._read_buf.size != w * h * 4:
+            self._read_buf = np.empty(w * h * 4, np.uint8)
+        self._resolve.read_into(self._read_buf, components=4)
+        if alpha:
+            return self._read_buf.reshape(h, w, 4)[::-1].copy()
+        return rgba_rows_to_rgb_top_first(self._read_buf, w, h)
 
     def render_image(self, snapshot: Snapshot, overlays: Overlays | None = None, *, alpha: bool = False) -> U8:
         """:meth:`render` then :meth:`read`."""
