@@ -22,7 +22,7 @@ lighting, the model's white material with specular off as in kinema and D3D: Pan
 otherwise add the file's specular colour with power 0, i.e. white everywhere), and ``..._unlit`` draws kinema unlit (``Renderer(lighting=False)``:
 colour = diffuse x texture) against Panda unlit. What still differs: kinema filters the texture
 trilinearly with mipmaps where Panda's default filter is bilinear without mipmaps (kinema's
-default look is kept); kinema returns the picture top row first as an (H, W, 3) array, Panda keeps
+default look is kept; ``..._vs_lit_trilinear_panda`` gives Panda kinema's filter too); kinema returns the picture top row first as an (H, W, 3) array, Panda keeps
 its RAM copy bottom row first; the light's direction is the same in each side's own axes.
 """
 
@@ -58,7 +58,7 @@ def _save(img, name: str) -> None:  # type: ignore[no-untyped-def]
         Image.fromarray(img).save(Path(folder) / f"{name}.png")
 
 
-def _panda_server(path: str, pipe: str, mode: str, readback: bool, lit: bool = False) -> None:
+def _panda_server(path: str, pipe: str, mode: str, readback: bool, lit: bool = False, mipmaps: bool = False) -> None:
     """Runs in a subprocess: sets Panda3D up, then renders ``N`` frames per ``rep N`` line on stdin
     and answers ``fps F``; ``quit`` answers with the pixel coverage and the GL renderer."""
     from panda3d.core import loadPrcFileData
@@ -77,6 +77,11 @@ def _panda_server(path: str, pipe: str, mode: str, readback: bool, lit: bool = F
     base.disableMouse()
     actor = Actor(path)
     actor.reparentTo(base.render)
+    if mipmaps:  # kinema's filtering (trilinear, mipmapped) instead of Panda's default bilinear
+        from panda3d.core import SamplerState
+
+        for t in actor.findAllTextures():
+            t.setMinfilter(SamplerState.FT_linear_mipmap_linear)
     ctrl = actor.getAnimControl(actor.getAnimNames()[0])
     nf = ctrl.getNumFrames()
     lo, hi = actor.getTightBounds()
@@ -135,9 +140,10 @@ def _panda_server(path: str, pipe: str, mode: str, readback: bool, lit: bool = F
 class PandaRunner:
     """A Panda3D process kept alive so its repetitions can alternate with kinema's (fair under load)."""
 
-    def __init__(self, path: Path, pipe: str, mode: str, readback: bool = True, code: str | None = None, lit: bool = False) -> None:
+    def __init__(self, path: Path, pipe: str, mode: str, readback: bool = True, code: str | None = None, lit: bool = False,
+                 mipmaps: bool = False) -> None:
         if code is None:
-            code = f"import bench.bench_render as b; b._panda_server({str(path)!r}, {pipe!r}, {mode!r}, {readback}, {lit})"
+            code = f"import bench.bench_render as b; b._panda_server({str(path)!r}, {pipe!r}, {mode!r}, {readback}, {lit}, {mipmaps})"
         self.proc = subprocess.Popen([sys.executable, "-c", code], cwd=REPO, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                      stderr=subprocess.PIPE, text=True)
         self.fps: list[float] = []
@@ -236,15 +242,15 @@ def run(quick: bool = False) -> list[Result]:
     tiny = book_file(4, "tiny.x")  # KINEMA_BOOK_DATA, then ../shared (Unavailable says where it looked)
     reps, frames = (3, 50) if quick else (7, 200)
     results: list[Result] = []
-    # (mode, kinema skinning, Panda pipe, Panda lit, kinema lit): kinema lit vs Panda unlit are the
-    # original lines; the last three compare like with like (issue #11).
-    cases = [("anim", "cpu", "p3headlessgl", False, True), ("anim", "gpu", "p3headlessgl", False, True),
-             ("static", "cpu", "p3headlessgl", False, True), ("anim", "gpu", "p3tinydisplay", False, True),
-             ("anim", "gpu", "p3headlessgl", True, True), ("anim", "cpu", "p3headlessgl", True, True),
-             ("anim", "gpu", "p3headlessgl", False, False)]
-    for mode, skinning, pipe, panda_lit, kinema_lit in cases:
+    # (mode, kinema skinning, Panda pipe, Panda lit, kinema lit, Panda mipmapped): kinema lit vs
+    # Panda unlit are the original lines; the later ones compare like with like (issue #11).
+    cases = [("anim", "cpu", "p3headlessgl", False, True, False), ("anim", "gpu", "p3headlessgl", False, True, False),
+             ("static", "cpu", "p3headlessgl", False, True, False), ("anim", "gpu", "p3tinydisplay", False, True, False),
+             ("anim", "gpu", "p3headlessgl", True, True, False), ("anim", "cpu", "p3headlessgl", True, True, False),
+             ("anim", "gpu", "p3headlessgl", False, False, False), ("anim", "gpu", "p3headlessgl", True, True, True)]
+    for mode, skinning, pipe, panda_lit, kinema_lit, panda_mip in cases:
         try:
-            peer: PandaRunner | None = PandaRunner(tiny, pipe, mode, lit=panda_lit)
+            peer: PandaRunner | None = PandaRunner(tiny, pipe, mode, lit=panda_lit, mipmaps=panda_mip)
         except (RuntimeError, OSError) as e:
             sys.stderr.write(f"bench render: {e}\n")
             peer, peer_error = None, str(e)
@@ -260,6 +266,8 @@ def run(quick: bool = False) -> list[Result]:
             label += "_vs_tinypanda"
         if panda_lit:
             label += "_vs_lit_panda"
+        if panda_mip:
+            label = label.replace("_vs_lit_panda", "_vs_lit_trilinear_panda")
         if not kinema_lit:
             label += "_unlit"
         notes = f"readback, median {statistics.median(ours.fps):.0f} fps, coverage {k_info['coverage']:.1%}"
