@@ -146,6 +146,7 @@ class Renderer:
         self._resolve: moderngl.Framebuffer | None = None
         self._attachments: list = []
         self._read_buf: np.ndarray | None = None  # RGBA readback (read)
+        self._world_bytes: dict[bytes, tuple[bytes, bytes]] = {}  # world matrix -> (u_world, u_world_normal) bytes
         self.resize(size)
 
     # -- targets ----------------------------------------------------------------------------
@@ -465,8 +466,14 @@ class Renderer:
 
     def _set_world(self, prog: moderngl.Program, world: np.ndarray) -> None:
         w = np.asarray(world, dtype=np.float64)
-        prog["u_world"].write(gl_matrix_bytes(w))
-        _write(prog, "u_world_normal", gl_matrix_bytes(world_normal_matrix(w)))
+        key = w.tobytes()
+        cached = self._world_bytes.get(key)  # a crowd's worlds repeat frame after frame
+        if cached is None:
+            if len(self._world_bytes) > 4096:
+                self._world_bytes.clear()
+            cached = self._world_bytes[key] = (gl_matrix_bytes(w), gl_matrix_bytes(world_normal_matrix(w)))
+        prog["u_world"].write(cached[0])
+        _write(prog, "u_world_normal", cached[1])
 
     def _draw_subset(self, item: "_Item", mat: Material, first: int, count: int, stats: FrameStats, mi: int = -1) -> None:
         # World matrix and posed data are set per subset: transparent subsets come after other meshes.
