@@ -25,10 +25,10 @@ BATCH_TRIANGLES = 341
 def reuse_order(triangles: NDArray[np.integer], n_vertices: int, batch: int = BATCH_TRIANGLES) -> NDArray[np.int64]:
     """A permutation of ``triangles`` (T, 3) that groups them into compact batches of ``batch``."""
     tris = np.ascontiguousarray(triangles, dtype=np.int64).reshape(-1, 3)
+    if len(tris) and (tris.min() < 0 or tris.max() >= n_vertices):
+        raise ValueError(f"triangle indices outside 0..{n_vertices - 1}")
     if len(tris) <= 1:
         return np.arange(len(tris), dtype=np.int64)
-    if tris.min() < 0 or tris.max() >= n_vertices:
-        raise ValueError(f"triangle indices outside 0..{n_vertices - 1}")
     flat = tris.reshape(-1)
     counts = np.bincount(flat, minlength=n_vertices)
     start = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
