@@ -58,6 +58,28 @@ def _save(img, name: str) -> None:  # type: ignore[no-untyped-def]
         Image.fromarray(img).save(Path(folder) / f"{name}.png")
 
 
+def light_like_kinema(base, actors) -> None:  # type: ignore[no-untyped-def]
+    """Panda lit as kinema lights a Snapshot by default: one white directional light travelling
+    (0.3, -1, 0.5) in .X axes (Panda: x right, y forward, z up), ambient 0.3, per-vertex
+    fixed-function lighting, the model's white material with specular off (kinema's and D3D's
+    default; Panda would add the file's specular colour at power 0: white everywhere)."""
+    from panda3d.core import AmbientLight, DirectionalLight, Material, Vec3
+
+    sun = DirectionalLight("sun")
+    sun.setColor((1, 1, 1, 1))
+    sun.setDirection(Vec3(0.3, 0.5, -1.0).normalized())
+    amb = AmbientLight("ambient")
+    amb.setColor((0.3, 0.3, 0.3, 1))
+    base.render.setLight(base.render.attachNewNode(sun))
+    base.render.setLight(base.render.attachNewNode(amb))
+    mat = Material("as kinema")
+    mat.setAmbient((1, 1, 1, 1))
+    mat.setDiffuse((1, 1, 1, 1))
+    mat.setSpecular((0, 0, 0, 1))
+    for a in actors:
+        a.setMaterial(mat, 1)
+
+
 def _panda_server(path: str, pipe: str, mode: str, readback: bool, lit: bool = False, mipmaps: bool = False) -> None:
     """Runs in a subprocess: sets Panda3D up, then renders ``N`` frames per ``rep N`` line on stdin
     and answers ``fps F``; ``quit`` answers with the pixel coverage and the GL renderer."""
@@ -91,23 +113,8 @@ def _panda_server(path: str, pipe: str, mode: str, readback: bool, lit: bool = F
     base.camLens.setNearFar(radius * 0.5, radius * 10)
     base.cam.setPos(center + Vec3(0, -DIST_RADII * radius, 0))
     base.cam.lookAt(center)
-    if lit:  # as kinema lights it: Snapshot's default light (0.3, -1, 0.5) in .X axes, ambient 0.3
-        from panda3d.core import AmbientLight, DirectionalLight
-
-        sun = DirectionalLight("sun")
-        sun.setColor((1, 1, 1, 1))
-        sun.setDirection(Vec3(0.3, 0.5, -1.0).normalized())  # Panda: x right, y forward, z up
-        amb = AmbientLight("ambient")
-        amb.setColor((0.3, 0.3, 0.3, 1))
-        base.render.setLight(base.render.attachNewNode(sun))
-        base.render.setLight(base.render.attachNewNode(amb))
-        from panda3d.core import Material
-
-        mat = Material("as kinema")  # tiny.x's white material, specular off (D3D's default, kinema's)
-        mat.setAmbient((1, 1, 1, 1))
-        mat.setDiffuse((1, 1, 1, 1))
-        mat.setSpecular((0, 0, 0, 1))
-        actor.setMaterial(mat, 1)
+    if lit:
+        light_like_kinema(base, [actor])
     tex = None
     if readback:
         tex = Texture()

@@ -12,6 +12,8 @@ view; a new pose for every character every frame, every frame read back to RAM.
 * Panda3D: 100 ``Actor``s of the same file (its own DirectX loader), ``pose()`` per actor per
   frame, CPU skinning (its GPU skinning is unavailable on llvmpipe), unlit textured, p3headlessgl
   (the same llvmpipe). Its repetitions alternate with kinema's so both see the same load.
+  ``..._vs_lit_panda``: the same Panda crowd lit as kinema lights its own (``bench_render.light_like_kinema``).
+  Still different: kinema's trilinear mipmapped texture filter against Panda's bilinear one.
 """
 
 from __future__ import annotations
@@ -23,7 +25,7 @@ import sys
 import time
 from pathlib import Path
 
-from .bench_render import FOV_Y_DEG, SIZE, PandaRunner
+from .bench_render import FOV_Y_DEG, SIZE, PandaRunner, light_like_kinema
 from .common import Result, book_file, coverage, serve_reps
 
 NAME = "render_crowd"
@@ -32,7 +34,7 @@ GRID = 10  # GRID x GRID characters
 SPACING = 1.1  # times the character's largest extent
 
 
-def _panda_server(path: str, n: int) -> None:
+def _panda_server(path: str, n: int, lit: bool = False) -> None:
     """Subprocess: GRID x GRID Actors; ``rep N`` renders N frames and answers ``fps F``."""
     from panda3d.core import loadPrcFileData
 
@@ -57,6 +59,8 @@ def _panda_server(path: str, n: int) -> None:
         a.setPos((i % GRID) * step, 0.0, (i // GRID) * step)
         ctrls.append(a.getAnimControl(a.getAnimNames()[0]))
     nf = ctrls[0].getNumFrames()
+    if lit:
+        light_like_kinema(base, actors)
     glo, ghi = base.render.getTightBounds()
     center = (glo + ghi) / 2
     radius = (ghi - glo).length() / 2
@@ -85,9 +89,9 @@ def _panda_server(path: str, n: int) -> None:
     print("done " + json.dumps({"coverage": coverage(img), "actors": n}), flush=True)
 
 
-def panda_crowd(path: Path, n: int) -> PandaRunner:
+def panda_crowd(path: Path, n: int, lit: bool = False) -> PandaRunner:
     """The Panda3D process (kept alive so its repetitions alternate with kinema's)."""
-    return PandaRunner(path, "p3headlessgl", "anim", code=f"import bench.bench_render_crowd as b; b._panda_server({str(path)!r}, {n})")
+    return PandaRunner(path, "p3headlessgl", "anim", code=f"import bench.bench_render_crowd as b; b._panda_server({str(path)!r}, {n}, {lit})")
 
 
 class KinemaCrowd:
@@ -163,29 +167,35 @@ def run(quick: bool = False) -> list[Result]:
     tiny = book_file(4, "tiny.x")
     n = GRID * GRID
     reps, frames = (2, 5) if quick else (5, 20)
-    try:
-        peer: PandaRunner | None = panda_crowd(tiny, n)
-        peer_error = ""
-    except (RuntimeError, OSError) as e:
-        peer, peer_error = None, str(e)
+    peers: dict[bool, PandaRunner | None] = {}
+    errors: dict[bool, str] = {}
+    for lit in (False, True):  # Panda unlit (the original yardstick) and lit as kinema lights
+        try:
+            peers[lit] = panda_crowd(tiny, n, lit)
+        except (RuntimeError, OSError) as e:
+            peers[lit], errors[lit] = None, str(e)
     ours = {s: KinemaCrowd(tiny, n, s) for s in ("gpu", "cpu")}
     for _ in range(reps):  # alternate, so all see the same machine load
         for k in ours.values():
             k.rep(frames)
-        if peer is not None:
-            peer.rep(frames)
-    p_info = peer.close() if peer is not None else {}
+        for peer in peers.values():
+            if peer is not None:
+                peer.rep(frames)
+    p_infos = {lit: (peer.close() if peer is not None else {}) for lit, peer in peers.items()}
     results = []
     for s, k in ours.items():
         info = k.close()
-        notes = (f"{n} characters, readback, best of {reps} x {frames} frames, median {statistics.median(k.fps):.1f} fps, "
-                 f"coverage {info['coverage']:.1%}, {info['draw_calls']} draw calls")
-        if peer is not None:
-            notes += f"; Panda median {statistics.median(peer.fps):.1f} fps, coverage {p_info.get('coverage', 0):.1%}"
-        else:
-            notes += f"; peer not run: {peer_error}"
-        results.append(Result(f"render_crowd_{n}_{s}_skinning", max(k.fps), "fps", peer="Panda3D 100 Actors, p3headlessgl (llvmpipe)",
-                              peer_value=max(peer.fps) if peer is not None else None, notes=notes))
+        for lit, peer in peers.items():
+            notes = (f"{n} characters, readback, best of {reps} x {frames} frames, median {statistics.median(k.fps):.1f} fps, "
+                     f"coverage {info['coverage']:.1%}, {info['draw_calls']} draw calls")
+            if peer is not None:
+                notes += f"; Panda median {statistics.median(peer.fps):.1f} fps, coverage {p_infos[lit].get('coverage', 0):.1%}"
+            else:
+                notes += f"; peer not run: {errors[lit]}"
+            notes += "; both lit" if lit else "; kinema lit, Panda unlit"
+            results.append(Result(f"render_crowd_{n}_{s}_skinning" + ("_vs_lit_panda" if lit else ""), max(k.fps), "fps",
+                                  peer=f"Panda3D 100 {'lit ' if lit else ''}Actors, p3headlessgl (llvmpipe)",
+                                  peer_value=max(peer.fps) if peer is not None else None, notes=notes))
     return results
 
 
