@@ -154,6 +154,7 @@ class PandaRunner:
         self.proc = subprocess.Popen([sys.executable, "-c", code], cwd=REPO, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                      stderr=subprocess.PIPE, text=True)
         self.fps: list[float] = []
+        self.cpu_ms: list[float] = []  # CPU time per frame of the whole Panda process (all threads)
         self.info: dict = {}
         line = self._line()
         if line != "ready":
@@ -173,8 +174,11 @@ class PandaRunner:
         assert self.proc.stdin is not None
         self.proc.stdin.write(f"rep {frames}\n")
         self.proc.stdin.flush()
-        fps = float(self._line().split()[1])
+        words = self._line().split()
+        fps = float(words[1])
         self.fps.append(fps)
+        if len(words) >= 4 and words[2] == "cpu_ms":
+            self.__dict__.setdefault("cpu_ms", []).append(float(words[3]))  # (subclasses may skip __init__)
         return fps
 
     def close(self) -> dict:
@@ -212,6 +216,7 @@ class KinemaRunner:
         self.fixed = anim.drawables(anim.evaluate(0.0), skinning=skinning)
         self.count = 0
         self.fps: list[float] = []
+        self.cpu_ms: list[float] = []
         for _ in range(10):
             self.frame()
 
@@ -227,11 +232,12 @@ class KinemaRunner:
         self.renderer.read()
 
     def rep(self, frames: int) -> float:
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         for _ in range(frames):
             self.frame()
         fps = frames / (time.perf_counter() - t0)
         self.fps.append(fps)
+        self.__dict__.setdefault("cpu_ms", []).append((time.process_time() - c0) * 1e3 / frames)  # all threads, llvmpipe's too
         return fps
 
     def close(self) -> dict:
@@ -288,7 +294,16 @@ def run(quick: bool = False) -> list[Result]:
             peer_name = peer_name.replace("Panda3D", "Panda3D lit")
         results.append(Result(label, max(ours.fps), "fps", peer=peer_name if peer else f"{peer_name} (failed)",
                               peer_value=max(peer.fps) if peer else None, notes=notes))
+        if peer is not None and peer.cpu_ms:
+            results.append(cpu_time_result(label, ours.cpu_ms, peer.cpu_ms, peer_name))
     return results
+
+
+def cpu_time_result(label: str, ours: list[float], peer: list[float], peer_name: str) -> Result:
+    """The same case as CPU time per frame (each whole process, all threads, llvmpipe's included;
+    best repetition): the work done, which the shared machine's load disturbs far less than fps."""
+    return Result(label + "_cpu_time", min(ours), "CPU ms/frame", peer=peer_name, peer_value=min(peer), higher_is_better=False,
+                  notes=f"median {statistics.median(ours):.2f} vs {statistics.median(peer):.2f} ms")
 
 
 if __name__ == "__main__":  # pragma: no cover

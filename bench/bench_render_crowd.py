@@ -25,7 +25,7 @@ import sys
 import time
 from pathlib import Path
 
-from .bench_render import FOV_Y_DEG, SIZE, PandaRunner, light_like_kinema
+from .bench_render import FOV_Y_DEG, SIZE, PandaRunner, cpu_time_result, light_like_kinema
 from .common import Result, book_file, coverage, serve_reps
 
 NAME = "render_crowd"
@@ -130,6 +130,7 @@ class KinemaCrowd:
         self.phase = np.arange(n)
         self.count = 0
         self.fps: list[float] = []
+        self.cpu_ms: list[float] = []
         for _ in range(5):
             self.frame()
 
@@ -150,10 +151,11 @@ class KinemaCrowd:
         self.renderer.read()
 
     def rep(self, frames: int) -> None:
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         for _ in range(frames):
             self.frame()
         self.fps.append(frames / (time.perf_counter() - t0))
+        self.cpu_ms.append((time.process_time() - c0) * 1e3 / frames)
 
     def close(self) -> dict:
         info = {"coverage": coverage(self.renderer.read()), "gpu_skinned": self.renderer.stats.gpu_skinned, "cpu_skinned": self.renderer.stats.cpu_skinned,
@@ -196,6 +198,8 @@ def run(quick: bool = False) -> list[Result]:
             results.append(Result(f"render_crowd_{n}_{s}_skinning" + ("_vs_lit_panda" if lit else ""), max(k.fps), "fps",
                                   peer=f"Panda3D 100 {'lit ' if lit else ''}Actors, p3headlessgl (llvmpipe)",
                                   peer_value=max(peer.fps) if peer is not None else None, notes=notes))
+            if peer is not None and peer.cpu_ms:
+                results.append(cpu_time_result(results[-1].name, k.cpu_ms, peer.cpu_ms, results[-1].peer or ""))
     return results
 
 

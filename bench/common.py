@@ -144,19 +144,21 @@ def git_revision() -> str:
 def serve_reps(step: Callable[[], object], after_rep: Callable[[], object] | None = None) -> None:
     """A peer process's side of the ``rep N`` / ``quit`` protocol (bench_render, bench_particles_draw):
     prints ``ready``, then for each ``rep N`` line on stdin runs ``step`` N times (then
-    ``after_rep``, inside the timing) and prints ``fps F``; returns at any other line or EOF."""
+    ``after_rep``, inside the timing) and prints ``fps F cpu_ms C`` (C: CPU milliseconds per
+    frame of the whole process, all its threads); returns at any other line or EOF."""
     print("ready", flush=True)
     for line in sys.stdin:
         cmd = line.split()
         if not cmd or cmd[0] != "rep":
             break
         frames = int(cmd[1])
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         for _ in range(frames):
             step()
         if after_rep is not None:
             after_rep()
-        print(f"fps {frames / (time.perf_counter() - t0)}", flush=True)
+        cpu_ms = (time.process_time() - c0) * 1e3 / frames
+        print(f"fps {frames / (time.perf_counter() - t0)} cpu_ms {cpu_ms}", flush=True)
 
 
 def coverage(img) -> float:  # type: ignore[no-untyped-def]
