@@ -17,13 +17,20 @@ anisotropic filtering), no multisampling. Panda: ``Actor`` through its own Direc
 runs in its own process (one ShowBase per process), kept alive between repetitions.
 
 Like with like (issue #11): ``..._vs_lit_panda`` lights Panda's model as kinema lights its own
-(one white directional light from above and in front plus ambient 0.3, per-vertex fixed-function
-lighting, the model's white material with specular off as in kinema and D3D: Panda would
-otherwise add the file's specular colour with power 0, i.e. white everywhere), and ``..._unlit`` draws kinema unlit (``Renderer(lighting=False)``:
-colour = diffuse x texture) against Panda unlit. What still differs: kinema filters the texture
-trilinearly with mipmaps where Panda's default filter is bilinear without mipmaps (kinema's
-default look is kept; ``..._vs_lit_trilinear_panda`` gives Panda kinema's filter too); kinema returns the picture top row first as an (H, W, 3) array, Panda keeps
-its RAM copy bottom row first; the light's direction is the same in each side's own axes.
+(``light_like_kinema``: one white directional light from above and in front plus ambient 0.3,
+per-vertex fixed-function lighting, the model's white material with specular off as in kinema and
+D3D: Panda would otherwise add the file's specular colour at power 0, white everywhere), and
+``..._unlit`` draws kinema unlit (``Renderer(lighting=False)``: colour = diffuse x texture) against
+Panda unlit. The same on both sides: scene, camera, frame count, 640x480 RGBA8 colour, no
+multisampling, no anisotropic filtering, no vsync, every frame read back to RAM, the environment
+(Panda's process inherits kinema's: LP_NUM_THREADS, GALLIUM_* alike). What still differs: kinema
+filters the texture trilinearly with mipmaps where Panda's default is bilinear without mipmaps
+(kinema's look is kept; ``..._vs_lit_trilinear_panda`` gives Panda kinema's filter too); kinema's
+depth buffer is 24-bit, Panda's 32; kinema returns the picture top row first as an (H, W, 3)
+array, Panda keeps its RAM copy bottom row first; the light's direction is the same in each
+side's own axes. Each fps line has a ``..._cpu_time`` twin: CPU milliseconds per frame of each
+whole process (all threads, llvmpipe's included), the work done, which the shared machine's load
+disturbs much less than the frame rate.
 """
 
 from __future__ import annotations

@@ -26,7 +26,7 @@ from numpy.typing import NDArray
 
 from ..conventions import FRONT_FACE, gl_matrix_bytes, gl_projection
 from ..math import mat4
-from ..scene import Drawable, Material, Mesh, Snapshot, Sprite
+from ..scene import Camera, Drawable, Material, Mesh, Snapshot, Sprite
 from .context import headless_context
 from .meshgpu import MeshGPU, palette_texels, world_normal_matrix
 from .readback import rgba_rows_to_rgb_top_first
@@ -147,6 +147,7 @@ class Renderer:
         self._attachments: list = []
         self._read_buf: np.ndarray | None = None  # RGBA readback (read)
         self._world_bytes: dict[bytes, tuple[bytes, bytes]] = {}  # world matrix -> (u_world, u_world_normal) bytes
+        self._camera_cache: tuple | None = None  # (camera key, matrices): _camera_matrices
         self.resize(size)
 
     # -- targets ----------------------------------------------------------------------------
@@ -307,9 +308,7 @@ class Renderer:
             self._draw_quad(self._bg_tex, (-1.0, 1.0, 1.0, -1.0))
 
         cam = snapshot.camera
-        view = cam.view()
-        view_proj = view @ gl_projection(cam.projection(self.aspect))
-        vp_bytes = gl_matrix_bytes(view_proj)
+        view, view_proj, vp_bytes = self._camera_matrices(cam)
         eye = tuple(float(v) for v in cam.eye)
         light = np.asarray(snapshot.light_direction, dtype=np.float64)
         light = tuple(float(v) for v in light / max(np.linalg.norm(light), 1e-12))
@@ -416,6 +415,21 @@ class Renderer:
         if self.samples:
             ctx.copy_framebuffer(self._resolve, self._fbo)
         stats.warnings = list(self.textures.warnings)
+
+    def _camera_matrices(self, cam: Camera) -> tuple[np.ndarray, np.ndarray, bytes]:
+        """``(view, view @ GL projection, its bytes)``, remembered while the camera and size stay
+        (a look-at costs NumPy ~0.1-0.3 ms; most frames reuse the last one's)."""
+        if type(cam) is not Camera:  # a subclass may compute its matrices differently: no cache
+            view = cam.view()
+            view_proj = view @ gl_projection(cam.projection(self.aspect))
+            return view, view_proj, gl_matrix_bytes(view_proj)
+        key = (np.asarray(cam.eye, np.float64).tobytes(), np.asarray(cam.target, np.float64).tobytes(),
+               np.asarray(cam.up, np.float64).tobytes(), float(cam.fov_y), float(cam.near), float(cam.far), self.size)
+        if self._camera_cache is None or self._camera_cache[0] != key:
+            view = cam.view()
+            view_proj = view @ gl_projection(cam.projection(self.aspect))
+            self._camera_cache = (key, (view, view_proj, gl_matrix_bytes(view_proj)))
+        return self._camera_cache[1]
 
     def _prepare(self, d: Drawable, stats: FrameStats) -> "_Item | None":
         """What drawing ``d`` needs: its program, vertex array and this frame's posed data (not
