@@ -119,3 +119,24 @@ def test_compiled_palette_texels_match_numpy_inverse():
     m[4, :3, :3] = 0  # a zero-scale bone: the pseudo-inverse fallback, no NaN
     t = palette_texels(m, 19)
     assert np.isfinite(t).all() and np.all(t[4, 4:7, :3] == 0)
+
+
+def test_a_camera_moved_in_place_is_seen_next_frame(make_renderer):
+    """The renderer remembers the last camera's matrices; moving the same Camera object (its eye
+    array changed in place) must still move the picture, to exactly what a fresh camera gives."""
+    from kinema.assets import character
+    from kinema.anim import SceneAnimator
+    from kinema.scene import Camera, Snapshot
+
+    anim = SceneAnimator(character())
+    r = make_renderer((120, 90))
+    pose = anim.evaluate(0.2, set_name="walk")
+    ds = anim.drawables(pose)
+    cam = Camera.framing(*anim.bounds(pose))
+    first = r.render_image(Snapshot(ds, cam))
+    cam.eye[0] += 0.5 * float(np.linalg.norm(cam.eye - cam.target))
+    moved = r.render_image(Snapshot(ds, cam))
+    fresh = r.render_image(Snapshot(ds, Camera(eye=cam.eye.copy(), target=cam.target.copy(), up=cam.up.copy(),
+                                               fov_y=cam.fov_y, near=cam.near, far=cam.far)))
+    assert (np.abs(moved.astype(int) - first).max(axis=2) > 30).mean() > 0.01
+    np.testing.assert_array_equal(moved, fresh)
