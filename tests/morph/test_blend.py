@@ -82,9 +82,10 @@ def test_blend_normals_renormalised() -> None:
     assert np.array_equal(z, np.zeros((1, 3)))
 
 
-@pytest.mark.parametrize("n_targets", [1, 3, 4, 7, 64, 65])
+@pytest.mark.parametrize("n_targets", [1, 3, 4, 7, 20, 64, 65])
 def test_blend_many_channels_matches_einsum(n_targets: int) -> None:
     # §4.24: N >= 64 channels match B + Σ w_k D_k to 1e-5 (relative), including weights of 0 and > 1
+    # (20 targets leave 13 non-zero: the kernel's 8-, 4- and 1-channel passes all run)
     rng = np.random.default_rng(n_targets)
     v = 10_001  # not a multiple of the kernel's block
     base = rng.standard_normal((v, 3)).astype(np.float32)
