@@ -8,8 +8,10 @@ re-emission of as many particles as died (``ParticlePool.add``), so the pool sta
 types mixed at random, two of them with ramps; about 0.2 % of the particles die per step.
 
 Bytes per particle and step (STREAM-counted, no write-allocate): the update reads pos 12 + vel 12
-+ age 8 + life 4 + type 4 + colour 16 + size 4 = 60 B and writes pos, vel, age, colour, size = 52 B;
-the removal pass reads life 4 (+ age 8 for mortal particles) -- 124 B in all. The bound is
++ age 8 + life 4 + type 4 + colour 16 + size 4 = 60 B and writes pos, vel, age, colour, size = 52 B
+-- 112 B in all. (Until kinema 5a1d002 a separate removal pass read life 4 + age 8 again, 124 B;
+the update kernel now lists the expired of each block while the block is in L1, so the removal
+touches only the holes and the tail.) The bound is
 ``bandwidth / bytes``, with the bandwidth the NumPy ``copyto`` figure of ``bench_bandwidth``
 measured in the same run (copies and steps alternate; each figure is the best of its repetitions).
 A one-pass numba copy loop (which, like the update kernel, pays the write-allocate that NumPy's
@@ -124,7 +126,7 @@ def run(quick: bool = False) -> list[Result]:
             s = slice(0, removed)
             pool.add(spare.kind[s], spare.pos[s], vel=spare.vel[s], size=spare.size[s], color=spare.color[s], life=spare.life[s])
 
-    bytes_pp = 60 + 52 + 4 + 8 * float((pool.life[: pool.count] > 0).mean())
+    bytes_pp = 60 + 52  # one pass; the expired are listed from L1 (see the module docstring)
     best_bw = best_nb = 0.0
     best_k = np.inf
     for _ in range(3 if quick else 5):  # alternate bandwidth and steps (shared machine)

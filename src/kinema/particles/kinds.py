@@ -48,6 +48,7 @@ class KindTable:
 
     def __post_init__(self) -> None:
         self._arrays: tuple[NDArray, ...] | None = None
+        self._params: tuple[float, tuple] | None = None
         names = [k.name for k in self.kinds]
         if len(set(names)) != len(names):
             raise ValueError(f"particle type names must be unique, got {names}")
@@ -58,6 +59,7 @@ class KindTable:
             raise ValueError(f"particle type {kind.name!r} is defined twice")
         self.kinds.append(kind)
         self._arrays = None
+        self._params = None
         return len(self.kinds) - 1
 
     def index(self, name: str) -> int:
@@ -97,6 +99,25 @@ class KindTable:
                     s0[i], s1[i] = k.size_ramp
             self._arrays = (accel, drag, ground, rest, fric, curve, c0, c1, s0, s1)
         return self._arrays
+
+
+    def step_params(self, dt: float) -> tuple[tuple[np.float32, ...], ...]:
+        """The update kernel's per-type parameters for a step of ``dt`` seconds: 18 tuples of
+        float32 scalars (one per type, padded to 1, 2, 4 or 8 types by repeating the last) --
+        ``accel·dt`` x, y, z, ``max(0, 1 − drag·dt)``, ground, restitution, ``1 − friction``,
+        ramp flag, colour start (4), colour end − start (4), size start, size end − start.
+        Computed in float32 as the kernel would (cached per ``dt``)."""
+        if self._params is not None and self._params[0] == dt:
+            return self._params[1]
+        accel, drag, ground, rest, fric, curve, c0, c1, s0, s1 = self.arrays()
+        t = len(drag)
+        width = next((w for w in (1, 2, 4, 8) if t <= w), t)
+        h = np.float32(dt)
+        cols = [accel[:, 0] * h, accel[:, 1] * h, accel[:, 2] * h, np.maximum(np.float32(0), np.float32(1) - drag * h),
+                ground, rest, np.float32(1) - fric, curve.astype(np.float32), *c0.T, *(c1 - c0).T, s0, s1 - s0]
+        params = tuple(tuple(np.float32(x) for x in np.concatenate([c, np.repeat(c[-1:], width - t)]).astype(np.float32)) for c in cols)
+        self._params = (dt, params)
+        return params
 
 
 def _rgba(c: ArrayLike) -> NDArray[np.float32]:

@@ -1,9 +1,11 @@
 """The particle pool: structure-of-arrays storage with a fixed capacity.
 
-Live particles are the first ``count`` rows of every column (dense, in creation order); new ones
-are appended, dead ones removed by a stable compaction inside the update kernel, so nothing is
-ever a Python object per particle and iteration is a plain loop over contiguous memory. The
-book's doubly linked list of ``cParticle`` objects becomes index arithmetic.
+Live particles are the first ``count`` rows of every column (dense); new ones are appended, the
+expired removed inside the update kernel (swap-remove or a stable compaction), so nothing is ever
+a Python object per particle and iteration is a plain loop over contiguous memory. The book's
+doubly linked list of ``cParticle`` objects becomes index arithmetic. Vectors are stored as
+structure-of-arrays (``(3, C)`` / ``(4, C)``, one contiguous row per component, which the update
+kernel vectorises over); ``pos``, ``vel`` and ``color`` are their ``(C, 3)`` / ``(C, 4)`` views.
 """
 
 from __future__ import annotations
@@ -38,13 +40,18 @@ class ParticlePool:
         self.capacity = int(capacity)
         self.kinds = kinds if isinstance(kinds, KindTable) else KindTable(list(kinds or []))
         c = self.capacity
-        self.pos = np.zeros((c, 3), np.float32)
-        self.vel = np.zeros((c, 3), np.float32)
-        self.color = np.ones((c, 4), np.float32)
+        # SoA storage; the public (C, 3) / (C, 4) arrays are transposed views of it
+        self._pos = np.zeros((3, c), np.float32)
+        self._vel = np.zeros((3, c), np.float32)
+        self._color = np.ones((4, c), np.float32)
+        self.pos = self._pos.T
+        self.vel = self._vel.T
+        self.color = self._color.T
         self.size = np.ones(c, np.float32)
         self.age = np.zeros(c, np.float64)
         self.life = np.zeros(c, np.float32)
         self.kind = np.zeros(c, np.int32)
+        self._dead = np.empty(c, np.int32)     # the update kernel lists the expired here
         self.count = 0
         self.dropped = 0
 
@@ -89,8 +96,8 @@ class ParticlePool:
         ramps, removal); returns how many were removed."""
         before = self.count
         self.count = int(steps_kernel(
-            int(steps), self.stable, self.pos, self.vel, self.color, self.size, self.age, self.life, self.kind,
-            self.count, float(dt), *self.kinds.arrays(),
+            int(steps), self.stable, self._pos, self._vel, self._color, self.size, self.age, self.life, self.kind,
+            self.count, float(dt), self.kinds.step_params(float(dt)), self._dead,
         ))
         return before - self.count
 
@@ -100,14 +107,14 @@ class ParticlePool:
         if m.shape != (self.count,):
             raise ValueError(f"mask must have shape ({self.count},), got {m.shape}")
         before = self.count
-        self.count = int(remove_kernel(~m, True, False, self.pos, self.vel, self.color, self.size, self.age, self.life, self.kind, self.count))
+        self.count = int(remove_kernel(~m, True, False, self._pos, self._vel, self._color, self.size, self.age, self.life, self.kind, self.count))
         return before - self.count
 
     def switch_near(self, point: ArrayLike, radius: float, away: int, near: int) -> int:
         """Particles of type ``away``/``near`` become ``near`` within xz ``radius`` of ``point``,
         ``away`` outside (the book's ``HandleDucking``); returns how many are near."""
         pt = np.asarray(point, np.float64).reshape(3)
-        return int(proximity_kernel(self.pos, self.kind, self.count, pt, float(radius) ** 2, int(away), int(near)))
+        return int(proximity_kernel(self._pos, self.kind, self.count, pt, float(radius) ** 2, int(away), int(near)))
 
     # -- views of the live particles ----------------------------------------------------
     def live(self, name: str) -> NDArray:

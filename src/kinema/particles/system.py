@@ -107,7 +107,7 @@ class ParticleSystem:
                 continue
             look = self.looks.get(k, Look())
             out.append(ParticleBatch(
-                positions=pool.pos[idx], sizes=pool.size[idx], colors=pool.color[idx], image=look.image,
+                positions=np.ascontiguousarray(pool.pos[idx]), sizes=pool.size[idx], colors=np.ascontiguousarray(pool.color[idx]), image=look.image,
                 blend=look.blend, color_key=look.color_key, method=method, soft_depth=look.soft_depth, axis=look.axis,
             ))
         return out
