@@ -197,3 +197,68 @@ def test_stable_and_swap_remove_pools_hold_the_same_particles():
     a, b = run(True), run(False)
     assert len(a) > 900
     np.testing.assert_allclose(a, b, rtol=0, atol=1e-6)
+
+
+def _numpy_step(cols, kinds, dt):
+    """Independent reference of one update step (NumPy, per-type parameters by fancy indexing),
+    then the swap-remove arrangement written as the plain scan: going up, each expired slot is
+    filled from the end (and checked again)."""
+    pos, vel, color, size, age, life, kind = (c.copy() for c in cols)
+    a = [np.array([getattr(k, f) for k in kinds], np.float32) for f in ("drag", "restitution", "friction")]
+    drag, rest, fric = a
+    accel = np.array([k.accel for k in kinds], np.float32)
+    ground = np.array([-np.inf if k.ground is None else k.ground for k in kinds], np.float32)
+    ramp_t = np.array([k.color_ramp is not None for k in kinds])
+    c0 = np.array([k.color_ramp[0] if k.color_ramp else (1, 1, 1, 1) for k in kinds], np.float32)
+    c1 = np.array([k.color_ramp[1] if k.color_ramp else (1, 1, 1, 1) for k in kinds], np.float32)
+    s0 = np.array([k.size_ramp[0] if k.size_ramp else 1 for k in kinds], np.float32)
+    s1 = np.array([k.size_ramp[1] if k.size_ramp else 1 for k in kinds], np.float32)
+    h = np.float32(dt)
+    age += dt
+    damp = np.maximum(np.float32(0), np.float32(1) - drag[kind] * h)[:, None]
+    vel = (vel + accel[kind] * h) * damp
+    pos = pos + vel * h
+    below = pos[:, 1] < ground[kind]
+    pos[below, 1] = ground[kind][below]
+    up = below & (vel[:, 1] < 0)
+    vel[up, 1] *= -rest[kind][up]
+    vel[up, 0] *= 1 - fric[kind][up]
+    vel[up, 2] *= 1 - fric[kind][up]
+    r = ramp_t[kind] & (life > 0)
+    s = (age[r] / life[r]).astype(np.float32)
+    color[r] = c0[kind[r]] + (c1[kind[r]] - c0[kind[r]]) * s[:, None]
+    size[r] = s0[kind[r]] + (s1[kind[r]] - s0[kind[r]]) * s
+    out = [pos, vel, color, size, age, life, kind]
+    n, i = len(kind), 0
+    while i < n:
+        if out[5][i] > 0 and out[4][i] >= out[5][i]:
+            n -= 1
+            for c in out:
+                c[i] = c[n]
+        else:
+            i += 1
+    return [c[:n] for c in out]
+
+
+@pytest.mark.parametrize("n_types", [1, 3, 5, 9])
+def test_update_kernel_matches_numpy_and_the_swap_order(n_types):
+    # 1, 3, 5 types run the select paths padded to 1, 4 and 8 types; 9 the general one. 1300
+    # particles: several kernel blocks and a partial one; ~10 % expire in the step.
+    rng = np.random.default_rng(n_types)
+    kinds = [Kind(f"k{t}", accel=tuple(rng.normal(0, 5, 3)), drag=float(rng.uniform(0, 3)),
+                  ground=None if t % 2 else float(rng.uniform(-1, 0)), restitution=float(rng.uniform(0, 1)),
+                  friction=float(rng.uniform(0, 0.5)),
+                  color_ramp=(tuple(rng.random(4)), tuple(rng.random(4))) if t % 3 != 1 else None,
+                  size_ramp=tuple(rng.uniform(0.5, 3, 2)) if t % 3 != 1 else None) for t in range(n_types)]
+    n = 1300
+    pool = ParticlePool(n, kinds)
+    life = np.where(rng.random(n) < 0.2, 0.0, rng.uniform(0.05, 2.0, n))
+    pool.add(rng.integers(0, n_types, n), rng.uniform(-1, 1, (n, 3)), vel=rng.normal(0, 3, (n, 3)),
+             size=rng.uniform(0.5, 2, n), color=rng.random((n, 4)), life=life)
+    pool.age[:n] = rng.uniform(0, 1, n) * life * 1.1
+    cols = [pool.live(c).copy() for c in ("pos", "vel", "color", "size", "age", "life", "kind")]
+    ref = _numpy_step(cols, kinds, 0.02)
+    removed = pool.step(0.02)
+    assert removed == n - len(ref[0]) and removed > 50
+    for name, want in zip(("pos", "vel", "color", "size", "age", "life", "kind"), ref):
+        np.testing.assert_allclose(pool.live(name), want, rtol=1e-6, atol=1e-6, err_msg=name)
