@@ -199,10 +199,10 @@ def test_stable_and_swap_remove_pools_hold_the_same_particles():
     np.testing.assert_allclose(a, b, rtol=0, atol=1e-6)
 
 
-def _numpy_step(cols, kinds, dt):
+def _numpy_step(cols, kinds, dt, stable=False):
     """Independent reference of one update step (NumPy, per-type parameters by fancy indexing),
     then the swap-remove arrangement written as the plain scan: going up, each expired slot is
-    filled from the end (and checked again)."""
+    filled from the end (and checked again); ``stable``: the survivors in order."""
     pos, vel, color, size, age, life, kind = (c.copy() for c in cols)
     a = [np.array([getattr(k, f) for k in kinds], np.float32) for f in ("drag", "restitution", "friction")]
     drag, rest, fric = a
@@ -229,6 +229,9 @@ def _numpy_step(cols, kinds, dt):
     color[r] = c0[kind[r]] + (c1[kind[r]] - c0[kind[r]]) * s[:, None]
     size[r] = s0[kind[r]] + (s1[kind[r]] - s0[kind[r]]) * s
     out = [pos, vel, color, size, age, life, kind]
+    if stable:
+        alive = ~((life > 0) & (age >= life))
+        return [c[alive] for c in out]
     n, i = len(kind), 0
     while i < n:
         if out[5][i] > 0 and out[4][i] >= out[5][i]:
@@ -240,10 +243,11 @@ def _numpy_step(cols, kinds, dt):
     return [c[:n] for c in out]
 
 
-@pytest.mark.parametrize("n_types", [1, 3, 5, 9])
-def test_update_kernel_matches_numpy_and_the_swap_order(n_types):
+@pytest.mark.parametrize("n_types,stable", [(1, False), (3, False), (5, False), (9, False), (5, True)])
+def test_update_kernel_matches_numpy_and_the_swap_order(n_types, stable):
     # 1, 3, 5 types run the select paths padded to 1, 4 and 8 types; 9 the general one. 1300
-    # particles: several kernel blocks and a partial one; ~10 % expire in the step.
+    # particles: several kernel blocks and a partial one; ~10 % expire in the step. A stable pool
+    # keeps the survivors in order instead.
     rng = np.random.default_rng(n_types)
     kinds = [Kind(f"k{t}", accel=tuple(rng.normal(0, 5, 3)), drag=float(rng.uniform(0, 3)),
                   ground=None if t % 2 else float(rng.uniform(-1, 0)), restitution=float(rng.uniform(0, 1)),
@@ -251,13 +255,13 @@ def test_update_kernel_matches_numpy_and_the_swap_order(n_types):
                   color_ramp=(tuple(rng.random(4)), tuple(rng.random(4))) if t % 3 != 1 else None,
                   size_ramp=tuple(rng.uniform(0.5, 3, 2)) if t % 3 != 1 else None) for t in range(n_types)]
     n = 1300
-    pool = ParticlePool(n, kinds)
+    pool = ParticlePool(n, kinds, stable=stable)
     life = np.where(rng.random(n) < 0.2, 0.0, rng.uniform(0.05, 2.0, n))
     pool.add(rng.integers(0, n_types, n), rng.uniform(-1, 1, (n, 3)), vel=rng.normal(0, 3, (n, 3)),
              size=rng.uniform(0.5, 2, n), color=rng.random((n, 4)), life=life)
     pool.age[:n] = rng.uniform(0, 1, n) * life * 1.1
     cols = [pool.live(c).copy() for c in ("pos", "vel", "color", "size", "age", "life", "kind")]
-    ref = _numpy_step(cols, kinds, 0.02)
+    ref = _numpy_step(cols, kinds, 0.02, stable)
     removed = pool.step(0.02)
     assert removed == n - len(ref[0]) and removed > 50
     for name, want in zip(("pos", "vel", "color", "size", "age", "life", "kind"), ref):

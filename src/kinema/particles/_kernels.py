@@ -27,7 +27,7 @@ import numba
 import numpy as np
 from numba.extending import overload
 
-__all__ = ["motion_kernel", "remove_kernel", "swap_remove_kernel", "steps_kernel", "proximity_kernel"]
+__all__ = ["motion_kernel", "swap_remove_kernel", "stable_remove_kernel", "steps_kernel", "proximity_kernel"]
 
 #: particles per block: the ~60 B a particle streams times 512 stays in a 32 KiB L1
 BLOCK = 512
@@ -198,44 +198,49 @@ def swap_remove_kernel(dead, nd, pos, vel, color, size, age, life, kind, n):  # 
 
 
 @_njit
-def remove_kernel(keep, use_keep, swap, pos, vel, color, size, age, life, kind, n):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
-    """Remove particles; returns the new count. The removed are those whose ``keep`` is False
-    (``use_keep``) or whose finite life is reached. ``swap``: the last particle moves into each
-    hole (only the holes are touched, the order is not kept); else the survivors move down in
-    order (a stable compaction: every survivor after the first hole moves)."""
-    i = 0
-    j = 0
-    while i < n:
-        gone = (not keep[i]) if use_keep else (life[i] > 0.0 and age[i] >= life[i])
-        if swap:
-            if not gone:
-                i += 1
-                continue
-            n -= 1
-            src, dst = n, i          # slot i is checked again: the particle moved into it may be gone too
-        else:
-            i += 1
-            if gone:
-                continue
-            src, dst = i - 1, j
-            j += 1
-        if src != dst:
-            _move(src, dst, pos, vel, color, size, age, life, kind)
-            if use_keep:
-                keep[dst] = keep[src]
-    return n if swap else j
+def _close_gaps(col, dead, nd, n):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
+    """Shift the runs of ``col`` between the listed holes down over them (order kept)."""
+    if nd == 0:
+        return n
+    j = dead[0]
+    for t in range(nd):
+        a = dead[t] + 1
+        b = dead[t + 1] if t + 1 < nd else n
+        m = b - a
+        if m > 0:
+            dst = col[j:j + m]
+            src = col[a:b]
+            for i in range(m):
+                dst[i] = src[i]
+            j += m
+    return j
+
+
+@_njit
+def stable_remove_kernel(dead, nd, pos, vel, color, size, age, life, kind, n):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
+    """Remove the ``nd`` particles listed (ascending) in ``dead``, keeping the survivors' order;
+    returns the new count. Every survivor after the first hole moves, one column at a time (each
+    run between two holes is a contiguous copy)."""
+    for c in range(3):
+        _close_gaps(pos[c], dead, nd, n)
+        _close_gaps(vel[c], dead, nd, n)
+    for c in range(4):
+        _close_gaps(color[c], dead, nd, n)
+    _close_gaps(size, dead, nd, n)
+    _close_gaps(age, dead, nd, n)
+    _close_gaps(life, dead, nd, n)
+    return _close_gaps(kind, dead, nd, n)
 
 
 @_njit
 def steps_kernel(steps, stable, pos, vel, color, size, age, life, kind, n, dt, P, dead):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
-    """``steps`` steps of :func:`motion_kernel` and, when something expired, the removal (the
-    swap-remove of the listed, or the stable compaction) without a Python call per step."""
-    no_mask = np.zeros(0, np.bool_)
+    """``steps`` steps of :func:`motion_kernel` and, when something expired, the removal of the
+    listed (swap-remove, or the stable compaction) without a Python call per step."""
     for _ in range(steps):
         nd = motion_kernel(pos, vel, color, size, age, life, kind, n, dt, P, dead)
         if nd:
             if stable:
-                n = remove_kernel(no_mask, False, False, pos, vel, color, size, age, life, kind, n)
+                n = stable_remove_kernel(dead, nd, pos, vel, color, size, age, life, kind, n)
             else:
                 n = swap_remove_kernel(dead, nd, pos, vel, color, size, age, life, kind, n)
     return n

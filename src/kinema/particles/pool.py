@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ._kernels import proximity_kernel, remove_kernel, steps_kernel
+from ._kernels import proximity_kernel, stable_remove_kernel, steps_kernel
 from .kinds import Kind, KindTable
 
 __all__ = ["ParticlePool"]
@@ -107,7 +107,8 @@ class ParticlePool:
         if m.shape != (self.count,):
             raise ValueError(f"mask must have shape ({self.count},), got {m.shape}")
         before = self.count
-        self.count = int(remove_kernel(~m, True, False, self._pos, self._vel, self._color, self.size, self.age, self.life, self.kind, self.count))
+        gone = np.flatnonzero(m).astype(np.int32)
+        self.count = int(stable_remove_kernel(gone, len(gone), self._pos, self._vel, self._color, self.size, self.age, self.life, self.kind, self.count))
         return before - self.count
 
     def switch_near(self, point: ArrayLike, radius: float, away: int, near: int) -> int:
