@@ -22,7 +22,8 @@ F32 = NDArray[np.float32]
 
 
 class ParticlePool:
-    """At most ``capacity`` particles: ``pos, vel (C, 3)``, ``color (C, 4)`` RGBA 0..1,
+    """At most ``capacity`` particles: ``pos, vel (C, 3)``, ``color (C, 4)`` RGBA 0..1 (views of the
+    SoA storage ``_pos, _vel (3, C)``, ``_color (4, C)``: write into them, don't rebind them),
     ``size, life (C,)`` float32 (``life`` 0 = immortal), ``age (C,)`` float64 (a float32 sum of
     steps would drift: 100 steps of 10 ms add up to 0.9999993 s), ``kind (C,)`` int32.
 
