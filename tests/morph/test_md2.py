@@ -181,3 +181,17 @@ def test_convert_round_trip(tmp_path: Path) -> None:
     assert "MorphAnimationSet glide" in text and "<0892DE81-915A-4F34-B503-F7C397CB9E06>" in text.upper()
     # refuses to overwrite without --force
     assert main(["convert", str(src), str(out)]) != 0
+
+
+def test_overflowing_frame_scale_is_rejected() -> None:
+    """A finite but huge frame scale overflows float32 when decoded: a clear error, no inf vertices, no warning."""
+    import warnings
+
+    data = bytearray(_synthetic(["a1"]))
+    ofs_frames = struct.unpack_from("<17i", data)[14]
+    struct.pack_into("<f", data, ofs_frames, 3.0e38)  # scale.x; 255 * 3e38 overflows float32
+    struct.pack_into("<B", data, ofs_frames + 40, 255)  # vertex 0, x = 255
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(FormatError, match="frame 0 decodes to non-finite vertex positions"):
+            parse_md2(bytes(data))

@@ -128,7 +128,12 @@ def parse_md2(data: bytes, path: str | PathLike[str] | None = None) -> MD2File:
         raise fail(f"frame {bad} has a non-finite scale or translation", h["ofs_frames"] + fs * bad)
     names = [_text(bytes(raw[f, 24:40])) for f in range(nf)]
     verts = raw[:, 40:].reshape(nf, nv, 4)
-    positions = verts[:, :, :3].astype(np.float32) * scale[:, None, :] + translate[:, None, :]
+    with np.errstate(over="ignore", invalid="ignore"):
+        positions = verts[:, :, :3].astype(np.float32) * scale[:, None, :] + translate[:, None, :]
+    if not np.all(np.isfinite(positions)):
+        bad = int(np.argmax(~np.all(np.isfinite(positions.reshape(nf, -1)), axis=1)))
+        raise fail(f"frame {bad} decodes to non-finite vertex positions (scale or translation too large)",
+                   h["ofs_frames"] + fs * bad, expected="finite float32 positions")
     return MD2File(h["skin_width"], h["skin_height"], skins, st, tv, ts, names, positions.astype(np.float32),
                    verts[:, :, 3].copy(), h["num_glcmds"])
 
