@@ -7,6 +7,7 @@ or the bone palette change. Triangles are sorted by material so each subset is o
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass, field
 
 import moderngl
@@ -63,9 +64,12 @@ def palette_texels(bones: NDArray[np.float64], n_bones: int | None = None) -> F3
 
 @dataclass(eq=False)
 class MeshGPU:
-    """Buffers for one mesh. ``subsets`` are ``(material index, first index, index count)``."""
+    """Buffers for one mesh. ``subsets`` are ``(material index, first index, index count)``.
 
-    mesh: Mesh
+    It refers to its mesh weakly, so the renderer's cache (keyed weakly by mesh) lets both go
+    when the mesh is dropped."""
+
+    mesh_ref: "weakref.ref[Mesh]"
     n_render: int
     source: NDArray[np.int32]
     normal_source: NDArray[np.int32] | None
@@ -84,10 +88,17 @@ class MeshGPU:
     identity_source: bool = False
     palette_tex: moderngl.Texture | None = None
     palette_ubo: moderngl.Buffer | None = None
-    active: object | None = None  # the drawable whose posed data the buffers hold now
+    active: "weakref.ref[object] | None" = None  # the frame item whose posed data the buffers hold now
     triangles: NDArray[np.int32] | None = None
     vaos: dict = field(default_factory=dict)
     morph: object | None = None  # render/morph.py: the mesh's morph deltas on the GPU, made on first use
+
+    @property
+    def mesh(self) -> Mesh:
+        m = self.mesh_ref()
+        if m is None:
+            raise ReferenceError("the mesh of this MeshGPU was garbage-collected")
+        return m
 
     @classmethod
     def build(cls, ctx: moderngl.Context, mesh: Mesh) -> "MeshGPU":
@@ -108,7 +119,7 @@ class MeshGPU:
             subsets = [(int(m_sorted[s]), int(s) * 3, int(e - s) * 3) for s, e in zip(starts, ends)]
         static = ctx.buffer(np.ascontiguousarray(np.concatenate([pos, nrm], axis=1)).tobytes() if n else b"\0" * 24)
         ibo = ctx.buffer(np.ascontiguousarray(sorted_tris).tobytes() if len(sorted_tris) else b"\0" * 12)
-        g = cls(mesh, n, ra.source.astype(np.int32), normal_source(mesh), pos, nrm, static, ibo, subsets, triangles=tris)
+        g = cls(weakref.ref(mesh), n, ra.source.astype(np.int32), normal_source(mesh), pos, nrm, static, ibo, subsets, triangles=tris)
         g.identity_source = n == mesh.n_vertices and bool(np.array_equal(ra.source, np.arange(n)))
         if ra.uvs is not None:
             g.uv_vbo = ctx.buffer(ra.uvs.astype(np.float32).tobytes())

@@ -444,12 +444,12 @@ class Renderer:
             item.morph.bind(item.prog)  # type: ignore[attr-defined]
         if item.mode == "static":
             return
-        if g.active is not item:
+        if g.active is None or g.active() is not item:
             if item.mode == "cpu":
                 g.upload_posed(self.ctx, *item.data)
             else:
                 g.upload_palette(self.ctx, item.data, item.mode)
-            g.active = item
+            g.active = weakref.ref(item)  # weak: the cached buffers must not keep the frame's mesh alive
         if item.mode != "cpu":
             g.bind_palette(item.mode)
 
