@@ -212,3 +212,23 @@ def test_unusable_texture_names_are_warnings():
         src = TXT + b'Mesh { 3; 0;0;0;, 1;0;0;, 0;1;0;; 1; 3;0,1,2;; MeshMaterialList { 1; 1; 0;; Material { 1;1;1;1;; 0; 0;0;0;; 0;0;0;; TextureFilename { "' + tex.encode() + b'"; } } } }'
         sc = scene_from_xfile(x.read(src))
         assert sc.meshes[0].materials[0].texture_path is None and "not found" in sc.extras["warnings"][0]
+
+
+@pytest.mark.parametrize("lib", ["isal", "zlib"])
+def test_mszip_both_inflate_backends(monkeypatch, lib):
+    """ISA-L (the default) and zlib (the fallback) give the same bytes and the same errors, on a
+    file of many chunks that each refer back into the previous one (compressed here with zlib)."""
+    if lib == "zlib":
+        monkeypatch.setattr(mszip, "_inflate_lib", zlib)
+        monkeypatch.setattr(mszip, "_ERRORS", (zlib.error,))
+    rng = np.random.default_rng(1)
+    words = [b"%d.%06d;" % (int(v), int(v * 1e6) % 1000000) for v in rng.random(30000) * 100]
+    payload = b" Header { 1; 2; 3; }\n" + b"".join(words)  # ~300 KB, 10 chunks of 32 KiB, back references
+    data = mszip.compress(b"xof 0303tzip0032" + payload)
+    out = mszip.decompress(data)
+    assert out[16:] == payload and out[:16] == b"xof 0303tzip0032"
+    assert "wrong size" in str(err(_mszip(b" Header { 1; 2; 3; }", usize=5, declared=16 + 5)))
+    corrupt = bytearray(data)
+    corrupt[30:34] = b"\xff\xff\xff\xff"
+    with pytest.raises(XFileError, match="MSZIP: chunk 0"):
+        mszip.decompress(bytes(corrupt))

@@ -17,6 +17,12 @@ import struct
 import zlib
 from os import PathLike
 
+try:  # ISA-L's inflate is ~1.5x zlib's (the same raw-deflate + zdict API); zlib when it is absent
+    from isal import isal_zlib as _inflate_lib
+except ImportError:  # pragma: no cover - isal is a dependency; zlib is the fallback
+    _inflate_lib = zlib  # type: ignore[assignment]
+_ERRORS = (zlib.error, _inflate_lib.error)  # isal's IsalError is not a zlib.error
+
 from ...errors import XFileError
 
 __all__ = ["decompress", "compress", "CHUNK", "MAX_DECOMPRESSED", "MAX_RATIO"]
@@ -26,6 +32,9 @@ CHUNK = 32768
 MAX_DECOMPRESSED = 1 << 30
 #: deflate cannot expand more than ~1032x; a declared size beyond this ratio is a lie.
 MAX_RATIO = 1100
+#: chunks whose worst-case inflated size (1032 x compressed) stays under this are inflated in one
+#: unbounded call (faster); larger ones with an output limit of their declared size + 1
+_UNBOUNDED_MAX = 16 << 20
 
 
 def decompress(data: bytes, path: str | PathLike[str] | None = None, max_size: int = MAX_DECOMPRESSED) -> bytes:
@@ -43,35 +52,39 @@ def decompress(data: bytes, path: str | PathLike[str] | None = None, max_size: i
     if total > limit:
         raise fail("declared decompressed size is too large for the file", 16, f"at most {limit} bytes", f"{total} bytes")
     want = total - 16
-    out = bytearray(data[:16])
+    parts = [data[:16]]
+    got = 0
     pos = 20
     history = b""
     block = 0
-    while len(out) - 16 < want:
+    inflate = _inflate_lib.decompressobj
+    while got < want:
         if pos + 6 > len(data):
-            raise fail(f"file ends inside chunk {block}'s header", pos, f"{want - (len(out) - 16)} more decompressed bytes")
+            raise fail(f"file ends inside chunk {block}'s header", pos, f"{want - got} more decompressed bytes")
         usize, csize = struct.unpack_from("<HH", data, pos)
         if data[pos + 4 : pos + 6] != b"CK":
             raise fail(f"chunk {block} has no 'CK' signature", pos + 4, "'CK'", repr(data[pos + 4 : pos + 6]))
         if usize == 0 or usize > CHUNK:
             raise fail(f"chunk {block} declares {usize} decompressed bytes", pos, f"1..{CHUNK}")
-        if usize > want - (len(out) - 16):
-            raise fail(f"chunk {block} overruns the declared file size", pos, f"at most {want - (len(out) - 16)} bytes", f"{usize}")
+        if usize > want - got:
+            raise fail(f"chunk {block} overruns the declared file size", pos, f"at most {want - got} bytes", f"{usize}")
         if csize < 2 or pos + 4 + csize > len(data):
             raise fail(f"chunk {block} is truncated", pos + 2, f"{csize} compressed bytes", f"{len(data) - pos - 4}")
         payload = data[pos + 6 : pos + 4 + csize]
         try:
-            d = zlib.decompressobj(-15, zdict=history) if history else zlib.decompressobj(-15)
-            chunk = d.decompress(payload, usize + 1)
-        except zlib.error as e:
+            d = inflate(-15, zdict=history) if history else inflate(-15)
+            chunk = d.decompress(payload) if 1032 * csize <= _UNBOUNDED_MAX else d.decompress(payload, usize + 1)
+        except _ERRORS as e:
             raise fail(f"chunk {block} is corrupt ({e})", pos + 6) from None
         if len(chunk) != usize:
             raise fail(f"chunk {block} inflates to the wrong size", pos + 6, f"{usize} bytes", f"{len(chunk)}{'+' if len(chunk) > usize else ''} bytes")
-        out += chunk
-        history = bytes(out[-CHUNK:]) if len(out) - 16 >= CHUNK else bytes(out[16:])
+        parts.append(chunk)
+        got += usize
+        # the next chunk's dictionary: the last 32 KiB of output (one whole chunk needs no copy)
+        history = chunk if usize == CHUNK else (history + chunk)[-CHUNK:]
         pos += 4 + csize
         block += 1
-    return bytes(out)
+    return b"".join(parts)
 
 
 def compress(data: bytes, level: int = 6) -> bytes:
