@@ -107,6 +107,7 @@ class _Builder:
         self.sets: list[AnimationSet] = []
         self.tps: float | None = None
         self._dir_cache: dict[Path, dict[str, str]] = {}
+        self._texture_cache: dict[str, Path | None] = {}
 
     def warn(self, msg: str, obj: XObject | XReference | None = None) -> None:
         if obj is not None:
@@ -390,6 +391,11 @@ class _Builder:
 
     def find_texture(self, name: str) -> Path | None:
         """Resolve a texture name relative to the .X file (exact, then case-insensitive, then by base name)."""
+        if name not in self._texture_cache:  # meshes of one file share their few textures
+            self._texture_cache[name] = self._find_texture(name)
+        return self._texture_cache[name]
+
+    def _find_texture(self, name: str) -> Path | None:
         norm = name.replace("\\\\", "\\").replace("\\", "/")
         rel = Path(norm)
         candidates = [rel] if not rel.is_absolute() and not (len(norm) > 1 and norm[1] == ":") else []
@@ -551,8 +557,9 @@ class _Builder:
             times = np.asarray(keys["time"], dtype=np.float64)
             vals = keys["tfkeys"]["values"]
             assert isinstance(vals, Ragged)
-            counts = vals.counts
-            if np.any(counts != width):
+            offs = vals.offsets
+            if int(offs[-1]) != n * width or (n > 1 and (offs[1:] - offs[:-1] != width).any()):
+                counts = vals.counts
                 bad = int(np.argmax(counts != width))
                 raise self.xf.error(
                     f"AnimationKey (type {key_type}, {kind}): key {bad} has {int(counts[bad])} values", obj,

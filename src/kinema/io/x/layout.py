@@ -43,6 +43,23 @@ class Layout:
     min_tokens: int  # tokens per element at least (fixed part)
     op_offset: np.ndarray  # token offset of each op inside an element (fixed layouts)
     uniform_cat: int  # >= 0: every op is fixed-size of this numeric category
+    uniform_prim: str | None = None  # with uniform_cat >= 0: the one primitive type of every op, if they agree
+
+
+def node_span(node: Node, lay: Layout) -> tuple[int, int]:
+    """Token offsets ``[first, last)`` of a node's members inside one element of a fixed layout."""
+    first, last = -1, -1
+    for f in node.fields:
+        if f[1] == "struct":
+            a, b = node_span(f[2], lay)
+        else:
+            a = int(lay.op_offset[f[2]])
+            b = a + int(lay.op_count[f[2]])
+        if a < 0:
+            continue
+        first = a if first < 0 else first
+        last = b
+    return max(first, 0), max(last, 0)
 
 
 def compile_layout(template: Template, registry: TemplateRegistry, _depth: int = 0) -> Layout | None:
@@ -102,7 +119,19 @@ def compile_layout(template: Template, registry: TemplateRegistry, _depth: int =
     offsets = np.concatenate([[0], np.cumsum(arr[:, 2])[:-1]]).astype(np.int64)
     cats = {c for _, c, _, _, _ in ops}
     uniform = next(iter(cats)) if len(cats) == 1 and all(t != OP_COUNTED for t, *_ in ops) and 2 not in cats and min_tokens > 0 else -1
-    return Layout(arr[:, 0].copy(), arr[:, 1].copy(), arr[:, 2].copy(), arr[:, 3].copy(), arr[:, 4].copy(), root, max(min_tokens, 0), offsets, int(uniform))
+    prims = set(_leaf_prims(root))
+    uprim = next(iter(prims)) if uniform >= 0 and len(prims) == 1 else None
+    return Layout(arr[:, 0].copy(), arr[:, 1].copy(), arr[:, 2].copy(), arr[:, 3].copy(), arr[:, 4].copy(), root, max(min_tokens, 0), offsets, int(uniform), uprim)
+
+
+def _leaf_prims(node: Node) -> list[str]:
+    out: list[str] = []
+    for f in node.fields:
+        if f[1] == "struct":
+            out += _leaf_prims(f[2])
+        else:
+            out.append(f[3])
+    return out
 
 
 @njit(cache=True, nogil=True)

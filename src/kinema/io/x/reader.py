@@ -21,7 +21,7 @@ from ...errors import XFileError
 from . import mszip
 from .binary import tokenize_binary
 from .header import Header, parse_header
-from .layout import Layout, Node, compile_layout, first_bad, gather, walk
+from .layout import Layout, Node, compile_layout, first_bad, gather, node_span, walk
 from .lexer import tokenize_text
 from .objects import XFile, XObject, XReference
 from .templates import INT_RANGES, PRIMITIVES, Member, Template, TemplateRegistry, guid_from_token, parse_template
@@ -495,23 +495,35 @@ class _Parser:
             return list(_reshape_list(items, shape)), t
         return items, t
 
-    def assemble_flat(self, node: Node, block: np.ndarray, lay: Layout, n: int, t0: int, what: str, member: str) -> StructArray:
+    def assemble_flat(self, node: Node, block: np.ndarray, lay: Layout, n: int, t0: int, what: str, member: str, conv: np.ndarray | None = None) -> StructArray:
+        if conv is None and lay.uniform_prim in ("FLOAT", "DOUBLE"):
+            # every member is a FLOAT (or every one a DOUBLE): convert the whole (n, k) block once;
+            # the columns are views of it and StructArray.numeric() hands back the block itself
+            conv = block.astype(self.float_dtype if lay.uniform_prim == "FLOAT" else np.float64)
         cols: dict[str, Any] = {}
         for f in node.fields:
             name, kind = f[0], f[1]
             if kind == "struct":
-                cols[name] = self.assemble_flat(f[2], block, lay, n, t0, what, f"{member}[].{name}")
+                sa = self.assemble_flat(f[2], block, lay, n, t0, what, f"{member}[].{name}", conv)
+                cols[name] = sa
                 continue
             j, prim = f[2], f[3]
             o = int(lay.op_offset[j])
             c = int(lay.op_count[j])
-            vals = block[:, o] if kind == "scalar" else block[:, o : o + c]
-            if PRIMITIVES[prim][1] == 0:
-                vals = self.cast_ints(vals.reshape(-1), prim, t0, what, f"{member}[].{name}").reshape(vals.shape)
+            if conv is not None:
+                vals = conv[:, o] if kind == "scalar" else conv[:, o : o + c]
             else:
-                vals = vals.astype(self.float_dtype if prim == "FLOAT" else np.float64)
+                vals = block[:, o] if kind == "scalar" else block[:, o : o + c]
+                if PRIMITIVES[prim][1] == 0:
+                    vals = self.cast_ints(vals.reshape(-1), prim, t0, what, f"{member}[].{name}").reshape(vals.shape)
+                else:
+                    vals = vals.astype(self.float_dtype if prim == "FLOAT" else np.float64)
             cols[name] = vals if kind == "scalar" else vals.reshape((n,) + tuple(f[4]))
-        return StructArray(node.template, cols, n)
+        whole = None
+        if conv is not None:  # this node's members are consecutive ops of the element
+            first, last = node_span(node, lay)
+            whole = conv[:, first:last]
+        return StructArray(node.template, cols, n, block=whole)
 
     def assemble(self, node: Node, pos: np.ndarray, cnt: np.ndarray, n: int, t0: int, what: str, member: str, lay: Layout | None = None, g: Any = None) -> StructArray:
         if g is None:

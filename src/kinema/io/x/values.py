@@ -79,12 +79,14 @@ class Ragged(Sequence):
 class StructArray(Sequence):
     """An array of template instances, stored by column; a sequence of dicts when iterated."""
 
-    __slots__ = ("template", "columns", "_n")
+    __slots__ = ("template", "columns", "_n", "block")
 
-    def __init__(self, template: Any, columns: dict[str, Any], n: int) -> None:
+    def __init__(self, template: Any, columns: dict[str, Any], n: int, *, block: np.ndarray | None = None) -> None:
         self.template = template
         self.columns = columns
         self._n = n
+        #: the reader's ``(n, k)`` array the numeric columns are views of (in member order), or None
+        self.block = block
 
     @classmethod
     def from_dicts(cls, template: Any, items: list[dict]) -> "StructArray":
@@ -135,6 +137,8 @@ class StructArray(Sequence):
 
     def numeric(self, dtype: Any = None) -> np.ndarray:
         """``(N, K)`` array of an all-numeric fixed-size struct (``Vector`` -> ``(N, 3)``)."""
+        if self.block is not None:
+            return self.block if dtype is None else self.block.astype(dtype, copy=False)
         parts = []
         for name, col in self.columns.items():
             if isinstance(col, StructArray):
