@@ -59,6 +59,12 @@ def test_binary_errors_carry_offsets():
     assert e.offset == 16 + 12 + 2 + 14 and e.line is None and "flags" in str(e) and e.found == "'}'"
     e = err(_bin(name("Header"), tok(10), tok(99)))
     assert "unknown binary token" in str(e) and e.offset == 16 + 12 + 2
+    # errors inside integer/float lists name the element's own bytes (Tokens.runs, not start[])
+    e = err(_bin(name("Header"), tok(10), ints(1, 2), tok(20), ints(3), tok(11)))  # ';' after a list
+    assert e.offset == 16 + 12 + 2 + 6 + 4 and "minor" in str(e)  # the second element's 4 bytes
+    vec = _bin(name("Mesh"), tok(10), ints(2), floats(0, 0, 0, 1, 0, 0), tok(19), tok(20), ints(1, 3, 0, 1, 9), tok(11))
+    e = err(vec)  # ',;' after the vertex list: a bad separator on its last element (float 6 of 6)
+    assert e.offset == 16 + 10 + 2 + 10 + 6 + 5 * 4 and "bad separator" in str(e)
 
 
 def test_truncated_files_everywhere():

@@ -35,15 +35,18 @@ def _u32(buf, i):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
-def _scan(buf, pos0, fsize, u0, u1, u2, u3, f0, f1, f2, f3, d0, d1, d2, d3, d4, d5, d6, d7):  # pragma: no cover - compiled
-    """``u*``/``f*``/``d*``: uint32/float32/float64 views of ``buf`` starting at byte offsets 0..7."""
+def _scan(buf, pos0, fsize, start, length, u0, u1, u2, u3, f0, f1, f2, f3, d0, d1, d2, d3, d4, d5, d6, d7):  # pragma: no cover - compiled
+    """``u*``/``f*``/``d*``: uint32/float32/float64 views of ``buf`` starting at byte offsets 0..7.
+
+    ``start``/``length`` come zeroed from the caller (lazily mapped pages): list elements do not
+    write them (see :attr:`Tokens.runs`), so the pages under long lists are never touched."""
     n = buf.shape[0]
     cap = (n - pos0) // 2 + 2
     kind = np.empty(cap, np.uint8)
     sep = np.empty(cap, np.uint8)
-    start = np.empty(cap, np.int64)
-    length = np.empty(cap, np.int32)
     num = np.empty(cap, np.float64)
+    runs = np.empty(((n - pos0) // 6 + 1, 4), np.int64)
+    nr = 0
     nt = 0
     i = pos0
     err = 0
@@ -106,6 +109,11 @@ def _scan(buf, pos0, fsize, u0, u1, u2, u3, f0, f1, f2, f3, d0, d1, d2, d3, d4, 
                 err = _E_TRUNC
                 err_pos = tok
                 break
+            runs[nr, 0] = nt
+            runs[nr, 1] = cnt
+            runs[nr, 2] = i
+            runs[nr, 3] = es
+            nr += 1
             if code == 6:
                 r = i % 4
                 a = u0 if r == 0 else (u1 if r == 1 else (u2 if r == 2 else u3))
@@ -113,6 +121,7 @@ def _scan(buf, pos0, fsize, u0, u1, u2, u3, f0, f1, f2, f3, d0, d1, d2, d3, d4, 
                 for e in range(cnt):
                     num[nt + e] = float(a[k0 + e])
                     kind[nt + e] = INT
+                    sep[nt + e] = 2  # virtual comma
             elif es == 4:
                 r = i % 4
                 fa = f0 if r == 0 else (f1 if r == 1 else (f2 if r == 2 else f3))
@@ -120,6 +129,7 @@ def _scan(buf, pos0, fsize, u0, u1, u2, u3, f0, f1, f2, f3, d0, d1, d2, d3, d4, 
                 for e in range(cnt):
                     num[nt + e] = fa[k0 + e]
                     kind[nt + e] = FLOAT
+                    sep[nt + e] = 2
             else:
                 r = i % 8
                 if r == 0:
@@ -142,10 +152,7 @@ def _scan(buf, pos0, fsize, u0, u1, u2, u3, f0, f1, f2, f3, d0, d1, d2, d3, d4, 
                 for e in range(cnt):
                     num[nt + e] = da[k0 + e]
                     kind[nt + e] = FLOAT
-            for e in range(cnt):
-                sep[nt + e] = 2  # virtual comma
-                start[nt + e] = i + e * es
-                length[nt + e] = es
+                    sep[nt + e] = 2
             nt += cnt
             i += cnt * es
         elif code == 19 or code == 20:  # ',' ';'  (same separator rule as lexer.py's text scan)
@@ -197,7 +204,7 @@ def _scan(buf, pos0, fsize, u0, u1, u2, u3, f0, f1, f2, f3, d0, d1, d2, d3, d4, 
             err = _E_CODE
             err_pos = tok
             break
-    return kind[:nt], sep[:nt], start[:nt], length[:nt], num[:nt], err, err_pos
+    return kind[:nt], sep[:nt], num[:nt], runs[:nr], nt, err, err_pos
 
 
 def _view(data: bytes, offset: int, dtype: str) -> np.ndarray:
@@ -212,11 +219,14 @@ def tokenize_binary(data: bytes, float_size: int, path: str | PathLike[str] | No
     """Tokens of a binary .X payload (``data`` is the whole file; scanning starts after the header)."""
     buf = np.frombuffer(data, dtype=np.uint8)
     views = [_view(data, k, "<u4") for k in range(4)] + [_view(data, k, "<f4") for k in range(4)] + [_view(data, k, "<f8") for k in range(8)]
-    kind, sep, st, ln, num, err, err_pos = _scan(buf, start, 4 if float_size == 32 else 8, *views)
+    cap = max(len(data) - start, 0) // 2 + 2
+    st = np.zeros(cap, np.int64)  # calloc: pages stay unmapped where only list elements lie
+    ln = np.zeros(cap, np.int32)
+    kind, sep, num, runs, nt, err, err_pos = _scan(buf, start, 4 if float_size == 32 else 8, st, ln, *views)
     if err:
         msg = "truncated token (its count runs past the end of the data)" if err == _E_TRUNC else "unknown binary token code"
         found = None
         if err == _E_CODE:
             found = f"code {data[err_pos] | (data[err_pos + 1] << 8)}"
         raise located_error(data, int(err_pos), msg, path=path, binary=True, compressed=compressed, found=found)
-    return Tokens(kind, sep, st, ln, num, data, True, path, compressed)
+    return Tokens(kind, sep, st[:nt], ln[:nt], num, data, True, path, compressed, runs=runs.copy())

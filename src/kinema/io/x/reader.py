@@ -230,7 +230,7 @@ class _Parser:
             raise self.err(f"data object of unknown template '{tname}'", t, expected="a standard template or one declared before its use")
         if S[t] != SEP_NONE:
             raise self.err(f"separator after the template name '{tname}'", t, expected="an object name or '{'")
-        start = int(tk.start[t])
+        start = int(tk.start[t])  # a name token: never a binary list element (see Tokens.runs)
         t += 1
         name = None
         if t < self.n and K[t] == NAME:

@@ -95,6 +95,11 @@ class Tokens:
     ``start``/``length`` locate a token's bytes in ``data`` (for names, strings, GUIDs; for a
     binary GUID the 16 raw bytes); ``num`` is the value of numeric tokens (and the keyword code
     of binary ``KEYWORD`` tokens).
+
+    Binary integer/float lists (most of a binary file's tokens) leave ``start``/``length`` of
+    their elements at 0 -- writing them cost more than the rest of the scan -- and record each
+    list in ``runs`` instead (rows ``first token, count, byte offset, element size``):
+    :meth:`token_start`/:meth:`token_length` (and everything built on them) see through that.
     """
 
     kind: np.ndarray
@@ -106,17 +111,38 @@ class Tokens:
     binary: bool
     path: str | PathLike[str] | None = None
     compressed: bool = False
+    runs: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.kind)
 
+    def _run(self, t: int) -> int:
+        """Row of :attr:`runs` holding token ``t``, or -1."""
+        r = self.runs
+        if r is None or not len(r):
+            return -1
+        i = int(np.searchsorted(r[:, 0], t, side="right")) - 1
+        return i if i >= 0 and t < r[i, 0] + r[i, 1] else -1
+
+    def token_start(self, t: int) -> int:
+        """Byte offset of token ``t`` in :attr:`data`."""
+        i = self._run(t)
+        if i < 0:
+            return int(self.start[t])
+        first, _, off, size = (int(v) for v in self.runs[i])  # type: ignore[index]
+        return off + (t - first) * size
+
+    def token_length(self, t: int) -> int:
+        i = self._run(t)
+        return int(self.length[t]) if i < 0 else int(self.runs[i, 3])  # type: ignore[index]
+
     def text(self, t: int) -> str:
-        s = int(self.start[t])
-        return self.data[s : s + int(self.length[t])].decode("utf-8", "surrogateescape")
+        s = self.token_start(t)
+        return self.data[s : s + self.token_length(t)].decode("utf-8", "surrogateescape")
 
     def raw(self, t: int) -> bytes:
-        s = int(self.start[t])
-        return self.data[s : s + int(self.length[t])]
+        s = self.token_start(t)
+        return self.data[s : s + self.token_length(t)]
 
     def word(self, t: int) -> str | None:
         """The word a NAME or KEYWORD token spells (keywords of binary files included)."""
@@ -148,7 +174,7 @@ class Tokens:
     # ----- error locations -------------------------------------------------------------------
     def offset(self, t: int) -> int:
         if t < len(self.start):
-            return int(self.start[t])
+            return self.token_start(t)
         return len(self.data)
 
     def sep_offset(self, t: int) -> int:
@@ -156,7 +182,7 @@ class Tokens:
         if t >= len(self.start):
             return len(self.data)
         if self.binary:
-            return int(self.start[t]) + max(int(self.length[t]), 1)
+            return self.token_start(t) + max(self.token_length(t), 1)
         return int(self.start[t]) + int(self.length[t]) + (1 if self.kind[t] in (STRING, GUID) else 0)
 
     def error(self, message: str, t: int | None = None, *, offset: int | None = None, expected: str | None = None, found: str | None = None) -> XFileError:
