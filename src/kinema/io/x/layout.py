@@ -19,7 +19,7 @@ from numba import njit
 from .templates import INT_RANGES, PRIMITIVES, Template, TemplateRegistry
 from .tokens import FLOAT, INT, STRING
 
-__all__ = ["Layout", "compile_layout", "walk", "gather", "first_bad"]
+__all__ = ["Layout", "compile_layout", "walk", "gather", "first_bad", "take_run"]
 
 OP_SCALAR, OP_FIXED, OP_COUNTED = 0, 1, 2
 
@@ -204,6 +204,30 @@ def first_bad(kind, sep, t0, count, cat):  # pragma: no cover - compiled
         if not ok or (s != 1 and s != 2):
             return i
     return -1
+
+
+@njit(cache=True, nogil=True)
+def take_run(kind, sep, num, t0, cat, lo, hi, out):  # pragma: no cover - compiled
+    """Check and convert ``len(out)`` tokens from ``t0`` in one pass: each must be of category
+    ``cat`` (0 integer, 1 number) with a valid separator and a value in ``lo..hi``; the values go
+    to ``out`` (its dtype: uint32, float32 or float64). Returns -1, or the index of the first bad
+    token (the caller then lets the slower checks name the problem)."""
+    for i in range(out.shape[0]):
+        k = kind[t0 + i]
+        s = sep[t0 + i]
+        v = num[t0 + i]
+        if cat == 0:
+            ok = k == INT and lo <= v <= hi
+        else:
+            ok = k == INT or k == FLOAT
+        if not ok or (s != 1 and s != 2):
+            return i
+        out[i] = v
+    return -1
+
+
+#: output dtypes :func:`take_run` is used for (one compiled specialisation each)
+TAKE_DTYPES = {"DWORD": np.dtype(np.uint32), "FLOAT32": np.dtype(np.float32), "FLOAT64": np.dtype(np.float64)}
 
 
 def int_range(prim: str) -> tuple[int, int]:

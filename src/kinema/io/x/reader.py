@@ -21,7 +21,7 @@ from ...errors import XFileError
 from . import mszip
 from .binary import tokenize_binary
 from .header import Header, parse_header
-from .layout import Layout, Node, compile_layout, first_bad, gather, node_span, walk
+from .layout import TAKE_DTYPES, Layout, Node, compile_layout, first_bad, gather, node_span, take_run, walk
 from .lexer import tokenize_text
 from .objects import XFile, XObject, XReference
 from .templates import INT_RANGES, PRIMITIVES, Member, Template, TemplateRegistry, guid_from_token, parse_template
@@ -402,6 +402,21 @@ class _Parser:
             )
         return val
 
+    def take(self, t: int, count: int, prim: str) -> np.ndarray | None:
+        """Tokens t..t+count as an array of ``prim`` in one compiled pass (DWORD, FLOAT, DOUBLE),
+        or ``None`` when the type has no fast path or a token is wrong (the caller's checks then
+        raise the located error)."""
+        if prim == "DWORD":
+            dt, cat, lo, hi = TAKE_DTYPES["DWORD"], 0, 0.0, 4294967295.0
+        elif prim == "FLOAT" or prim == "DOUBLE":
+            dt, cat, lo, hi = self.float_dtype if prim == "FLOAT" else TAKE_DTYPES["FLOAT64"], 1, 0.0, 0.0
+        else:
+            return None
+        out = np.empty(count, dt)
+        if count and take_run(self.kind, self.sep, self.num, t, cat, lo, hi, out) >= 0:
+            return None
+        return out
+
     def check_run(self, t: int, count: int, cat: int, what: str, member: str) -> None:
         """Raise unless tokens t..t+count are all of category ``cat``, each with a valid separator."""
         i = int(first_bad(self.kind, self.sep, t, count, cat))
@@ -442,6 +457,9 @@ class _Parser:
                 if len(shape) > 1:
                     vals = np.array(vals, dtype=object).reshape(shape).tolist()
                 return vals, t + count
+            arr = self.take(t, count, m.type)
+            if arr is not None:
+                return (arr.reshape(shape) if len(shape) > 1 else arr), t + count
             self.check_run(t, count, cat, what, m.name)
             raw = self.num[t : t + count]
             if cat == 0:
@@ -462,9 +480,13 @@ class _Parser:
                 )
             if lay.uniform_cat >= 0:  # fixed-size struct of one numeric kind (Vector, Coords2d ...): in bulk
                 k = lay.min_tokens
-                self.check_run(t, count * k, lay.uniform_cat, what, f"{m.name} ({sub.name} x {count})")
-                block = self.num[t : t + count * k].reshape(count, k)
-                sa = self.assemble_flat(lay.root, block, lay, count, t, what, m.name)
+                conv = self.take(t, count * k, lay.uniform_prim) if lay.uniform_prim in ("FLOAT", "DOUBLE") else None
+                if conv is None:
+                    self.check_run(t, count * k, lay.uniform_cat, what, f"{m.name} ({sub.name} x {count})")
+                    block = self.num[t : t + count * k].reshape(count, k)
+                else:
+                    block = conv = conv.reshape(count, k)
+                sa = self.assemble_flat(lay.root, block, lay, count, t, what, m.name, conv)
                 if len(shape) > 1:
                     return list(_reshape_list(list(sa), shape)), t + count * k
                 return sa, t + count * k

@@ -119,7 +119,10 @@ class Tokens:
     def _run(self, t: int) -> int:
         """Row of :attr:`runs` holding token ``t``, or -1."""
         r = self.runs
-        if r is None or not len(r):
+        if r is None or not len(r) or t >= len(self.kind):
+            return -1
+        k = self.kind[t]
+        if k != INT and k != FLOAT:  # names, strings, GUIDs, punctuation: never list elements
             return -1
         i = int(np.searchsorted(r[:, 0], t, side="right")) - 1
         return i if i >= 0 and t < r[i, 0] + r[i, 1] else -1
