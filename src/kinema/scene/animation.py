@@ -33,7 +33,7 @@ class KeyTrack:
         self.values = np.asarray(self.values, dtype=np.float64)
         if len(self.values) != len(self.times):
             raise InputError(f"KeyTrack: {len(self.times)} times but {len(self.values)} values")
-        if len(self.times) > 1 and np.any(np.diff(self.times) < 0):
+        if len(self.times) > 1 and (self.times[1:] < self.times[:-1]).any():
             order = np.argsort(self.times, kind="stable")
             self.times, self.values = self.times[order], self.values[order]
 

@@ -3,8 +3,10 @@
 The scanner (numba) classifies every byte once and emits the parallel arrays of
 :class:`~kinema.io.x.tokens.Tokens`; numbers are converted on the way (exactly, by the
 Clinger fast path: a mantissa of at most 15 digits times an exact power of ten; anything longer
-is left to Python's ``float``). Lexical rules (spec ch01-03 §3.2, with Wine's and Assimp's
-leniency):
+is left to Python's ``float``). The common form ``-?digits[.digits]`` of at most 15 digits,
+ended by whitespace, a separator or a bracket, takes a lean path first (a third of the scan
+time); everything else the general one. Lexical rules (spec ch01-03 §3.2, with Wine's and
+Assimp's leniency):
 
 - whitespace is any byte <= 0x20; comments run from ``//`` or ``#`` to the end of the line;
 - ``{ } [ ] ( )`` are tokens, ``;`` and ``,`` are separators recorded on the previous token;
@@ -151,6 +153,51 @@ def _scan(buf, pos0, pow10, lut):  # pragma: no cover - compiled
             err = _E_CHAR
             err_pos = i
             break
+        # fast path: [-]digits[.digits] of at most 15 digits in all, ended by whitespace, ';',
+        # ',' or a bracket -- nearly every number in a real file; anything else takes the
+        # general scan below (same result, just slower)
+        p = i
+        fneg = c == 45
+        if fneg:
+            p += 1
+        m = np.int64(0)
+        q = p
+        while q < n:
+            dg = np.int64(buf[q]) - 48
+            if dg < 0 or dg > 9:
+                break
+            m = m * 10 + dg
+            q += 1
+        nint = q - p
+        nfr = 0
+        isf = False
+        if q < n and buf[q] == 46:
+            isf = True
+            q += 1
+            q0 = q
+            while q < n:
+                dg = np.int64(buf[q]) - 48
+                if dg < 0 or dg > 9:
+                    break
+                m = m * 10 + dg
+                q += 1
+            nfr = q - q0
+        if 0 < nint + nfr <= 15 and q < n and lut[buf[q]] == 0 and buf[q] != 35:
+            start[nt] = i
+            length[nt] = q - i
+            sep[nt] = 0
+            if isf:
+                v = float(m) / pow10[nfr]
+                kind[nt] = FLOAT
+                if m == 0:
+                    v = 0.0
+                num[nt] = -v if fneg else v
+            else:
+                kind[nt] = INT
+                num[nt] = -float(m) if fneg else float(m)
+            nt += 1
+            i = q
+            continue
         # a word: a number is parsed while scanning; the word runs on (as a name) if a byte
         # that cannot be part of a number comes before the end of the word
         p = i

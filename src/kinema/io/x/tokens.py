@@ -140,6 +140,9 @@ class Tokens:
         return int(self.length[t]) if i < 0 else int(self.runs[i, 3])  # type: ignore[index]
 
     def text(self, t: int) -> str:
+        if self.runs is None or self.kind[t] == NAME or self.kind[t] == STRING:  # the common cases, direct
+            s = int(self.start[t])
+            return self.data[s : s + int(self.length[t])].decode("utf-8", "surrogateescape")
         s = self.token_start(t)
         return self.data[s : s + self.token_length(t)].decode("utf-8", "surrogateescape")
 
