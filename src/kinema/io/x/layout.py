@@ -19,7 +19,7 @@ from numba import njit
 from .templates import INT_RANGES, PRIMITIVES, Template, TemplateRegistry
 from .tokens import FLOAT, INT, STRING
 
-__all__ = ["Layout", "compile_layout", "walk", "gather", "first_bad", "take_run"]
+__all__ = ["Layout", "compile_layout", "walk", "gather", "first_bad", "take_run", "walk_counted"]
 
 OP_SCALAR, OP_FIXED, OP_COUNTED = 0, 1, 2
 
@@ -44,6 +44,7 @@ class Layout:
     op_offset: np.ndarray  # token offset of each op inside an element (fixed layouts)
     uniform_cat: int  # >= 0: every op is fixed-size of this numeric category
     uniform_prim: str | None = None  # with uniform_cat >= 0: the one primitive type of every op, if they agree
+    counted_dword: bool = False  # exactly {DWORD n; array DWORD v[n];} (MeshFace): reader.counted()
 
 
 def node_span(node: Node, lay: Layout) -> tuple[int, int]:
@@ -121,7 +122,12 @@ def compile_layout(template: Template, registry: TemplateRegistry, _depth: int =
     uniform = next(iter(cats)) if len(cats) == 1 and all(t != OP_COUNTED for t, *_ in ops) and 2 not in cats and min_tokens > 0 else -1
     prims = set(_leaf_prims(root))
     uprim = next(iter(prims)) if uniform >= 0 and len(prims) == 1 else None
-    return Layout(arr[:, 0].copy(), arr[:, 1].copy(), arr[:, 2].copy(), arr[:, 3].copy(), arr[:, 4].copy(), root, max(min_tokens, 0), offsets, int(uniform), uprim)
+    f = root.fields
+    counted = (
+        len(ops) == 2 and len(f) == 2 and prims == {"DWORD"} and f[0][1] == "scalar" and f[1][1] == "ragged"
+        and ops[1] == (OP_COUNTED, 0, 1, 0, -1) and len(f[1][4]) == 1
+    )
+    return Layout(arr[:, 0].copy(), arr[:, 1].copy(), arr[:, 2].copy(), arr[:, 3].copy(), arr[:, 4].copy(), root, max(min_tokens, 0), offsets, int(uniform), uprim, counted)
 
 
 def _leaf_prims(node: Node) -> list[str]:
@@ -224,6 +230,38 @@ def take_run(kind, sep, num, t0, cat, lo, hi, out):  # pragma: no cover - compil
             return i
         out[i] = v
     return -1
+
+
+@njit(cache=True, nogil=True)
+def walk_counted(kind, sep, num, t0, counts, flat):  # pragma: no cover - compiled
+    """The ``MeshFace`` shape in one pass: ``len(counts)`` elements of a DWORD count then that
+    many DWORDs, into ``counts`` and ``flat`` (uint32, ``flat`` at least as long as the tokens
+    left). Returns ``(t_end, total)``, or ``(-1, 0)`` at the first problem (the caller then lets
+    the general walker name it)."""
+    ntok = kind.shape[0]
+    t = t0
+    w = 0
+    for e in range(counts.shape[0]):
+        if t >= ntok:
+            return -1, 0
+        v = num[t]
+        s = sep[t]
+        if kind[t] != INT or not (0.0 <= v <= 4294967295.0) or (s != 1 and s != 2):
+            return -1, 0
+        c = np.int64(v)
+        if c > ntok - t - 1:
+            return -1, 0
+        counts[e] = c
+        t += 1
+        for q in range(t, t + c):
+            v = num[q]
+            s = sep[q]
+            if kind[q] != INT or not (0.0 <= v <= 4294967295.0) or (s != 1 and s != 2):
+                return -1, 0
+            flat[w] = v
+            w += 1
+        t += c
+    return t, w
 
 
 #: output dtypes :func:`take_run` is used for (one compiled specialisation each)

@@ -21,7 +21,7 @@ from ...errors import XFileError
 from . import mszip
 from .binary import tokenize_binary
 from .header import Header, parse_header
-from .layout import TAKE_DTYPES, Layout, Node, compile_layout, first_bad, gather, node_span, take_run, walk
+from .layout import TAKE_DTYPES, Layout, Node, compile_layout, first_bad, gather, node_span, take_run, walk, walk_counted
 from .lexer import tokenize_text
 from .objects import XFile, XObject, XReference
 from .templates import INT_RANGES, PRIMITIVES, Member, Template, TemplateRegistry, guid_from_token, parse_template
@@ -417,6 +417,20 @@ class _Parser:
             return None
         return out
 
+    def counted(self, lay: Layout, t: int, count: int) -> tuple[StructArray, int] | None:
+        """An array of ``{DWORD n; array DWORD v[n];}`` elements by :func:`walk_counted`, or
+        ``None`` when a token is wrong (the general walker then raises the located error)."""
+        counts = np.empty(count, np.uint32)
+        flat = np.empty(self.n - t, np.uint32)  # an upper bound; untouched pages cost nothing
+        t_end, total = walk_counted(self.kind, self.sep, self.num, t, counts, flat)
+        if t_end < 0:
+            return None
+        offsets = np.zeros(count + 1, np.int64)
+        np.cumsum(counts, out=offsets[1:])
+        (n_name, *_), (v_name, *_) = lay.root.fields
+        cols = {n_name: counts, v_name: Ragged(offsets, flat[:total].copy())}
+        return StructArray(lay.root.template, cols, count), int(t_end)
+
     def check_run(self, t: int, count: int, cat: int, what: str, member: str) -> None:
         """Raise unless tokens t..t+count are all of category ``cat``, each with a valid separator."""
         i = int(first_bad(self.kind, self.sep, t, count, cat))
@@ -490,6 +504,10 @@ class _Parser:
                 if len(shape) > 1:
                     return list(_reshape_list(list(sa), shape)), t + count * k
                 return sa, t + count * k
+            if lay.counted_dword and len(shape) <= 1:  # MeshFace and its kin: one fused pass
+                sa2 = self.counted(lay, t, count)
+                if sa2 is not None:
+                    return sa2
             pos, cnt, t_end, err, etok, ee, ej = walk(self.kind, self.sep, self.num, t, count, lay.op_type, lay.op_cat, lay.op_count, lay.op_ref1, lay.op_ref2)
             if err:
                 elem = f"{m.name}[{int(ee)}]"
