@@ -44,7 +44,7 @@ class Layout:
     op_offset: np.ndarray  # token offset of each op inside an element (fixed layouts)
     uniform_cat: int  # >= 0: every op is fixed-size of this numeric category
     uniform_prim: str | None = None  # with uniform_cat >= 0: the one primitive type of every op, if they agree
-    counted_dword: bool = False  # exactly {DWORD n; array DWORD v[n];} (MeshFace): reader.counted()
+    counted: str | None = None  # DWORD scalars then one DWORD/FLOAT/DOUBLE array sized by one of them: its type (reader.counted)
 
 
 def node_span(node: Node, lay: Layout) -> tuple[int, int]:
@@ -122,12 +122,32 @@ def compile_layout(template: Template, registry: TemplateRegistry, _depth: int =
     uniform = next(iter(cats)) if len(cats) == 1 and all(t != OP_COUNTED for t, *_ in ops) and 2 not in cats and min_tokens > 0 else -1
     prims = set(_leaf_prims(root))
     uprim = next(iter(prims)) if uniform >= 0 and len(prims) == 1 else None
-    f = root.fields
-    counted = (
-        len(ops) == 2 and len(f) == 2 and prims == {"DWORD"} and f[0][1] == "scalar" and f[1][1] == "ragged"
-        and ops[1] == (OP_COUNTED, 0, 1, 0, -1) and len(f[1][4]) == 1
-    )
+    counted = _counted_shape(root, ops)
     return Layout(arr[:, 0].copy(), arr[:, 1].copy(), arr[:, 2].copy(), arr[:, 3].copy(), arr[:, 4].copy(), root, max(min_tokens, 0), offsets, int(uniform), uprim, counted)
+
+
+def _counted_shape(root: Node, ops: list) -> str | None:
+    """The element type of the last op when the layout is DWORD scalars then one array sized by
+    one of them (``MeshFace``, ``TimedFloatKeys``: :func:`walk_counted`), else ``None``."""
+    leaves: list = []
+
+    def collect(node: Node) -> None:
+        for f in node.fields:
+            if f[1] == "struct":
+                collect(f[2])
+            else:
+                leaves.append(f)
+
+    collect(root)
+    if len(ops) < 2 or len(leaves) != len(ops):
+        return None
+    *head, last = leaves
+    if any(f[1] != "scalar" or f[3] != "DWORD" for f in head) or last[1] != "ragged" or len(last[4]) != 1:
+        return None
+    ty, _, count, ref1, ref2 = ops[-1]
+    if ty != OP_COUNTED or count != 1 or ref2 != -1 or last[3] not in ("DWORD", "FLOAT", "DOUBLE"):
+        return None
+    return last[3]
 
 
 def _leaf_prims(node: Node) -> list[str]:
@@ -233,30 +253,39 @@ def take_run(kind, sep, num, t0, cat, lo, hi, out):  # pragma: no cover - compil
 
 
 @njit(cache=True, nogil=True)
-def walk_counted(kind, sep, num, t0, counts, flat):  # pragma: no cover - compiled
-    """The ``MeshFace`` shape in one pass: ``len(counts)`` elements of a DWORD count then that
-    many DWORDs, into ``counts`` and ``flat`` (uint32, ``flat`` at least as long as the tokens
-    left). Returns ``(t_end, total)``, or ``(-1, 0)`` at the first problem (the caller then lets
-    the general walker name it)."""
+def walk_counted(kind, sep, num, t0, ref, cat, scal, counts, flat):  # pragma: no cover - compiled
+    """Elements of ``k`` DWORD scalars then one array sized by scalar ``ref`` (``MeshFace``,
+    ``TimedFloatKeys``) in one pass: the scalars into ``scal (k, n)``, the array sizes into
+    ``counts``, the arrays' values (integers if ``cat`` is 0, numbers if 1) into ``flat`` (at least
+    as long as the tokens left). Returns ``(t_end, total)``, or ``(-1, 0)`` at the first problem
+    (the caller then lets the general walker name it)."""
     ntok = kind.shape[0]
+    k = scal.shape[0]
     t = t0
     w = 0
     for e in range(counts.shape[0]):
-        if t >= ntok:
+        if t + k > ntok:
             return -1, 0
-        v = num[t]
-        s = sep[t]
-        if kind[t] != INT or not (0.0 <= v <= 4294967295.0) or (s != 1 and s != 2):
-            return -1, 0
-        c = np.int64(v)
-        if c > ntok - t - 1:
+        for j in range(k):
+            v = num[t]
+            s = sep[t]
+            if kind[t] != INT or not (0.0 <= v <= 4294967295.0) or (s != 1 and s != 2):
+                return -1, 0
+            scal[j, e] = v
+            t += 1
+        c = np.int64(scal[ref, e])
+        if c > ntok - t:
             return -1, 0
         counts[e] = c
-        t += 1
         for q in range(t, t + c):
             v = num[q]
             s = sep[q]
-            if kind[q] != INT or not (0.0 <= v <= 4294967295.0) or (s != 1 and s != 2):
+            kq = kind[q]
+            if cat == 0:
+                ok = kq == INT and 0.0 <= v <= 4294967295.0
+            else:
+                ok = kq == INT or kq == FLOAT
+            if not ok or (s != 1 and s != 2):
                 return -1, 0
             flat[w] = v
             w += 1

@@ -418,18 +418,34 @@ class _Parser:
         return out
 
     def counted(self, lay: Layout, t: int, count: int) -> tuple[StructArray, int] | None:
-        """An array of ``{DWORD n; array DWORD v[n];}`` elements by :func:`walk_counted`, or
-        ``None`` when a token is wrong (the general walker then raises the located error)."""
-        counts = np.empty(count, np.uint32)
-        flat = np.empty(self.n - t, np.uint32)  # an upper bound; untouched pages cost nothing
-        t_end, total = walk_counted(self.kind, self.sep, self.num, t, counts, flat)
+        """An array of elements shaped ``{DWORD a; ... DWORD n; array T v[n];}`` (nested structs
+        allowed: ``TimedFloatKeys``) by :func:`walk_counted`, or ``None`` when a token is wrong
+        (the general walker then raises the located error)."""
+        prim = lay.counted
+        k = len(lay.op_type) - 1
+        scal = np.empty((k, count), np.uint32)
+        counts = np.empty(count, np.int64)
+        dt = np.uint32 if prim == "DWORD" else (self.float_dtype if prim == "FLOAT" else np.float64)
+        flat = np.empty(self.n - t, dt)  # an upper bound; untouched pages cost nothing
+        t_end, total = walk_counted(self.kind, self.sep, self.num, t, int(lay.op_ref1[k]), 0 if prim == "DWORD" else 1, scal, counts, flat)
         if t_end < 0:
             return None
         offsets = np.zeros(count + 1, np.int64)
         np.cumsum(counts, out=offsets[1:])
-        (n_name, *_), (v_name, *_) = lay.root.fields
-        cols = {n_name: counts, v_name: Ragged(offsets, flat[:total].copy())}
-        return StructArray(lay.root.template, cols, count), int(t_end)
+        values = flat[:total].copy()
+
+        def build(node: Node) -> StructArray:
+            cols: dict[str, Any] = {}
+            for f in node.fields:
+                if f[1] == "struct":
+                    cols[f[0]] = build(f[2])
+                elif f[1] == "scalar":
+                    cols[f[0]] = scal[f[2]]
+                else:
+                    cols[f[0]] = Ragged(offsets, values)
+            return StructArray(node.template, cols, count)
+
+        return build(lay.root), int(t_end)
 
     def check_run(self, t: int, count: int, cat: int, what: str, member: str) -> None:
         """Raise unless tokens t..t+count are all of category ``cat``, each with a valid separator."""
@@ -504,7 +520,7 @@ class _Parser:
                 if len(shape) > 1:
                     return list(_reshape_list(list(sa), shape)), t + count * k
                 return sa, t + count * k
-            if lay.counted_dword and len(shape) <= 1:  # MeshFace and its kin: one fused pass
+            if lay.counted is not None and len(shape) <= 1:  # MeshFace, TimedFloatKeys ...: one fused pass
                 sa2 = self.counted(lay, t, count)
                 if sa2 is not None:
                     return sa2
