@@ -35,17 +35,12 @@ def _u32(buf, i):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
-def _scan(buf, pos0, fsize, start, length, u0, u1, u2, u3, f0, f1, f2, f3, d0, d1, d2, d3, d4, d5, d6, d7):  # pragma: no cover - compiled
+def _scan(buf, pos0, fsize, kind, sep, num, runs, start, length, u0, u1, u2, u3, f0, f1, f2, f3, d0, d1, d2, d3, d4, d5, d6, d7):  # pragma: no cover - compiled
     """``u*``/``f*``/``d*``: uint32/float32/float64 views of ``buf`` starting at byte offsets 0..7.
 
     ``start``/``length`` come zeroed from the caller (lazily mapped pages): list elements do not
     write them (see :attr:`Tokens.runs`), so the pages under long lists are never touched."""
     n = buf.shape[0]
-    cap = (n - pos0) // 2 + 2
-    kind = np.empty(cap, np.uint8)
-    sep = np.empty(cap, np.uint8)
-    num = np.empty(cap, np.float64)
-    runs = np.empty(((n - pos0) // 6 + 1, 4), np.int64)
     nr = 0
     nt = 0
     i = pos0
@@ -219,10 +214,16 @@ def tokenize_binary(data: bytes, float_size: int, path: str | PathLike[str] | No
     """Tokens of a binary .X payload (``data`` is the whole file; scanning starts after the header)."""
     buf = np.frombuffer(data, dtype=np.uint8)
     views = [_view(data, k, "<u4") for k in range(4)] + [_view(data, k, "<f4") for k in range(4)] + [_view(data, k, "<f8") for k in range(8)]
-    cap = max(len(data) - start, 0) // 2 + 2
-    st = np.zeros(cap, np.int64)  # calloc: pages stay unmapped where only list elements lie
+    cap = max(len(data) - start, 0) // 2 + 2  # at most one token per 2 bytes
+    # allocated here, not in the compiled scan: NumPy asks for huge pages for big arrays (far
+    # fewer page faults), and calloc leaves start/length pages unmapped under long lists
+    kind = np.empty(cap, np.uint8)
+    sep = np.empty(cap, np.uint8)
+    num = np.empty(cap, np.float64)
+    runs = np.empty((max(len(data) - start, 0) // 6 + 1, 4), np.int64)
+    st = np.zeros(cap, np.int64)
     ln = np.zeros(cap, np.int32)
-    kind, sep, num, runs, nt, err, err_pos = _scan(buf, start, 4 if float_size == 32 else 8, st, ln, *views)
+    kind, sep, num, runs, nt, err, err_pos = _scan(buf, start, 4 if float_size == 32 else 8, kind, sep, num, runs, st, ln, *views)
     if err:
         msg = "truncated token (its count runs past the end of the data)" if err == _E_TRUNC else "unknown binary token code"
         found = None

@@ -58,14 +58,9 @@ _E_STRING, _E_GUID, _E_CHAR = 1, 2, 3
 
 
 @njit(cache=True, nogil=True)
-def _scan(buf, pos0, pow10, lut):  # pragma: no cover - compiled
+def _scan(buf, pos0, pow10, lut, kind, sep, start, length, num):  # pragma: no cover - compiled
+    """``kind`` ... ``num``: the caller's arrays, ``len(buf) - pos0 + 2`` long (room for every token)."""
     n = buf.shape[0]
-    cap = n - pos0 + 2
-    kind = np.empty(cap, np.uint8)
-    sep = np.empty(cap, np.uint8)
-    start = np.empty(cap, np.int64)
-    length = np.empty(cap, np.int32)
-    num = np.empty(cap, np.float64)
     nt = 0
     i = pos0
     err = 0
@@ -322,7 +317,11 @@ def _scan(buf, pos0, pow10, lut):  # pragma: no cover - compiled
 def tokenize_text(data: bytes, path: str | PathLike[str] | None = None, *, start: int = 16, compressed: bool = False) -> Tokens:
     """Tokens of a text .X payload (``data`` is the whole file; scanning starts after the header)."""
     buf = np.frombuffer(data, dtype=np.uint8)
-    kind, sep, st, ln, num, err, err_pos = _scan(buf, start, _POW10, _LUT)
+    cap = max(len(data) - start, 0) + 2
+    # allocated here, not in the compiled scan: NumPy asks for huge pages for big arrays (far
+    # fewer page faults; only the part the tokens fill is ever touched)
+    arrays = (np.empty(cap, np.uint8), np.empty(cap, np.uint8), np.empty(cap, np.int64), np.empty(cap, np.int32), np.empty(cap, np.float64))
+    kind, sep, st, ln, num, err, err_pos = _scan(buf, start, _POW10, _LUT, *arrays)
     if err:
         msg, exp = {
             _E_STRING: ("unterminated string", "a closing '\"'"),
