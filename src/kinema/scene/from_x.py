@@ -622,8 +622,8 @@ def _faces(v: Any) -> tuple[np.ndarray, np.ndarray]:
         return np.zeros(0, np.int32), np.zeros(0, np.int64)
     if isinstance(v, StructArray):
         col = v["faceVertexIndices"]
-        if isinstance(col, Ragged):
-            return col.counts.astype(np.int32), np.asarray(col.flat, dtype=np.int64)
+        if isinstance(col, Ragged):  # the reader's uint32 indices as they are (Mesh makes them int32 once)
+            return col.counts.astype(np.int32), col.flat if col.flat.dtype.kind in "ui" else np.asarray(col.flat, dtype=np.int64)
     rows = [np.asarray(d["faceVertexIndices"], dtype=np.int64).reshape(-1) for d in v]
     return np.array([len(r) for r in rows], np.int32), (np.concatenate(rows) if rows else np.zeros(0, np.int64))
 
