@@ -257,8 +257,8 @@ def walk_counted(kind, sep, num, t0, ref, cat, scal, counts, flat):  # pragma: n
     """Elements of ``k`` DWORD scalars then one array sized by scalar ``ref`` (``MeshFace``,
     ``TimedFloatKeys``) in one pass: the scalars into ``scal (k, n)``, the array sizes into
     ``counts``, the arrays' values (integers if ``cat`` is 0, numbers if 1) into ``flat`` (at least
-    as long as the tokens left). Returns ``(t_end, total)``, or ``(-1, 0)`` at the first problem
-    (the caller then lets the general walker name it)."""
+    as long as the tokens left). Returns ``(t_end, total)``, ``(-2, 0)`` when ``flat`` is too short,
+    or ``(-1, 0)`` at the first problem (the caller then lets the general walker name it)."""
     ntok = kind.shape[0]
     k = scal.shape[0]
     t = t0
@@ -277,6 +277,8 @@ def walk_counted(kind, sep, num, t0, ref, cat, scal, counts, flat):  # pragma: n
         if c > ntok - t:
             return -1, 0
         counts[e] = c
+        if w + c > flat.shape[0]:
+            return -2, 0
         for q in range(t, t + c):
             v = num[q]
             s = sep[q]

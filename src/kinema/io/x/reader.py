@@ -426,13 +426,18 @@ class _Parser:
         scal = np.empty((k, count), np.uint32)
         counts = np.empty(count, np.int64)
         dt = np.uint32 if prim == "DWORD" else (self.float_dtype if prim == "FLOAT" else np.float64)
-        flat = np.empty(self.n - t, dt)  # an upper bound; untouched pages cost nothing
-        t_end, total = walk_counted(self.kind, self.sep, self.num, t, int(lay.op_ref1[k]), 0 if prim == "DWORD" else 1, scal, counts, flat)
+        ref, cat = int(lay.op_ref1[k]), 0 if prim == "DWORD" else 1
+        # room for 16 values an element (faces, matrix keys) first; the tokens left if that is short
+        flat = np.empty(min(self.n - t, 16 * count + 64), dt)
+        t_end, total = walk_counted(self.kind, self.sep, self.num, t, ref, cat, scal, counts, flat)
+        if t_end == -2:
+            flat = np.empty(self.n - t, dt)
+            t_end, total = walk_counted(self.kind, self.sep, self.num, t, ref, cat, scal, counts, flat)
         if t_end < 0:
             return None
         offsets = np.zeros(count + 1, np.int64)
         np.cumsum(counts, out=offsets[1:])
-        values = flat[:total].copy()
+        values = flat[:total].copy() if len(flat) > 2 * total + 4096 else flat[:total]
 
         def build(node: Node) -> StructArray:
             cols: dict[str, Any] = {}
