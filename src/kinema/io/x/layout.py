@@ -253,17 +253,18 @@ def take_run(kind, sep, num, t0, cat, lo, hi, out):  # pragma: no cover - compil
 
 
 @njit(cache=True, nogil=True)
-def walk_counted(kind, sep, num, t0, ref, cat, scal, counts, flat):  # pragma: no cover - compiled
+def walk_counted(kind, sep, num, t0, ref, cat, scal, offsets, flat):  # pragma: no cover - compiled
     """Elements of ``k`` DWORD scalars then one array sized by scalar ``ref`` (``MeshFace``,
-    ``TimedFloatKeys``) in one pass: the scalars into ``scal (k, n)``, the array sizes into
-    ``counts``, the arrays' values (integers if ``cat`` is 0, numbers if 1) into ``flat`` (at least
+    ``TimedFloatKeys``) in one pass: the scalars into ``scal (k, n)``, where each element's array
+    starts into ``offsets (n + 1)``, the arrays' values (integers if ``cat`` is 0, numbers if 1) into ``flat`` (at least
     as long as the tokens left). Returns ``(t_end, total)``, ``(-2, 0)`` when ``flat`` is too short,
     or ``(-1, 0)`` at the first problem (the caller then lets the general walker name it)."""
     ntok = kind.shape[0]
     k = scal.shape[0]
     t = t0
     w = 0
-    for e in range(counts.shape[0]):
+    offsets[0] = 0
+    for e in range(scal.shape[1]):
         if t + k > ntok:
             return -1, 0
         for j in range(k):
@@ -276,7 +277,6 @@ def walk_counted(kind, sep, num, t0, ref, cat, scal, counts, flat):  # pragma: n
         c = np.int64(scal[ref, e])
         if c > ntok - t:
             return -1, 0
-        counts[e] = c
         if w + c > flat.shape[0]:
             return -2, 0
         for q in range(t, t + c):
@@ -291,6 +291,7 @@ def walk_counted(kind, sep, num, t0, ref, cat, scal, counts, flat):  # pragma: n
                 return -1, 0
             flat[w] = v
             w += 1
+        offsets[e + 1] = w
         t += c
     return t, w
 

@@ -412,10 +412,34 @@ class _Parser:
             dt, cat, lo, hi = self.float_dtype if prim == "FLOAT" else TAKE_DTYPES["FLOAT64"], 1, 0.0, 0.0
         else:
             return None
+        if count and self.tk.runs is not None:
+            direct = self.take_list(t, count, dt, cat)
+            if direct is not None:
+                return direct
         out = np.empty(count, dt)
         if count and take_run(self.kind, self.sep, self.num, t, cat, lo, hi, out) >= 0:
             return None
         return out
+
+    def take_list(self, t: int, count: int, dt: np.dtype, cat: int) -> np.ndarray | None:
+        """Binary files: ``count`` tokens inside one integer/float list are that list's bytes, read
+        as they are (only the list's last element can carry a bad separator)."""
+        runs = self.tk.runs
+        i = int(np.searchsorted(runs[:, 0], t, side="right")) - 1
+        if i < 0:
+            return None
+        first, n, off, size = (int(v) for v in runs[i])
+        last = t + count - 1
+        if last >= first + n or self.kind[t] != self.kind[last]:
+            return None
+        if last == first + n - 1 and self.S[last] not in (1, 2):
+            return None
+        is_int = self.kind[t] == INT
+        if cat == 0 and not is_int:
+            return None
+        src = "<u4" if is_int else ("<f4" if size == 4 else "<f8")
+        raw = np.frombuffer(self.tk.data, src, count, off + (t - first) * size)
+        return raw.astype(dt)
 
     def counted(self, lay: Layout, t: int, count: int) -> tuple[StructArray, int] | None:
         """An array of elements shaped ``{DWORD a; ... DWORD n; array T v[n];}`` (nested structs
@@ -424,19 +448,17 @@ class _Parser:
         prim = lay.counted
         k = len(lay.op_type) - 1
         scal = np.empty((k, count), np.uint32)
-        counts = np.empty(count, np.int64)
+        offsets = np.empty(count + 1, np.int64)
         dt = np.uint32 if prim == "DWORD" else (self.float_dtype if prim == "FLOAT" else np.float64)
         ref, cat = int(lay.op_ref1[k]), 0 if prim == "DWORD" else 1
         # room for 16 values an element (faces, matrix keys) first; the tokens left if that is short
         flat = np.empty(min(self.n - t, 16 * count + 64), dt)
-        t_end, total = walk_counted(self.kind, self.sep, self.num, t, ref, cat, scal, counts, flat)
+        t_end, total = walk_counted(self.kind, self.sep, self.num, t, ref, cat, scal, offsets, flat)
         if t_end == -2:
             flat = np.empty(self.n - t, dt)
-            t_end, total = walk_counted(self.kind, self.sep, self.num, t, ref, cat, scal, counts, flat)
+            t_end, total = walk_counted(self.kind, self.sep, self.num, t, ref, cat, scal, offsets, flat)
         if t_end < 0:
             return None
-        offsets = np.zeros(count + 1, np.int64)
-        np.cumsum(counts, out=offsets[1:])
         values = flat[:total].copy() if len(flat) > 2 * total + 4096 else flat[:total]
 
         def build(node: Node) -> StructArray:
