@@ -1,13 +1,12 @@
 """The reader's one-pass array paths (take_run, walk_counted) agree with the element-by-element
 meaning of the file, including their edge cases, and hand bad tokens to the located errors."""
 
-import struct
-
 import numpy as np
 import pytest
 
 from kinema.errors import XFileError
 from kinema.io import x
+from tests.x.test_bad_input import _bin, floats, ints, name, tok
 
 TXT = b"xof 0303txt 0032\n"
 
@@ -49,31 +48,11 @@ def test_bad_tokens_still_get_located_errors(body, message):
     assert ei.value.line == 2 and ei.value.column is not None
 
 
-def _bin(*parts: bytes) -> bytes:
-    return b"xof 0303bin 0032" + b"".join(parts)
-
-
-def _b(code: int) -> bytes:
-    return struct.pack("<H", code)
-
-
-def _bname(s: str) -> bytes:
-    return struct.pack("<HI", 1, len(s)) + s.encode()
-
-
-def _bints(*v: int) -> bytes:
-    return struct.pack("<HI", 6, len(v)) + struct.pack(f"<{len(v)}I", *v)
-
-
-def _bfloats(*v: float) -> bytes:
-    return struct.pack("<HI", 7, len(v)) + struct.pack(f"<{len(v)}f", *v)
-
-
 def test_binary_arrays_straight_from_lists_and_across_them():
-    faces = _bints(1, 3, 0, 1, 2)
-    one = _bin(_bname("Mesh"), _b(10), _bints(3), _bfloats(0.1, 0, 0, 1, 0, 0, 0, 1.5, 0), faces, _b(11))
-    split = _bin(_bname("Mesh"), _b(10), _bints(3), _bfloats(0.1, 0, 0, 1), _bfloats(0, 0, 0, 1.5, 0), faces, _b(11))
-    as_ints = _bin(_bname("Mesh"), _b(10), _bints(3, 0, 0, 0, 1, 0, 0, 0, 2, 0), faces, _b(11))  # FLOATs given as integers
+    faces = ints(1, 3, 0, 1, 2)
+    one = _bin(name("Mesh"), tok(10), ints(3), floats(0.1, 0, 0, 1, 0, 0, 0, 1.5, 0), faces, tok(11))
+    split = _bin(name("Mesh"), tok(10), ints(3), floats(0.1, 0, 0, 1), floats(0, 0, 0, 1.5, 0), faces, tok(11))
+    as_ints = _bin(name("Mesh"), tok(10), ints(3, 0, 0, 0, 1, 0, 0, 0, 2, 0), faces, tok(11))  # FLOATs given as integers
     want = np.array([[0.1, 0, 0], [1, 0, 0], [0, 1.5, 0]], np.float32)
     for data in (one, split):
         v = x.read(data).objects[0]["vertices"].numeric()
@@ -81,7 +60,7 @@ def test_binary_arrays_straight_from_lists_and_across_them():
     assert np.array_equal(x.read(as_ints).objects[0]["vertices"].numeric(), [[0, 0, 0], [1, 0, 0], [0, 2, 0]])
     assert x.read(one).objects[0]["faces"]["faceVertexIndices"].flat.tolist() == [0, 1, 2]
     # ';' after the vertex list is a bad separator on its last value (Wine's rule), located
-    bad = _bin(_bname("Mesh"), _b(10), _bints(3), _bfloats(0.1, 0, 0, 1, 0, 0, 0, 1.5, 0), _b(20), faces, _b(11))
+    bad = _bin(name("Mesh"), tok(10), ints(3), floats(0.1, 0, 0, 1, 0, 0, 0, 1.5, 0), tok(20), faces, tok(11))
     with pytest.raises(XFileError, match="bad separator") as ei:
         x.read(bad)
     assert ei.value.offset == 16 + 10 + 2 + 10 + 6 + 8 * 4

@@ -19,7 +19,7 @@ from numba import njit
 from .templates import INT_RANGES, PRIMITIVES, Template, TemplateRegistry
 from .tokens import FLOAT, INT, STRING
 
-__all__ = ["Layout", "compile_layout", "walk", "gather", "first_bad", "take_run", "walk_counted"]
+__all__ = ["Layout", "compile_layout", "walk", "gather", "take_run", "walk_counted"]
 
 OP_SCALAR, OP_FIXED, OP_COUNTED = 0, 1, 2
 
@@ -212,24 +212,6 @@ def walk(kind, sep, num, t0, n, op_type, op_cat, op_count, op_ref1, op_ref2):  #
                     return pos, cnt, t, 2, q, e, j
             t += c
     return pos, cnt, t, 0, 0, 0, 0
-
-
-@njit(cache=True, nogil=True)
-def first_bad(kind, sep, t0, count, cat):  # pragma: no cover - compiled
-    """Index (from ``t0``) of the first of ``count`` tokens that is not of category ``cat`` (0
-    integer, 1 number, 2 string) or lacks a valid separator; -1 when all are good."""
-    for i in range(count):
-        k = kind[t0 + i]
-        if cat == 0:
-            ok = k == INT
-        elif cat == 1:
-            ok = k == INT or k == FLOAT
-        else:
-            ok = k == STRING
-        s = sep[t0 + i]
-        if not ok or (s != 1 and s != 2):
-            return i
-    return -1
 
 
 @njit(cache=True, nogil=True)

@@ -150,7 +150,8 @@ def _scan(buf, pos0, pow10, lut, kind, sep, start, length, num):  # pragma: no c
             break
         # fast path: [-]digits[.digits] of at most 15 digits in all, ended by whitespace, ';',
         # ',' or a bracket -- nearly every number in a real file; anything else takes the
-        # general scan below (same result, just slower)
+        # general scan below (same result, just slower). The two digit loops stay written out:
+        # an inline='always' helper for them made the whole scan 30 % slower (measured)
         p = i
         fneg = c == 45
         if fneg:

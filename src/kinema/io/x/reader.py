@@ -21,7 +21,7 @@ from ...errors import XFileError
 from . import mszip
 from .binary import tokenize_binary
 from .header import Header, parse_header
-from .layout import TAKE_DTYPES, Layout, Node, compile_layout, first_bad, gather, node_span, take_run, walk, walk_counted
+from .layout import TAKE_DTYPES, Layout, Node, compile_layout, gather, node_span, take_run, walk, walk_counted
 from .lexer import tokenize_text
 from .objects import XFile, XObject, XReference
 from .templates import INT_RANGES, PRIMITIVES, Member, Template, TemplateRegistry, guid_from_token, parse_template
@@ -476,10 +476,11 @@ class _Parser:
 
     def check_run(self, t: int, count: int, cat: int, what: str, member: str) -> None:
         """Raise unless tokens t..t+count are all of category ``cat``, each with a valid separator."""
-        i = int(first_bad(self.kind, self.sep, t, count, cat))
-        if i >= 0:
-            seg_k = self.kind[t : t + count]
-            seg_s = self.sep[t : t + count]
+        seg_k = self.kind[t : t + count]
+        seg_s = self.sep[t : t + count]
+        ok = _OK_KIND[cat][seg_k] & _OK_SEP[seg_s]
+        if not ok.all():  # (the common arrays never get here: take() converts them in one pass)
+            i = int(np.argmin(ok))
             q = t + i
             if not _OK_KIND[cat][seg_k[i]]:
                 raise self.err(f"{what}: bad value for {member}[{i}] (array of {count})", q, expected=_CAT_WORD[cat])
