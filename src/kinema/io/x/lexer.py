@@ -150,34 +150,26 @@ def _scan(buf, pos0, pow10, lut, kind, sep, start, length, num):  # pragma: no c
             break
         # fast path: [-]digits[.digits] of at most 15 digits in all, ended by whitespace, ';',
         # ',' or a bracket -- nearly every number in a real file; anything else takes the
-        # general scan below (same result, just slower). The two digit loops stay written out:
-        # an inline='always' helper for them made the whole scan 30 % slower (measured)
+        # general scan below (same result, just slower)
         p = i
         fneg = c == 45
         if fneg:
             p += 1
         m = np.int64(0)
         q = p
+        dot = -1  # index of the '.', if any
         while q < n:
             dg = np.int64(buf[q]) - 48
-            if dg < 0 or dg > 9:
-                break
-            m = m * 10 + dg
-            q += 1
-        nint = q - p
-        nfr = 0
-        isf = False
-        if q < n and buf[q] == 46:
-            isf = True
-            q += 1
-            q0 = q
-            while q < n:
-                dg = np.int64(buf[q]) - 48
-                if dg < 0 or dg > 9:
-                    break
+            if 0 <= dg <= 9:
                 m = m * 10 + dg
-                q += 1
-            nfr = q - q0
+            elif dg == -2 and dot < 0:  # '.'
+                dot = q
+            else:
+                break
+            q += 1
+        isf = dot >= 0
+        nint = (dot if isf else q) - p
+        nfr = q - dot - 1 if isf else 0
         if 0 < nint + nfr <= 15 and q < n and lut[buf[q]] == 0 and buf[q] != 35:
             start[nt] = i
             length[nt] = q - i
