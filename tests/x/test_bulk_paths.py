@@ -49,18 +49,20 @@ def test_bad_tokens_still_get_located_errors(body, message):
 
 
 def test_binary_arrays_straight_from_lists_and_across_them():
+    # 40 vertices: long enough (>= 64 values) for take_list, which reads a list's bytes directly
+    want = (np.arange(120, dtype=np.float32).reshape(40, 3) * np.float32(0.1)).astype(np.float32)
+    vals = want.reshape(-1).tolist()
     faces = ints(1, 3, 0, 1, 2)
-    one = _bin(name("Mesh"), tok(10), ints(3), floats(0.1, 0, 0, 1, 0, 0, 0, 1.5, 0), faces, tok(11))
-    split = _bin(name("Mesh"), tok(10), ints(3), floats(0.1, 0, 0, 1), floats(0, 0, 0, 1.5, 0), faces, tok(11))
-    as_ints = _bin(name("Mesh"), tok(10), ints(3, 0, 0, 0, 1, 0, 0, 0, 2, 0), faces, tok(11))  # FLOATs given as integers
-    want = np.array([[0.1, 0, 0], [1, 0, 0], [0, 1.5, 0]], np.float32)
+    one = _bin(name("Mesh"), tok(10), ints(40), floats(*vals), faces, tok(11))
+    split = _bin(name("Mesh"), tok(10), ints(40), floats(*vals[:50]), floats(*vals[50:]), faces, tok(11))
+    as_ints = _bin(name("Mesh"), tok(10), ints(40, *range(120)), faces, tok(11))  # FLOATs given as integers
     for data in (one, split):
         v = x.read(data).objects[0]["vertices"].numeric()
         assert v.dtype == np.float32 and np.array_equal(v, want)
-    assert np.array_equal(x.read(as_ints).objects[0]["vertices"].numeric(), [[0, 0, 0], [1, 0, 0], [0, 2, 0]])
+    assert np.array_equal(x.read(as_ints).objects[0]["vertices"].numeric(), np.arange(120).reshape(40, 3))
     assert x.read(one).objects[0]["faces"]["faceVertexIndices"].flat.tolist() == [0, 1, 2]
     # ';' after the vertex list is a bad separator on its last value (Wine's rule), located
-    bad = _bin(name("Mesh"), tok(10), ints(3), floats(0.1, 0, 0, 1, 0, 0, 0, 1.5, 0), tok(20), faces, tok(11))
+    bad = _bin(name("Mesh"), tok(10), ints(40), floats(*vals), tok(20), faces, tok(11))
     with pytest.raises(XFileError, match="bad separator") as ei:
         x.read(bad)
-    assert ei.value.offset == 16 + 10 + 2 + 10 + 6 + 8 * 4
+    assert ei.value.offset == 16 + 10 + 2 + 10 + 6 + 119 * 4

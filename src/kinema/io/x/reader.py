@@ -124,6 +124,7 @@ class _Parser:
         self.kind = tk.kind
         self.sep = tk.sep
         self.num = tk.num
+        self.run_first = None if tk.runs is None else np.ascontiguousarray(tk.runs[:, 0])  # binary lists' first tokens
         self.n = len(tk.kind)
         self.float_dtype = np.dtype("<f4" if header.float_size == 32 else "<f8")
         self.warnings: list[str] = []
@@ -412,7 +413,7 @@ class _Parser:
             dt, cat, lo, hi = self.float_dtype if prim == "FLOAT" else TAKE_DTYPES["FLOAT64"], 1, 0.0, 0.0
         else:
             return None
-        if count and self.tk.runs is not None:
+        if count >= 64 and self.run_first is not None:  # (short ones: take_run is cheaper)
             direct = self.take_list(t, count, dt, cat)
             if direct is not None:
                 return direct
@@ -424,11 +425,10 @@ class _Parser:
     def take_list(self, t: int, count: int, dt: np.dtype, cat: int) -> np.ndarray | None:
         """Binary files: ``count`` tokens inside one integer/float list are that list's bytes, read
         as they are (only the list's last element can carry a bad separator)."""
-        runs = self.tk.runs
-        i = int(np.searchsorted(runs[:, 0], t, side="right")) - 1
+        i = int(self.run_first.searchsorted(t, side="right")) - 1
         if i < 0:
             return None
-        first, n, off, size = (int(v) for v in runs[i])
+        first, n, off, size = self.tk.runs[i].tolist()
         last = t + count - 1
         if last >= first + n or self.kind[t] != self.kind[last]:
             return None
