@@ -109,22 +109,26 @@ def _scan(buf, pos0, fsize, kind, sep, num, runs, start, length, u0, u1, u2, u3,
             runs[nr, 2] = i
             runs[nr, 3] = es
             nr += 1
+            # views indexed from 0 (no negative-index wraparound: the loops below vectorise)
+            kv, sv, nv = kind[nt : nt + cnt], sep[nt : nt + cnt], num[nt : nt + cnt]
             if code == 6:
                 r = i % 4
                 a = u0 if r == 0 else (u1 if r == 1 else (u2 if r == 2 else u3))
                 k0 = i // 4
+                av = a[k0 : k0 + cnt]
                 for e in range(cnt):
-                    num[nt + e] = float(a[k0 + e])
-                    kind[nt + e] = INT
-                    sep[nt + e] = 2  # virtual comma
+                    nv[e] = float(av[e])
+                    kv[e] = INT
+                    sv[e] = 2  # virtual comma
             elif es == 4:
                 r = i % 4
                 fa = f0 if r == 0 else (f1 if r == 1 else (f2 if r == 2 else f3))
                 k0 = i // 4
+                fv = fa[k0 : k0 + cnt]
                 for e in range(cnt):
-                    num[nt + e] = fa[k0 + e]
-                    kind[nt + e] = FLOAT
-                    sep[nt + e] = 2
+                    nv[e] = fv[e]
+                    kv[e] = FLOAT
+                    sv[e] = 2
             else:
                 r = i % 8
                 if r == 0:
@@ -144,10 +148,11 @@ def _scan(buf, pos0, fsize, kind, sep, num, runs, start, length, u0, u1, u2, u3,
                 else:
                     da = d7
                 k0 = i // 8
+                dv = da[k0 : k0 + cnt]
                 for e in range(cnt):
-                    num[nt + e] = da[k0 + e]
-                    kind[nt + e] = FLOAT
-                    sep[nt + e] = 2
+                    nv[e] = dv[e]
+                    kv[e] = FLOAT
+                    sv[e] = 2
             nt += cnt
             i += cnt * es
         elif code == 19 or code == 20:  # ',' ';'  (same separator rule as lexer.py's text scan)

@@ -220,10 +220,12 @@ def take_run(kind, sep, num, t0, cat, lo, hi, out):  # pragma: no cover - compil
     ``cat`` (0 integer, 1 number) with a valid separator and a value in ``lo..hi``; the values go
     to ``out`` (its dtype: uint32, float32 or float64). Returns -1, or the index of the first bad
     token (the caller then lets the slower checks name the problem)."""
-    for i in range(out.shape[0]):
-        k = kind[t0 + i]
-        s = sep[t0 + i]
-        v = num[t0 + i]
+    n = out.shape[0]
+    kv, sv, nv = kind[t0 : t0 + n], sep[t0 : t0 + n], num[t0 : t0 + n]  # views indexed from 0: no
+    for i in range(n):  # negative-index wraparound in the loop (2x faster, measured)
+        k = kv[i]
+        s = sv[i]
+        v = nv[i]
         if cat == 0:
             ok = k == INT and lo <= v <= hi
         else:
