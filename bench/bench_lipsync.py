@@ -7,10 +7,13 @@ and phone recognition without a transcript. The peer is pocketsphinx itself: the
 alignment passes on audio already at 16 kHz, called directly with a warm decoder -- the floor
 kinema's reading, resampling and conversion sit on (ratio < 1 means kinema's overhead). The
 goal is >= 5x real time. Without the CD data, three espeak-ng sentences are used instead.
+Audio-only speeds beside it: the hybrid (the default without a transcript: phone recognition
+fused with the viseme-class model), phones alone, words.
 
 Accuracy (the acceptance figures, not timings): frame agreement (30 fps, Rhubarb classes) with the
 CD's LWV phonemes for speech3-5, and on espeak-ng speech the median boundary error and frame
-agreement against espeak's own phoneme events -- with and without the transcript.
+agreement against espeak's own phoneme events -- with the transcript, and without it by the
+hybrid and by phones alone; the hybrid also on voices its model never heard in training.
 """
 
 from __future__ import annotations
@@ -28,6 +31,8 @@ NAME = "lipsync"
 
 SHARED = Path(__file__).resolve().parents[1].parent / "shared"
 DATA = SHARED / "book" / "cd" / "Chap11" / "Data"
+#: espeak voices the viseme model never heard in training (tools/train_visemes.py)
+HELD_OUT_VOICES = ["en-gb-x-rp", "en-029", "en-us+f2"]
 SENTENCES = ["Hello and welcome to the soccer report.", "The quick brown fox jumps over the lazy dog.",
              "She sells sea shells by the sea shore."]
 
@@ -100,11 +105,14 @@ def run(quick: bool = False) -> list[Result]:
             best_p = min(best_p, peer())
         warm, raw = audio_s / best_k, audio_s / best_p
         audio_only = audio_s / min(all_files(False) for _ in range(reps))
+        hybrid = audio_s / min(all_files(False, "hybrid") for _ in range(reps))
         words = audio_s / all_files(False, "words")
         src = "CD speech3-5" if inputs[0][0].parent == DATA else "espeak-ng sentences"
         results.append(Result("lipsync_realtime_factor", warm, "x real time", peer="pocketsphinx alignment alone", peer_value=raw,
                               notes=f"{src}, {audio_s:.1f} s of audio, with transcripts, warm decoder; goal >= 5"))
         results.append(Result("lipsync_realtime_factor_cold", cold, "x real time", notes="first call, acoustic model loading included"))
+        results.append(Result("lipsync_realtime_factor_hybrid", hybrid, "x real time",
+                              notes="no transcript: phone recognition + viseme-class model (the default); goal >= 5"))
         results.append(Result("lipsync_realtime_factor_audio_only", audio_only, "x real time", notes="phone recognition, no transcript"))
         results.append(Result("lipsync_realtime_factor_words", words, "x real time", notes="word recognition + alignment, no transcript"))
         results += _accuracy(ls)
@@ -117,28 +125,28 @@ def _accuracy(ls) -> list[Result]:  # type: ignore[no-untyped-def]
         from kinema.io.lwv import lwv_to_sequence, read_ipa, read_lwv
 
         tab = read_ipa(DATA / "Phoneme.ipa")
-        for tag in ("text", "audio_only", "words"):
+        for tag in ("text", "hybrid", "audio_only", "words"):
             agree = []
             for n in (3, 4, 5):
                 lwv = read_lwv(DATA / f"speech{n}.lwv")
-                seq, _ = ls.lipsync(DATA / f"speech{n}.wav", lwv.transcript() if tag == "text" else None, method="words" if tag == "words" else "phones")
+                seq, _ = ls.lipsync(DATA / f"speech{n}.wav", lwv.transcript() if tag == "text" else None,
+                                     method={"words": "words", "hybrid": "hybrid"}.get(tag, "phones"))
                 agree.append(ls.viseme_agreement(lwv_to_sequence(lwv, tab), seq))
             out.append(Result(f"lipsync_cd_lwv_agreement_{tag}", 100 * min(agree), "% frames (worst of 3)",
                               notes="speech3/4/5: " + " ".join(f"{100 * a:.1f}" for a in agree) + "; goal >= 60"))
     from kinema.face.espeak import synthesize
 
-    for text_mode in (True, False):
+    for tag, voice in (("text", "en-us"), ("hybrid", "en-us"), ("hybrid_held_out_voices", None), ("audio_only", "en-us")):
         errs, agree = [], []
-        for text in SENTENCES:
-            sp = synthesize(text)
+        for k, text in enumerate(SENTENCES):
+            sp = synthesize(text, voice=voice or HELD_OUT_VOICES[k % len(HELD_OUT_VOICES)])
             names, s, e = sp.arpabet()
             ref = ls.phones_to_sequence(ls.Phones(names, s, e), sp.duration_ms)
             x16 = ls.resample(sp.samples / 32768.0, sp.rate)
-            ph = ls.align_phones(x16, text) if text_mode else ls.recognize_phones(x16)
+            ph = ls.align_phones(x16, text) if tag == "text" else ls.recognize_phones(x16) if tag == "audio_only" else ls.recognize_visemes(x16)
             seq = ls.phones_to_sequence(ph, sp.duration_ms)
             errs.append(ls.boundary_errors(ref.start[1:], seq.start[1:]))
             agree.append(ls.viseme_agreement(ref, seq))
-        tag = "text" if text_mode else "audio_only"
         out.append(Result(f"lipsync_espeak_median_boundary_{tag}", float(np.median(np.concatenate(errs))), "ms", higher_is_better=False, notes="goal <= 50"))
         out.append(Result(f"lipsync_espeak_agreement_{tag}", 100 * min(agree), "% frames (worst of 3)",
                           notes=" ".join(f"{100 * a:.1f}" for a in agree) + "; goal >= 70"))

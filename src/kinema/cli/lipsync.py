@@ -1,6 +1,7 @@
 """``kinema lipsync AUDIO -o OUT.x``: a PhonemeSequence from speech, automatically (the modern LISET).
 
-Without ``--text`` the phones are recognised from the audio alone (pocketsphinx phone decoding);
+Without ``--text`` the phones are recognised from the audio alone (pocketsphinx phone decoding fused
+with a viseme-class model, see :mod:`kinema.face.visemenet`);
 with ``--text`` (or ``--text-file``) the transcript is force-aligned to the audio, which is much
 more accurate. Codes are the book demo's 0..37 (0 silence, Table 11.2's phonemes alphabetically),
 ready for ``kinema demo facialanim``-style playback; ``--json`` also writes Rhubarb Lip Sync mouth
@@ -23,8 +24,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("-o", "--output", type=Path, help="output PhonemeSequence .x")
     p.add_argument("--text", help="the transcript (aligns to it instead of recognising phones)")
     p.add_argument("--text-file", type=Path, help="read the transcript from this file")
-    p.add_argument("--method", choices=("phones", "words"), default="phones",
-                   help="without a transcript: recognise phones (fast, default) or words, then align them (slower, better on natural speech)")
+    p.add_argument("--method", choices=("hybrid", "phones", "words"), default="hybrid",
+                   help="without a transcript: phone recognition fused with the viseme-class model (default), "
+                        "phone recognition alone, or words then their alignment (slow)")
     p.add_argument("--json", type=Path, help="also write Rhubarb-style JSON mouth cues")
     p.add_argument("--tsv", type=Path, help="also write Rhubarb-style TSV mouth cues")
     p.add_argument("--name", default="PSEQ", help="name of the PhonemeSequence object (default PSEQ)")

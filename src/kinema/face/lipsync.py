@@ -6,8 +6,12 @@ bundled US-English acoustic model -- nothing is downloaded:
 
 - with ``text``: forced alignment of the transcript (pocketsphinx's ``set_align_text`` /
   ``set_alignment``, words from the bundled CMUdict; words it lacks get espeak-ng's pronunciation);
-- without: phone recognition (``allphone`` with the bundled phone language model), or
-  (``method="words"``) word recognition with the bundled language model, then alignment of that.
+- without (``method="hybrid"``, the default): phone recognition (``allphone`` with the bundled phone
+  language model) fused with :mod:`kinema.face.visemenet`'s per-frame viseme-class posteriors by a
+  Viterbi pass over the classes (a switch penalty as minimum-duration prior); the key keeps the
+  recognised phone where it shows the chosen class, else the class's representative phone;
+- ``method="phones"``: the phone recognition alone; ``method="words"``: word recognition with the
+  bundled language model, then alignment of that (slow).
 
 Phones (ARPAbet) become the book demo's codes 0..37 (diphthongs AY/AW/OY split in two halves),
 times in ms, in a :class:`~kinema.io.phonemes.PhonemeSequence` whose IPA comments give Table 11.2's
@@ -28,10 +32,10 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..errors import FormatError, InputError
 from ..io.phonemes import PhonemeSequence
-from .tables import DEMO_CODES, IPA_BY_NAME, RHUBARB_OF_CODE, arpabet_codes
+from .tables import ARPABET_TO_CODE, DEMO_CODES, IPA_BY_NAME, RHUBARB_OF_CODE, arpabet_codes
 
 __all__ = [
-    "load_audio", "resample", "align_phones", "recognize_phones", "recognize_words", "phones_to_sequence", "lipsync", "Phones",
+    "load_audio", "resample", "align_phones", "recognize_phones", "recognize_words", "recognize_visemes", "phones_to_sequence", "lipsync", "Phones",
     "class_timeline", "viseme_agreement", "boundary_errors", "code_ipa",
 ]
 
@@ -201,6 +205,52 @@ def recognize_phones(x16: ArrayLike) -> Phones:
     return Phones(names, np.array(s, np.float64), np.array(e, np.float64))
 
 
+#: The hybrid's representative phone of each Rhubarb class (A..H, X) where the recognised phone shows another.
+CLASS_PHONE = ("M", "T", "AE", "AA", "AO", "OW", "F", "L", "SIL")
+#: Hybrid decoding: weight of the recognised phone's class (log units) and the switch penalty.
+HYBRID_PHONE_WEIGHT = 2.0
+HYBRID_SWITCH = 4.0
+_NAME_OF_CODE = {codes[0]: name for name, codes in ARPABET_TO_CODE.items() if len(codes) == 1 and not name.startswith("+") and name != "SP"}
+
+
+def _frame_codes(ph: Phones, n: int) -> NDArray[np.int64]:
+    """The demo code of each 10 ms frame (silence outside the phones)."""
+    out = np.zeros(n, np.int64)
+    for nm, a, b in zip(ph.names, ph.start, ph.end):
+        cs = arpabet_codes(nm)
+        cut = np.linspace(a, b, len(cs) + 1) / FRAME_MS
+        for k, c in enumerate(cs):
+            out[int(cut[k]): int(cut[k + 1])] = c
+    return out
+
+
+def recognize_visemes(x16: ArrayLike, phone_weight: float = HYBRID_PHONE_WEIGHT, switch: float = HYBRID_SWITCH) -> Phones:
+    """Audio-only lip sync, the hybrid: phone recognition and the viseme-class model decoded together.
+
+    Per 10 ms frame the score of class ``c`` is the model's log posterior over its prior (a scaled
+    likelihood) plus ``phone_weight`` where the recognised phone shows ``c``; the best path pays
+    ``switch`` at every class change. Frames keep the recognised phone when its class is the
+    path's, else take :data:`CLASS_PHONE`.
+    """
+    from .visemenet import class_log_posteriors, load_model, viterbi_classes
+
+    x = np.asarray(x16, dtype=np.float64)
+    ph = recognize_phones(x)
+    score = class_log_posteriors(x).astype(np.float64) - load_model().log_prior
+    n = len(score)
+    codes = _frame_codes(ph, n)
+    score[np.arange(n), RHUBARB_OF_CODE[codes]] += phone_weight
+    path = viterbi_classes(score, switch)
+    rep = np.array([arpabet_codes(p)[0] for p in CLASS_PHONE])
+    codes = np.where(RHUBARB_OF_CODE[codes] == path, codes, rep[path])
+    cut = np.flatnonzero(np.diff(codes)) + 1
+    starts = np.concatenate([[0], cut])
+    ends = np.concatenate([cut, [n]])
+    keep = codes[starts] != 0
+    names = [_NAME_OF_CODE[int(c)] for c in codes[starts][keep]]
+    return Phones(names, starts[keep] * float(FRAME_MS), ends[keep] * float(FRAME_MS))
+
+
 def recognize_words(x16: ArrayLike) -> str:
     """Word recognition with the bundled US-English language model (the hypothesis text)."""
     with _DECODER_LOCK:
@@ -263,15 +313,19 @@ def phones_to_sequence(ph: Phones, duration_ms: float, name: str = "PSEQ") -> Ph
     return PhonemeSequence(mc, ms, me, name=name, ipa=code_ipa(mc))
 
 
-def lipsync(audio: str | PathLike[str], text: str | None = None, name: str = "PSEQ", *, method: str = "phones") -> tuple[PhonemeSequence, Phones]:
+METHODS = ("hybrid", "phones", "words")
+
+
+def lipsync(audio: str | PathLike[str], text: str | None = None, name: str = "PSEQ", *, method: str = "hybrid") -> tuple[PhonemeSequence, Phones]:
     """The phoneme sequence of an audio file and the raw phones.
 
-    With ``text``: forced alignment to it. Without: ``method="phones"`` recognises phones directly
-    (fast); ``method="words"`` recognises words with the bundled language model and aligns those
-    (slower, better on natural speech, worse on synthetic speech -- see bench/RESULTS.md).
+    With ``text``: forced alignment to it. Without: ``method="hybrid"`` (default) fuses phone
+    recognition with the viseme-class model (:func:`recognize_visemes`); ``"phones"`` is the
+    phone recognition alone; ``"words"`` recognises words with the bundled language model and
+    aligns those (slow). Measured in bench/RESULTS.md.
     """
-    if method not in ("phones", "words"):
-        raise InputError(f"unknown lip sync method {method!r}", expected="'phones' or 'words'")
+    if method not in METHODS:
+        raise InputError(f"unknown lip sync method {method!r}", expected="'hybrid', 'phones' or 'words'")
     x, rate = load_audio(audio)
     if len(x) == 0:
         raise FormatError("the audio is empty", path=Path(audio))
@@ -280,7 +334,10 @@ def lipsync(audio: str | PathLike[str], text: str | None = None, name: str = "PS
         text = recognize_words(x16)
         if not _words(text):
             text = None  # nothing recognised: fall back to phones
-    ph = align_phones(x16, text) if text and text.strip() else recognize_phones(x16)
+    if text and text.strip():
+        ph = align_phones(x16, text)
+    else:
+        ph = recognize_visemes(x16) if method == "hybrid" else recognize_phones(x16)
     return phones_to_sequence(ph, 1000.0 * len(x) / rate, name), ph
 
 
