@@ -208,8 +208,9 @@ def recognize_phones(x16: ArrayLike) -> Phones:
 #: The hybrid's representative phone of each Rhubarb class (A..H, X) where the recognised phone shows another.
 CLASS_PHONE = ("M", "T", "AE", "AA", "AO", "OW", "F", "L", "SIL")
 #: Hybrid decoding: weight of the recognised phone's class (log units) and the switch penalty.
-HYBRID_PHONE_WEIGHT = 2.0
-HYBRID_SWITCH = 4.0
+#: (Chosen on espeak sentences/voices and the CD's speech1-2, none of which the tests or benchmark use.)
+HYBRID_PHONE_WEIGHT = 3.0
+HYBRID_SWITCH = 2.0
 _NAME_OF_CODE = {codes[0]: name for name, codes in ARPABET_TO_CODE.items() if len(codes) == 1 and not name.startswith("+") and name != "SP"}
 
 
@@ -227,16 +228,16 @@ def _frame_codes(ph: Phones, n: int) -> NDArray[np.int64]:
 def recognize_visemes(x16: ArrayLike, phone_weight: float = HYBRID_PHONE_WEIGHT, switch: float = HYBRID_SWITCH) -> Phones:
     """Audio-only lip sync, the hybrid: phone recognition and the viseme-class model decoded together.
 
-    Per 10 ms frame the score of class ``c`` is the model's log posterior over its prior (a scaled
-    likelihood) plus ``phone_weight`` where the recognised phone shows ``c``; the best path pays
+    Per 10 ms frame the score of class ``c`` is the model's log posterior plus ``phone_weight``
+    where the recognised phone shows ``c``; the best path pays
     ``switch`` at every class change. Frames keep the recognised phone when its class is the
     path's, else take :data:`CLASS_PHONE`.
     """
-    from .visemenet import class_log_posteriors, load_model, viterbi_classes
+    from .visemenet import class_log_posteriors, viterbi_classes
 
     x = np.asarray(x16, dtype=np.float64)
     ph = recognize_phones(x)
-    score = class_log_posteriors(x).astype(np.float64) - load_model().log_prior
+    score = class_log_posteriors(x).astype(np.float64)
     n = len(score)
     codes = _frame_codes(ph, n)
     score[np.arange(n), RHUBARB_OF_CODE[codes]] += phone_weight
