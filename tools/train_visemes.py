@@ -1,13 +1,14 @@
 """Train the audio-only lip sync's viseme-class model (``src/kinema/face/data/viseme_mlp.npz``).
 
-    PYTHONPATH=src python tools/train_visemes.py [--utterances 1200] [--epochs 6] [--hidden 160] [--seed 0]
+    PYTHONPATH=src python tools/train_visemes.py [--utterances 1000] [--epochs 4] [--hidden 160] [--seed 0]
 
 Data: espeak-ng speech (its own phoneme events are the labels) of random words from
-pocketsphinx's bundled CMUdict, in :data:`TRAIN_VOICES` at random rates, with random gain, added noise (so the model does not
-learn espeak's digital silence) and a random recording channel (low-pass, spectral tilt). Held out from training, so
-the tests and the benchmark measure speech the model never heard: every word of
+pocketsphinx's bundled CMUdict, in :data:`TRAIN_VOICES` at random rates, with random gain, added
+noise (so the model does not learn espeak's digital silence) and a random recording channel
+(low-pass, spectral tilt). Held out from training, so the tests and the benchmark measure speech
+the model never heard: every word of
 :data:`HELD_OUT_TEXT` (the sentences they speak) and the voices in :data:`HELD_OUT_VOICES`.
-Deterministic for a given seed; a few minutes on one core.
+Deterministic for a given seed; the defaults made the shipped model (about 8 minutes on a shared core).
 """
 
 from __future__ import annotations
@@ -143,8 +144,8 @@ def train(x: np.ndarray, y: np.ndarray, xv: np.ndarray, yv: np.ndarray, hidden: 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--utterances", type=int, default=1200)
-    ap.add_argument("--epochs", type=int, default=6)
+    ap.add_argument("--utterances", type=int, default=1000)
+    ap.add_argument("--epochs", type=int, default=4)
     ap.add_argument("--hidden", type=int, default=160)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("-o", "--output", type=Path, default=vn.MODEL_PATH)
