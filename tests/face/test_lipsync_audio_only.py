@@ -10,12 +10,12 @@ the voices marked held out, were heard in training.
 from __future__ import annotations
 
 import itertools
-import wave
 
 import numpy as np
 import pytest
 
 from conftest import shared_path
+from kinema.audio import Sound, write_wav
 from kinema.cli import main
 from kinema.face import espeak
 from kinema.face import visemenet as vn
@@ -87,12 +87,7 @@ def test_training_tool_runs(tmp_path):
 
 def test_cli_audio_only_default_is_the_hybrid(tmp_path, capsys):
     sp = espeak.synthesize(SENTENCES[2])
-    wav = tmp_path / "s.wav"
-    with wave.open(str(wav), "wb") as w:
-        w.setnchannels(1)
-        w.setsampwidth(2)
-        w.setframerate(sp.rate)
-        w.writeframes(sp.samples.astype("<i2").tobytes())
+    wav = write_wav(tmp_path / "s.wav", Sound((sp.samples / 32768.0).astype(np.float32)[:, None], sp.rate))
     out, out2 = tmp_path / "s.x", tmp_path / "p.x"
     assert main(["lipsync", str(wav), "-o", str(out), "--json", str(tmp_path / "s.json")]) == 0
     assert "hybrid recognised from the audio alone" in capsys.readouterr().out
