@@ -55,7 +55,7 @@ def test_audio_only_meets_espeak_goals():
 @pytest.mark.shared
 def test_cd_speech_audio_only_tracks_its_lwv():
     """The CD's natural speech without a transcript. NOT the issue's goal (>= 60 % on each of
-    speech3-5): the hybrid measures 54.7 / 56.5 / 61.3 % (phones alone 55.2 / 61.3 / 60.9 %; the
+    speech3-5): the hybrid measures 53.9 / 56.5 / 60.9 % (phones alone 55.2 / 61.3 / 60.9 %; the
     viseme model, trained on synthetic speech, helps little on natural speech). Guarded at the
     measured level so it cannot regress; chance is about 1/9."""
     data = shared_path("book", "cd", "Chap11", "Data")

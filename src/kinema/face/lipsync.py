@@ -138,7 +138,8 @@ def _decoder(kind: str):  # type: ignore[no-untyped-def]
         elif kind == "words":
             dec = Decoder(hmm=hmm, dict=dic, lm=str(Path(phone_lm).with_name("en-us.lm.bin")), loglevel="FATAL")
         else:
-            dec = Decoder(hmm=hmm, allphone=phone_lm, lm=None, loglevel="FATAL", backtrace=True, beam=1e-20, pbeam=1e-20, lw=1.0)
+            # beams 1e-8: as accurate as 1e-20 on the tuning sets, about twice as fast
+            dec = Decoder(hmm=hmm, allphone=phone_lm, lm=None, loglevel="FATAL", backtrace=True, beam=1e-8, pbeam=1e-8, lw=1.0)
         _DECODERS[kind] = dec
     return dec
 
@@ -165,6 +166,7 @@ def _align(dec, x16: ArrayLike, words: list[str], text: str) -> Phones:  # type:
         raise InputError("no word of the transcript has a pronunciation", found=repr(text))
     data = _pcm16(np.asarray(x16, dtype=np.float64))
     dec.set_align_text(" ".join(known))
+    dec.reinit_feat()  # fresh cepstral mean: the result must not depend on the audio decoded before
     dec.start_utt()
     dec.process_raw(data, full_utt=True)
     dec.end_utt()
@@ -187,6 +189,7 @@ def _align(dec, x16: ArrayLike, words: list[str], text: str) -> Phones:  # type:
 def _decode(kind: str, x16: ArrayLike):  # type: ignore[no-untyped-def]
     """One utterance through the ``kind`` decoder; returns it (held under the lock by the caller)."""
     dec = _decoder(kind)
+    dec.reinit_feat()  # live CMN would otherwise carry over from the previous utterance (order-dependent results)
     dec.start_utt()
     dec.process_raw(_pcm16(np.asarray(x16, dtype=np.float64)), full_utt=True)
     dec.end_utt()
