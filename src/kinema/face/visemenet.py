@@ -22,6 +22,7 @@ import math
 from functools import lru_cache
 from pathlib import Path
 
+import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -129,18 +130,38 @@ def viterbi_classes(score: NDArray[np.float64], switch: float) -> NDArray[np.int
     """The best class path through per-frame scores ``(N, C)`` (log domain) with ``switch``
     subtracted at every change of class (a minimum-duration prior: short flickers cost more than
     they gain)."""
+    score = np.ascontiguousarray(score, dtype=np.float64)
+    if score.shape[0] == 0:
+        return np.zeros(0, np.int64)
+    return _viterbi(score, float(switch))
+
+
+@numba.njit(cache=True, nogil=True)
+def _viterbi(score: NDArray[np.float64], switch: float) -> NDArray[np.int64]:  # pragma: no cover - compiled
     n, c = score.shape
-    back = np.zeros((n, c), np.int64)
-    acc = score[0].astype(np.float64).copy()
+    back = np.empty((n, c), np.int64)
+    acc = score[0].copy()
+    nxt = np.empty(c)
     for t in range(1, n):
-        best = int(np.argmax(acc))
-        stay = acc
+        best = 0
+        for k in range(1, c):
+            if acc[k] > acc[best]:
+                best = k
         move = acc[best] - switch
-        take = move > stay
-        back[t] = np.where(take, best, np.arange(c))
-        acc = np.where(take, move, stay) + score[t]
+        for k in range(c):
+            if move > acc[k]:
+                back[t, k] = best
+                nxt[k] = move + score[t, k]
+            else:
+                back[t, k] = k
+                nxt[k] = acc[k] + score[t, k]
+        acc[:] = nxt
     path = np.empty(n, np.int64)
-    path[-1] = int(np.argmax(acc))
+    best = 0
+    for k in range(1, c):
+        if acc[k] > acc[best]:
+            best = k
+    path[n - 1] = best
     for t in range(n - 1, 0, -1):
         path[t - 1] = back[t, path[t]]
     return path
