@@ -165,12 +165,18 @@ def _align(dec, x16: ArrayLike, words: list[str], text: str) -> Phones:  # type:
     if not known:
         raise InputError("no word of the transcript has a pronunciation", found=repr(text))
     data = _pcm16(np.asarray(x16, dtype=np.float64))
-    dec.set_align_text(" ".join(known))
     dec.reinit_feat()  # fresh cepstral mean: the result must not depend on the audio decoded before
-    dec.start_utt()
-    dec.process_raw(data, full_utt=True)
-    dec.end_utt()
-    dec.set_alignment()
+    dec.set_align_text(" ".join(known))
+    for attempt in range(2):  # a second word pass starts from this utterance's own cepstral mean
+        dec.start_utt()
+        dec.process_raw(data, full_utt=True)
+        dec.end_utt()
+        try:
+            dec.set_alignment()
+            break
+        except RuntimeError:
+            if attempt:
+                raise InputError("pocketsphinx could not align the transcript to the audio") from None
     dec.start_utt()
     dec.process_raw(data, full_utt=True)
     dec.end_utt()
