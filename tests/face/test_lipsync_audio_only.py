@@ -145,3 +145,18 @@ def test_context_stacking_and_model_shapes():
     assert s[0].tolist() == [0, 1, 2, 0, 1, 2, 3, 4, 5] and s[3].tolist() == [6, 7, 8, 9, 10, 11, 9, 10, 11]
     lp = vn.class_log_posteriors(np.zeros(1600))
     assert lp.shape == (10, vn.N_CLASSES) and np.allclose(np.exp(lp).sum(1), 1.0, atol=1e-5)
+
+
+def test_results_do_not_depend_on_what_was_decoded_before():
+    """pocketsphinx's live cepstral mean carried over between utterances; recognition now starts
+    fresh each time (alignment keeps the carried mean: reset, it failed on some held-out voices)."""
+    from kinema.face.lipsync import recognize_phones
+
+    a, b = espeak.synthesize(SENTENCES[0]), espeak.synthesize(HELD_OUT[0][0], voice=HELD_OUT[0][1])
+    xa, xb = resample(a.samples / 32768.0, a.rate), resample(b.samples / 32768.0, b.rate)
+    first = recognize_phones(xa), recognize_visemes(xa)
+    recognize_phones(xb[::-1])  # something else (reversed speech) in between
+    recognize_visemes(xb)
+    again = recognize_phones(xa), recognize_visemes(xa)
+    for p, q in zip(first, again):
+        assert p.names == q.names and np.array_equal(p.start, q.start) and np.array_equal(p.end, q.end)

@@ -165,9 +165,9 @@ def _align(dec, x16: ArrayLike, words: list[str], text: str) -> Phones:  # type:
     if not known:
         raise InputError("no word of the transcript has a pronunciation", found=repr(text))
     data = _pcm16(np.asarray(x16, dtype=np.float64))
-    dec.reinit_feat()  # fresh cepstral mean: the result must not depend on the audio decoded before
+    # (the live cepstral mean is kept from the previous utterance here: reset, it fails more alignments)
     dec.set_align_text(" ".join(known))
-    for attempt in range(2):  # a second word pass starts from this utterance's own cepstral mean
+    for attempt in range(2):  # a failed word pass is retried once, from this utterance's own cepstral mean
         dec.start_utt()
         dec.process_raw(data, full_utt=True)
         dec.end_utt()
