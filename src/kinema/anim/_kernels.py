@@ -316,16 +316,226 @@ blend_transform_pn_w = _make_pn(True, 0)
 _pn2_w = _make_pn(True, 0, pairs=True)
 
 
+# ------------------------------------------------- whole vertex loops, fixed K, batched normalisation
+
+#: Vertices per block of :func:`_make_loop`: their normals are normalised together, 8 per vector op.
+NORM_BLOCK = 64
+
+
+def _c64(x: int) -> ir.Value:
+    return ir.Constant(_I64, x)
+
+
+def _shuffle(builder, a, b, lanes):  # type: ignore[no-untyped-def]
+    return builder.shuffle_vector(a, b, ir.Constant(ir.VectorType(_I32, len(lanes)), list(lanes)))
+
+
+def _normalize8(builder, base, off):  # type: ignore[no-untyped-def]
+    """Scale the 8 interleaved float32 3-vectors at ``base[off:off+24]`` to unit length, in place.
+
+    Per-vertex normalisation is a long dependency chain of shuffles (the squared length summed
+    across lanes), most of the normal pass; here 8 vertices share it: three 8-float loads,
+    de-interleave into x/y/z vectors, ``rsqrt`` + one Newton step on 8 lanes, the factor spread
+    back to the interleaved lanes, three multiplies and stores. Zero vectors stay zero."""
+    v8 = ir.VectorType(base.type.pointee, 8)
+    ptrs = [builder.bitcast(builder.gep(base, [builder.add(off, _c64(8 * i))]), v8.as_pointer()) for i in range(3)]
+    a, b, c = (builder.load(q, align=4) for q in ptrs)
+    ab = _shuffle(builder, a, b, range(16))
+    cc = _shuffle(builder, c, ir.Constant(v8, ir.Undefined), list(range(8)) + [0] * 8)
+    abc = _shuffle(builder, ab, cc, range(24))
+    u24 = ir.Constant(abc.type, ir.Undefined)
+    x, y, z = (_shuffle(builder, abc, u24, range(k, 24, 3)) for k in range(3))
+    d = builder.fadd(builder.fadd(builder.fmul(x, x, flags=_FAST), builder.fmul(y, y, flags=_FAST), flags=_FAST),
+                     builder.fmul(z, z, flags=_FAST), flags=_FAST)
+    mx = builder.module.declare_intrinsic("llvm.x86.avx.max.ps.256", fnty=ir.FunctionType(v8, [v8, v8]))
+    d = builder.call(mx, [d, ir.Constant(v8, [1e-30] * 8)])
+    rs = builder.module.declare_intrinsic("llvm.x86.avx.rsqrt.ps.256", fnty=ir.FunctionType(v8, [v8]))
+    r = builder.call(rs, [d])
+    hdr2 = builder.fmul(builder.fmul(d, ir.Constant(v8, [0.5] * 8), flags=_FAST), builder.fmul(r, r, flags=_FAST), flags=_FAST)
+    inv = builder.fmul(r, builder.fsub(ir.Constant(v8, [1.5] * 8), hdr2, flags=_FAST), flags=_FAST)
+    u8 = ir.Constant(v8, ir.Undefined)
+    for i, (q, v) in enumerate(zip(ptrs, (a, b, c))):
+        spread = _shuffle(builder, inv, u8, [(8 * i + j) // 3 for j in range(8)])
+        builder.store(builder.fmul(v, spread, flags=_FAST), q, align=4)
+
+
+def _host_has_avx() -> bool:
+    """AVX on the host LLVM compiles for (the batched normalisation uses 8-float x86 intrinsics)."""
+    if not _RSQRT:
+        return False
+    try:
+        from llvmlite import binding as llvm
+
+        return bool(llvm.get_host_cpu_features().get("avx", False))
+    except Exception:  # pragma: no cover - feature query unavailable: take the per-vertex path
+        return False
+
+
+#: Normals of float32 loops are normalised 8 at a time (:func:`_normalize8`) when True.
+_AVX = _host_has_avx()
+
+
+def _make_loop(K: int, normals: bool, with_g: bool):  # type: ignore[no-untyped-def]
+    """A whole vertex loop for ``K`` influences as one intrinsic (no per-vertex call, dispatch or
+    argument reloads)::
+
+        loop(P, p_off, idx, w, src_p, src_n, G, g_off, dst_p, dst_n, v0, v1, d_off)
+
+    skins vertices ``[v0, v1)`` (sources at ``3v``, influences at ``K·v``) into ``dst[d_off + 3v]``
+    through one blended matrix ``M`` per vertex: ``[p 1]·M`` and, with ``normals``,
+    ``normalize((n·G)·M₃)`` (``with_g``; else ``normalize(n·M₃)``: ``src_n`` already holds ``n·G``,
+    see :func:`_skin_one_shared`). Every vertex but the last uses 4-float stores. float32 normals on
+    x86 are normalised in blocks of :data:`NORM_BLOCK` vertices (:func:`_normalize8`)."""
+
+    @intrinsic
+    def loop(typingctx, P, p_off, idx, w, src_p, src_n, G, g_off, dst_p, dst_n, v0, v1, d_off):  # type: ignore[no-untyped-def]
+        if not _typecheck(P, idx, w, src_p, dst_p) or not (src_n == src_p and dst_n == dst_p and G.dtype == P.dtype):
+            return None
+        sig = types.void(P, p_off, idx, w, src_p, src_n, G, g_off, dst_p, dst_n, v0, v1, d_off)
+        return sig, _loop_codegen(K, normals, with_g, idx.dtype.signed)
+
+    return loop
+
+
+def _loop_codegen(K: int, normals: bool, with_g: bool, signed: bool):  # type: ignore[no-untyped-def]
+    def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
+        Pa, poff, ia, wa, spa, sna, Ga, goff, dpa, dna, v0, v1, doff = args
+        at = signature.args
+
+        def data(i: int, v: ir.Value) -> ir.Value:
+            return context.make_array(at[i])(context, builder, v).data
+
+        Pd, idd, wd, spd, snd, Gd, dpd, dnd = (data(i, v) for i, v in ((0, Pa), (2, ia), (3, wa), (4, spa), (5, sna), (6, Ga), (8, dpa), (9, dna)))
+
+        def as64(i: int, v: ir.Value) -> ir.Value:
+            return context.cast(builder, v, at[i], types.int64)
+
+        poff, goff, v0, v1, doff = as64(1, poff), as64(7, goff), as64(10, v0), as64(11, v1), as64(12, doff)
+        ft = Pd.type.pointee
+        v16 = ir.VectorType(ft, 16)
+        v4 = ir.VectorType(ft, 4)
+        align = 8 if ft.intrinsic_name == "f64" else 4
+        pbase = builder.gep(Pd, [poff])
+        batched = normals and _AVX and ft.intrinsic_name == "f32"
+        g = []
+        if normals and with_g:
+            g = [builder.load(builder.bitcast(builder.gep(Gd, [builder.add(goff, _c64(4 * r))]), v4.as_pointer()), align=align) for r in range(3)]
+
+        def vertex(v: ir.Value, wide: bool, normalize: bool) -> None:
+            io = builder.mul(v, _c64(K))
+            so = builder.mul(v, _c64(3))
+            do = builder.add(doff, so)
+            terms = []
+            for k in range(K):
+                j = builder.add(io, _c64(k))
+                raw = builder.load(builder.gep(idd, [j]))
+                b = raw if raw.type.width == 64 else (builder.sext(raw, _I64) if signed else builder.zext(raw, _I64))
+                row = builder.load(builder.bitcast(builder.gep(pbase, [builder.mul(b, _c64(16))]), v16.as_pointer()), align=align)
+                terms.append(builder.fmul(_splat(builder, builder.load(builder.gep(wd, [j])), 16), row, flags=_FAST))
+            acc = _tree_sum(builder, terms)
+            rows = [_quarter(builder, acc, 4 * r) for r in range(4)]
+
+            def comp(ptr: ir.Value, c: int) -> ir.Value:
+                return builder.load(builder.gep(ptr, [builder.add(so, _c64(c))]))
+
+            def xform(vals: list, m: list, t: bool) -> ir.Value:
+                parts = [builder.fmul(_splat(builder, vals[c], 4), m[c], flags=_FAST) for c in range(3)]
+                return _tree_sum(builder, parts + [m[3]] if t else parts)
+
+            _store3(builder, xform([comp(spd, c) for c in range(3)], rows, True), dpd, do, wide, ft, align)
+            if normals:
+                nv = [comp(snd, c) for c in range(3)]
+                if with_g:
+                    m = xform(nv, g, False)
+                    nv = [builder.extract_element(m, ir.Constant(_I32, c)) for c in range(3)]
+                n = xform(nv, rows, False)
+                _store3(builder, _normalize4(builder, n, ft) if normalize else n, dnd, do, wide, ft, align)
+
+        count = builder.sub(v1, v0)
+        with builder.if_then(builder.icmp_signed(">", count, _c64(0))):
+            start = v0
+            if batched:
+                # full blocks, never the last vertex (its stores must stay inside dst)
+                nblk = builder.sdiv(builder.sub(count, _c64(1)), _c64(NORM_BLOCK))
+                with cgutils.for_range(builder, nblk) as blk:
+                    b0 = builder.add(v0, builder.mul(blk.index, _c64(NORM_BLOCK)))
+                    with cgutils.for_range(builder, _c64(NORM_BLOCK)) as it:
+                        vertex(builder.add(b0, it.index), True, False)
+                    nbase = builder.add(doff, builder.mul(b0, _c64(3)))
+                    with cgutils.for_range(builder, _c64(NORM_BLOCK // 8)) as q:
+                        _normalize8(builder, dnd, builder.add(nbase, builder.mul(q.index, _c64(24))))
+                start = builder.add(v0, builder.mul(nblk, _c64(NORM_BLOCK)))
+            last = builder.sub(v1, _c64(1))
+            with cgutils.for_range(builder, builder.sub(last, start)) as it:
+                vertex(builder.add(start, it.index), True, True)
+            vertex(last, False, True)
+        return context.get_dummy_value()
+
+    return codegen
+
+
+#: ``_LOOPS[(K, normals, with_g)]`` for K = 1..4.
+_LOOPS = {(k, nrm, wg): _make_loop(k, nrm, wg) for k in (1, 2, 3, 4) for nrm in (False, True) for wg in (False, True) if nrm or not wg}
+_pos1, _pos2, _pos3, _pos4 = (_LOOPS[(k, False, False)] for k in (1, 2, 3, 4))
+_pn1, _pn2, _pn3, _pn4 = (_LOOPS[(k, True, False)] for k in (1, 2, 3, 4))
+_png1, _png2, _png3, _png4 = (_LOOPS[(k, True, True)] for k in (1, 2, 3, 4))
+
+
 _njit = numba.njit(cache=True, boundscheck=False, nogil=True)
 #: small helpers of the crowd kernels, inlined at numba-IR level (calls were a large share of the sampling time)
 _inline = numba.njit(cache=True, boundscheck=False, nogil=True, inline="always")
 
 
+#: Relative difference up to which a character's normal correction ``G`` counts as the reference one
+#: (normals then read the precomputed ``n·G_ref``: a direction change of at most ~this, float32 level).
+G_TOL = 2e-6
+
+
 @_njit
-def _skin_one_shared(P, po, G, go, idx, w, K, src_p, src_n, dst_p, dst_n, do, n_verts):  # type: ignore[no-untyped-def]
+def _g_close(G, go, R, ro):  # type: ignore[no-untyped-def]
+    """Whether the 3x4 ``G[go:]`` equals ``R[ro:]`` to :data:`G_TOL` relative (NaN in ``R``: never)."""
+    scale = 0.0
+    for i in range(12):
+        scale = max(scale, abs(R[ro + i]))
+    if not scale > 0.0:
+        return False
+    for i in range(12):
+        if not abs(G[go + i] - R[ro + i]) <= G_TOL * scale:
+            return False
+    return True
+
+
+@_njit
+def _skin_one_shared(P, po, G, go, R, ro, idx, w, K, src_p, src_n, src_ng, dst_p, dst_n, do, n_verts):  # type: ignore[no-untyped-def]
     """:func:`_skin_one` with normals from the same blend (``G``: the shared normal correction at ``go``).
 
-    Two vertices per call (interleaved dependency chains, ~10 % faster), the last one alone."""
+    When ``G`` equals the reference ``R[ro:]`` (:func:`_g_close`), ``src_ng`` holds the normals
+    already multiplied by it (``n·R``, computed once per mesh) and the loop skips that product.
+    K = 1..4 run the whole-loop intrinsics (:func:`_make_loop`); other counts two vertices per call
+    (interleaved dependency chains), the last one alone."""
+    if K >= 1 and K <= 4:
+        pre = _g_close(G, go, R, ro)
+        if K == 1:
+            if pre:
+                _pn1(P, po, idx, w, src_p, src_ng, G, go, dst_p, dst_n, 0, n_verts, do)
+            else:
+                _png1(P, po, idx, w, src_p, src_n, G, go, dst_p, dst_n, 0, n_verts, do)
+        elif K == 2:
+            if pre:
+                _pn2(P, po, idx, w, src_p, src_ng, G, go, dst_p, dst_n, 0, n_verts, do)
+            else:
+                _png2(P, po, idx, w, src_p, src_n, G, go, dst_p, dst_n, 0, n_verts, do)
+        elif K == 3:
+            if pre:
+                _pn3(P, po, idx, w, src_p, src_ng, G, go, dst_p, dst_n, 0, n_verts, do)
+            else:
+                _png3(P, po, idx, w, src_p, src_n, G, go, dst_p, dst_n, 0, n_verts, do)
+        else:
+            if pre:
+                _pn4(P, po, idx, w, src_p, src_ng, G, go, dst_p, dst_n, 0, n_verts, do)
+            else:
+                _png4(P, po, idx, w, src_p, src_n, G, go, dst_p, dst_n, 0, n_verts, do)
+        return
     last = n_verts - 1
     pairs = last // 2  # vertices 0 .. 2·pairs - 1, each followed by another one (wide stores)
     for h in range(pairs):
@@ -419,33 +629,35 @@ def _skin_one(P, NP, po, idx, w, K, src_p, src_n, dst_p, dst_n, do, n_verts, do_
         if last >= 0:
             blend_transform_point(P, po, idx, w, last * K, K, src_p, 3 * last, dst_p, do + 3 * last)
             blend_transform_normal(NP, po, idx, w, last * K, K, src_n, 3 * last, dst_n, do + 3 * last)
-    else:
+    else:  # positions only: the whole-loop intrinsics for K = 1..4 (src_n/dst_n/G are not read)
         if K == 1:
-            for v in range(last):
-                _point_w1(P, po, idx, w, v * K, K, src_p, 3 * v, dst_p, do + 3 * v)
+            _pos1(P, po, idx, w, src_p, src_p, P, 0, dst_p, dst_p, 0, n_verts, do)
         elif K == 2:
-            for v in range(last):
-                _point_w2(P, po, idx, w, v * K, K, src_p, 3 * v, dst_p, do + 3 * v)
+            _pos2(P, po, idx, w, src_p, src_p, P, 0, dst_p, dst_p, 0, n_verts, do)
         elif K == 3:
-            for v in range(last):
-                _point_w3(P, po, idx, w, v * K, K, src_p, 3 * v, dst_p, do + 3 * v)
+            _pos3(P, po, idx, w, src_p, src_p, P, 0, dst_p, dst_p, 0, n_verts, do)
         elif K == 4:
-            for v in range(last):
-                _point_w4(P, po, idx, w, v * K, K, src_p, 3 * v, dst_p, do + 3 * v)
+            _pos4(P, po, idx, w, src_p, src_p, P, 0, dst_p, dst_p, 0, n_verts, do)
         else:
             for v in range(last):
                 blend_transform_point_w(P, po, idx, w, v * K, K, src_p, 3 * v, dst_p, do + 3 * v)
-        if last >= 0:
-            blend_transform_point(P, po, idx, w, last * K, K, src_p, 3 * last, dst_p, do + 3 * last)
+            if last >= 0:
+                blend_transform_point(P, po, idx, w, last * K, K, src_p, 3 * last, dst_p, do + 3 * last)
+
+
+#: The identity as a 3x4 normal correction (rigid bones: the normals need no extra product).
+G_IDENTITY = np.array([1.0, 0, 0, 0, 0, 1.0, 0, 0, 0, 0, 1.0, 0])
 
 
 @_njit
 def lbs_kernel(P, NP, G, shared, idx, w, K, src_p, src_n, dst_p, dst_n, n_chars, n_verts, n_pal, do_normals):  # type: ignore[no-untyped-def]
     """Skin ``n_chars`` characters; a character with ``shared[c]`` takes its normals from the position
-    blend corrected by ``G[12c:]`` (:func:`shared_normal_matrix`), the others blend ``NP``."""
+    blend corrected by ``G[12c:]`` (:func:`shared_normal_matrix`; skipped when it is the identity),
+    the others blend ``NP``."""
+    R = G_IDENTITY.astype(G.dtype)
     for c in range(n_chars):
         if do_normals and shared[c]:
-            _skin_one_shared(P, c * n_pal * 16, G, 12 * c, idx, w, K, src_p, src_n, dst_p, dst_n, c * n_verts * 3, n_verts)
+            _skin_one_shared(P, c * n_pal * 16, G, 12 * c, R, 0, idx, w, K, src_p, src_n, src_n, dst_p, dst_n, c * n_verts * 3, n_verts)
         else:
             _skin_one(P, NP, c * n_pal * 16, idx, w, K, src_p, src_n, dst_p, dst_n, c * n_verts * 3, n_verts, do_normals)
 
@@ -861,9 +1073,12 @@ def _pose_one(  # type: ignore[no-untyped-def]
 @_njit
 def crowd_skin_kernel(  # type: ignore[no-untyped-def]
     N, pal_start, vert_start, infl_start, Ks, pos, nrm, idx, wts, P, NP, G, shared, out_p, out_n, do_normals, n0, n1,
+    G_ref, nrm_g,
 ):
     """Skin every mesh of the characters ``[n0, n1)``; mesh ``m`` of character ``n`` goes to
-    ``out[(N·vert_start[m] + n·V_m)·3 :]`` (each mesh's characters contiguous, ``(N, V_m, 3)``)."""
+    ``out[(N·vert_start[m] + n·V_m)·3 :]`` (each mesh's characters contiguous, ``(N, V_m, 3)``).
+    ``G_ref[12m:]`` is mesh ``m``'s usual normal correction (its rest pose's) and ``nrm_g`` its
+    normals times it: a character whose ``G`` matches skips that product per vertex."""
     M = Ks.shape[0]
     Ptot = pal_start[M]
     for n in range(n0, n1):
@@ -880,6 +1095,6 @@ def crowd_skin_kernel(  # type: ignore[no-untyped-def]
             ii = idx[ia:ia + K * V]
             ww = wts[ia:ia + K * V]
             if do_normals and shared[i]:
-                _skin_one_shared(P, po, G, 12 * i, ii, ww, K, src_p, src_n, out_p, out_n, do, V)
+                _skin_one_shared(P, po, G, 12 * i, G_ref, 12 * m, ii, ww, K, src_p, src_n, nrm_g[vs:vs + 3 * V], out_p, out_n, do, V)
             else:
                 _skin_one(P, NP, po, ii, ww, K, src_p, src_n, out_p, out_n, do, V, do_normals)

@@ -31,7 +31,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..math import quat
 from .animator import SceneAnimator
 from .sampling import CHANNELS, bound_ticks, decompose
-from .skinning import SHARED_NORMAL_TOL, aligned_empty
+from .skinning import SHARED_NORMAL_TOL, aligned_empty, shared_normal_correction
 
 __all__ = ["Crowd"]
 
@@ -202,6 +202,18 @@ class Crowd:
         #: local and combined (model) matrices of every character after :meth:`update`, ``(n, F, 4, 4)``
         self.local = np.zeros((N, F, 4, 4))
         self.model = np.zeros((N, F, 4, 4))
+        # each mesh's usual normal correction (its rest pose's; rigid animation keeps it) and its
+        # normals times it, so characters whose correction matches skip that product per vertex
+        self.G_ref = np.full(M * 12, np.nan, dt)
+        self.nrm_g = self.nrm.copy()
+        if self.do_normals:
+            for m, b in enumerate(bs):
+                ok, g = shared_normal_correction(b.full_palette(sk.model())[None])
+                if ok[0]:
+                    self.G_ref[12 * m : 12 * m + 12] = g[0].reshape(-1)
+                    a, V = 3 * int(self.vert_start[m]), b.n_vertices
+                    n3 = self.nrm[a : a + 3 * V].reshape(V, 3).astype(np.float64)
+                    self.nrm_g[a : a + 3 * V] = (n3 @ self.G_ref[12 * m : 12 * m + 12].reshape(3, 4)[:, :3].astype(np.float64)).reshape(-1)
         vtot = int(self.vert_start[-1])
         self._out_p = np.empty(N * vtot * 3, dt)
         self._out_n = np.empty(N * vtot * 3, dt) if self.do_normals else np.zeros(3, dt)
@@ -245,7 +257,7 @@ class Crowd:
                 return
             skin_k(
                 N, self.pal_start, self.vert_start, self.infl_start, self.Ks, self.pos, self.nrm, self.idx, self.wts,
-                self.P, self.NP, self.G, self.shared, self._out_p, self._out_n, self.do_normals, n0, n1,
+                self.P, self.NP, self.G, self.shared, self._out_p, self._out_n, self.do_normals, n0, n1, self.G_ref, self.nrm_g,
             )
 
         threads = self._threads()
