@@ -674,6 +674,16 @@ def _search(times, lo, hi, t):  # type: ignore[no-untyped-def]
     elif t >= times[b]:
         k1 = b
     else:
+        # times[a] < t < times[b]: first guess the key from evenly spaced times (exact for the usual
+        # uniformly keyed track: no search), then bisect what is left of the bracket
+        g = a + int((t - times[a]) / (times[b] - times[a]) * (b - a))
+        if g > a and g < b:
+            if times[g] <= t:
+                a = g
+            else:
+                b = g
+        if a + 1 < b and times[a + 1] > t:
+            b = a + 1
         while b - a > 1:
             m = (a + b) // 2
             if times[m] <= t:
@@ -714,8 +724,9 @@ def _slerp(qs, k1, k2, s, out):  # type: ignore[no-untyped-def]
         n += out[i] * out[i]
     n = np.sqrt(n)
     if n > 0:
+        inv = 1.0 / n  # one division (the divider is a bottleneck of the pose kernel), ~1 ulp
         for i in range(4):
-            out[i] /= n
+            out[i] *= inv
 
 @_inline
 def _compose(s, q, t, m):  # type: ignore[no-untyped-def]
@@ -966,17 +977,17 @@ def _pose_range(  # type: ignore[no-untyped-def]
                         local[n, j, a, b] = rest_local[j, a, b]
             else:
                 fill = 1.0 - W if W < 1.0 else 0.0
-                norm = W if W > 1.0 else 1.0
+                inv_w = 1.0 / W if W > 1.0 else 1.0
                 for i in range(3):
-                    s3[i] = (acc[j, i] + fill * rest_s[j, i]) / norm
-                    t3[i] = (acc[j, 7 + i] + fill * rest_t[j, i]) / norm
+                    s3[i] = (acc[j, i] + fill * rest_s[j, i]) * inv_w
+                    t3[i] = (acc[j, 7 + i] + fill * rest_t[j, i]) * inv_w
                 qn = 0.0
                 for i in range(4):
                     q4[i] = acc[j, 3 + i] + fill * rest_q[j, i]
                     qn += q4[i] * q4[i]
-                qn = np.sqrt(qn)
+                inv_q = 1.0 / np.sqrt(qn)
                 for i in range(4):
-                    q4[i] /= qn
+                    q4[i] *= inv_q
                 _compose(s3, q4, t3, local[n, j])
         # additive clips, in order: t += w (t - t_ref), s += w (s - s_ref), q = q_base · slerp(1, q_ref⁻¹ q, w)
         two[0, 3] = 1.0
