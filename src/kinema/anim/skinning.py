@@ -309,7 +309,10 @@ def lbs_numba(
         raise ValueError(f"lbs_numba: palette index {int(indices.max())} but only {n_pal} entries")
     P = pack_palette(pal, dtype)
     do_n = normals is not None
-    shared, G = shared_normal_correction(pal.reshape(n_chars, n_pal, 4, 4))
+    if do_n:
+        shared, G = shared_normal_correction(pal.reshape(n_chars, n_pal, 4, 4))
+    else:  # positions only: no normal correction to find (it is a good share of a small call)
+        shared, G = np.zeros(n_chars, np.bool_), np.zeros((n_chars, 3, 4))
     G = np.ascontiguousarray(G, dtype=dtype).reshape(-1)
     NP = pack_palette(normal_palette(pal), dtype) if do_n and not shared.all() else P
     if out is None:
