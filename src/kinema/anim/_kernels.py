@@ -487,8 +487,10 @@ _inline = numba.njit(cache=True, boundscheck=False, nogil=True, inline="always")
 
 
 #: Relative difference up to which a character's normal correction ``G`` counts as the reference one
-#: (normals then read the precomputed ``n·G_ref``: a direction change of at most ~this, float32 level).
-G_TOL = 2e-6
+#: (normals then read the precomputed ``n·G_ref``). A ``G`` found from float32 palettes scatters by
+#: ~3e-6 around the exact one (tiny.x), so for rigid animation ``G_ref`` (from the float64 rest
+#: palette) is at least as accurate; a different bind scale differs by far more than this.
+G_TOL = 1e-5
 
 
 @_njit
