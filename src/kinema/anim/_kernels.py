@@ -16,6 +16,11 @@ for the vector form)
 with ``(x, y, z) = src[s_off:s_off+3]``. All arrays are 1-D and contiguous; ``P``, ``w``, ``src``
 and ``dst`` share one float type (float32 or float64); ``idx`` is any integer type.
 
+For 1-4 influences the skinning passes run whole vertex loops emitted as one intrinsic each
+(:func:`_make_loop`): no per-vertex call or dispatch, and float32 normals normalised 8 vertices at
+a time (:func:`_normalize8`; per vertex, the squared-length shuffles and ``rsqrt`` were the longest
+dependency chain of the fused position + normal pass).
+
 The kernels live here, at module level, so numba's on-disk cache (``cache=True``) works -- it
 does not for closures -- and so editing the intrinsic invalidates the kernels' cache too (numba
 keys a cache on the defining file). :func:`lbs_kernel` is used by :mod:`.skinning`,

@@ -13,7 +13,8 @@ blend :func:`~.blending.blend_book` (``L = O + Σ w·(A - O)``); per-clip joint 
 skinned mesh's bone palette (``offset @ combined``); then fused LBS of positions and normals for
 every (character, mesh) pair (:mod:`._kernels`). When a character's palette entries share one
 ``Pᵢ·Pᵢᵀ`` (rigid bones under one bind scale, as tiny.x) the normals come from the same blend as
-the positions (exact, see :func:`.skinning.shared_normal_correction`). It equals
+the positions (exact, see :func:`.skinning.shared_normal_correction`); when that correction is
+the mesh's rest-pose one (rigid animation), the normals premultiplied by it once are used. It equals
 ``SceneAnimator(scene, matrix_interpolation="rigid", normalize_rotations=True).evaluate_blend``
 followed by skinning (tests check every mode against it), at a fraction of the cost.
 """
