@@ -368,6 +368,11 @@ def _host_has_avx() -> bool:
     """AVX on the host LLVM compiles for (the batched normalisation uses 8-float x86 intrinsics)."""
     if not _RSQRT:
         return False
+    feats = numba.config.CPU_FEATURES  # NUMBA_CPU_FEATURES overrides what numba compiles for
+    if feats is not None:
+        return "+avx" in feats.split(",")
+    if numba.config.CPU_NAME is not None:  # a named target CPU (e.g. "generic"): do not assume AVX
+        return False
     try:
         from llvmlite import binding as llvm
 
