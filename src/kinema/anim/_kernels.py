@@ -157,20 +157,16 @@ def _make(use_t: bool, normalize: bool = False, wide: bool = False, fixed_k: int
     return kernel
 
 
+def _unpack(context, builder, signature, args, arrays, ints):  # type: ignore[no-untyped-def]
+    """Data pointers of the array arguments at positions ``arrays``, int64 values of those at ``ints``."""
+    at = signature.args
+    ptrs = [context.make_array(at[i])(context, builder, args[i]).data for i in arrays]
+    return ptrs, [context.cast(builder, args[i], at[i], types.int64) for i in ints]
+
+
 def _codegen(use_t: bool, signed: bool, normalize: bool = False, wide: bool = False, fixed_k: int = 0):  # type: ignore[no-untyped-def]
     def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
-        Pa, poff, ia, wa, ioff, kk, sa, soff, da, doff = args
-        at = signature.args
-
-        def data(i: int, v: ir.Value) -> ir.Value:
-            return context.make_array(at[i])(context, builder, v).data
-
-        Pd, idd, wd, sd, dd = data(0, Pa), data(2, ia), data(3, wa), data(6, sa), data(8, da)
-
-        def as64(i: int, v: ir.Value) -> ir.Value:
-            return context.cast(builder, v, at[i], types.int64)
-
-        poff, ioff, kk, soff, doff = as64(1, poff), as64(4, ioff), as64(5, kk), as64(7, soff), as64(9, doff)
+        (Pd, idd, wd, sd, dd), (poff, ioff, kk, soff, doff) = _unpack(context, builder, signature, args, (0, 2, 3, 6, 8), (1, 4, 5, 7, 9))
         ft = Pd.type.pointee
         v16 = ir.VectorType(ft, 16)
         align = 8 if ft.intrinsic_name == "f64" else 4
@@ -246,18 +242,8 @@ def _make_pn(wide: bool, fixed_k: int, pairs: bool = False):  # type: ignore[no-
 
 def _codegen_pn(signed: bool, wide: bool, fixed_k: int, pairs: bool = False):  # type: ignore[no-untyped-def]
     def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
-        Pa, poff, ia, wa, ioff, kk, spa, sna, soff, Ga, goff, dpa, dna, doff = args
-        at = signature.args
-
-        def data(i: int, v: ir.Value) -> ir.Value:
-            return context.make_array(at[i])(context, builder, v).data
-
-        Pd, idd, wd, spd, snd, Gd, dpd, dnd = (data(i, v) for i, v in ((0, Pa), (2, ia), (3, wa), (6, spa), (7, sna), (9, Ga), (11, dpa), (12, dna)))
-
-        def as64(i: int, v: ir.Value) -> ir.Value:
-            return context.cast(builder, v, at[i], types.int64)
-
-        poff, ioff, kk, soff, goff, doff = as64(1, poff), as64(4, ioff), as64(5, kk), as64(8, soff), as64(10, goff), as64(13, doff)
+        (Pd, idd, wd, spd, snd, Gd, dpd, dnd), (poff, ioff, kk, soff, goff, doff) = _unpack(
+            context, builder, signature, args, (0, 2, 3, 6, 7, 9, 11, 12), (1, 4, 5, 8, 10, 13))
         ft = Pd.type.pointee
         v16 = ir.VectorType(ft, 16)
         v4 = ir.VectorType(ft, 4)
@@ -409,18 +395,8 @@ def _make_loop(K: int, normals: bool, with_g: bool):  # type: ignore[no-untyped-
 
 def _loop_codegen(K: int, normals: bool, with_g: bool, signed: bool):  # type: ignore[no-untyped-def]
     def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
-        Pa, poff, ia, wa, spa, sna, Ga, goff, dpa, dna, v0, v1, doff = args
-        at = signature.args
-
-        def data(i: int, v: ir.Value) -> ir.Value:
-            return context.make_array(at[i])(context, builder, v).data
-
-        Pd, idd, wd, spd, snd, Gd, dpd, dnd = (data(i, v) for i, v in ((0, Pa), (2, ia), (3, wa), (4, spa), (5, sna), (6, Ga), (8, dpa), (9, dna)))
-
-        def as64(i: int, v: ir.Value) -> ir.Value:
-            return context.cast(builder, v, at[i], types.int64)
-
-        poff, goff, v0, v1, doff = as64(1, poff), as64(7, goff), as64(10, v0), as64(11, v1), as64(12, doff)
+        (Pd, idd, wd, spd, snd, Gd, dpd, dnd), (poff, goff, v0, v1, doff) = _unpack(
+            context, builder, signature, args, (0, 2, 3, 4, 5, 6, 8, 9), (1, 7, 10, 11, 12))
         ft = Pd.type.pointee
         v16 = ir.VectorType(ft, 16)
         v4 = ir.VectorType(ft, 4)
