@@ -665,13 +665,21 @@ def _search(times, lo, hi, t):  # type: ignore[no-untyped-def]
         # times[a] < t < times[b]: first guess the key from evenly spaced times (exact for the usual
         # uniformly keyed track: no search), then bisect what is left of the bracket
         g = a + int((t - times[a]) / (times[b] - times[a]) * (b - a))
-        if g > a and g < b:
+        if g > a and g < b:  # keep times[a] <= t < times[b]; the guess may be one key off (rounding)
             if times[g] <= t:
                 a = g
+                if a + 1 < b and times[a + 1] > t:
+                    b = a + 1
+                elif a + 2 < b and times[a + 2] > t:
+                    a += 1
+                    b = a + 1
             else:
                 b = g
-        if a + 1 < b and times[a + 1] > t:
-            b = a + 1
+                if b - 1 > a and times[b - 1] <= t:
+                    a = b - 1
+                elif b - 2 > a and times[b - 2] <= t:
+                    b -= 1
+                    a = b - 1
         while b - a > 1:
             m = (a + b) // 2
             if times[m] <= t:
