@@ -895,8 +895,7 @@ def crowd_pose_kernel(  # type: ignore[no-untyped-def]
     bq = np.empty(4)
     bt = np.empty(3)
     two = np.zeros((2, 4))
-    for n in range(n0, n1):
-        _pose_one(n, ticks, weights, mode, clip_start, track_joint, has, additive, masks,
+    _pose_range(n0, n1, ticks, weights, mode, clip_start, track_joint, has, additive, masks,
                 off, times_s, val_s, times_r, val_r, times_p, val_p, times_m, ms, mq, mt,
                 rest_s, rest_q, rest_t, rest_local, parents, ref_s, ref_q, ref_t,
                 bone_frames, offsets, pal_start, mesh_frames, do_normals, tol,
@@ -905,176 +904,175 @@ def crowd_pose_kernel(  # type: ignore[no-untyped-def]
 
 
 @_njit
-def _pose_one(  # type: ignore[no-untyped-def]
-    n, ticks, weights, mode, clip_start, track_joint, has, additive, masks,
+def _pose_range(  # type: ignore[no-untyped-def]
+    n0, n1, ticks, weights, mode, clip_start, track_joint, has, additive, masks,
     off, times_s, val_s, times_r, val_r, times_p, val_p, times_m, ms, mq, mt,
     rest_s, rest_q, rest_t, rest_local, parents, ref_s, ref_q, ref_t,
     bone_frames, offsets, pal_start, mesh_frames, do_normals, tol,
     local, model, P, NP, G, shared,
     acc, accm, s3, q4, t3, qm, q5, m1, m2, m3, pal, bs, bq, bt, two,
 ):
-    """Character ``n`` of :func:`crowd_pose_kernel` (the remaining arguments are its scratch)."""
-    C = ticks.shape[1]
-    F = parents.shape[0]
-    M = mesh_frames.shape[0]
-    Ptot = pal_start[M]
-    if mode == 0:
-        acc[:, :] = 0.0
-    else:
-        accm[:, :, :] = 0.0
-    two[:, :] = 0.0
-    for c in range(C):
-        if additive[c]:
-            continue
-        wc = weights[n, c]
-        T = ticks[n, c]
-        for tr in range(clip_start[c], clip_start[c + 1]):
-            j = track_joint[tr]
-            w = wc * masks[c, j]
-            if (w <= 0.0) if mode == 0 else (w == 0.0):  # normalised: negative weights count as 0
-                continue
-            if has[tr, 3] and not (has[tr, 0] or has[tr, 1] or has[tr, 2]):
-                # matrix keys only (the usual .X track), inline: a call passing arrays costs ~200 ns
-                # of reference counting, more than the sampling itself
-                k1, k2, s = _search(times_m, off[3, tr], off[3, tr + 1], T)
-                _slerp(mq, k1, k2, s, q4)
-                for i in range(3):
-                    s3[i] = ms[k1, i] + s * (ms[k2, i] - ms[k1, i])
-                    t3[i] = mt[k1, i] + s * (mt[k2, i] - mt[k1, i])
-                if mode == 1:
-                    _compose(s3, q4, t3, m3)
-            else:
-                _sample_track(tr, T, has, off, times_s, val_s, times_r, val_r, times_p, val_p, times_m, ms, mq, mt,
-                              s3, q4, t3, qm, m1, m2, m3, mode == 1)
-            if mode == 0:
-                d = q4[0] * rest_q[j, 0] + q4[1] * rest_q[j, 1] + q4[2] * rest_q[j, 2] + q4[3] * rest_q[j, 3]
-                sg = w if d >= 0.0 else -w
-                for i in range(3):
-                    acc[j, i] += w * s3[i]
-                    acc[j, 7 + i] += w * t3[i]
-                for i in range(4):
-                    acc[j, 3 + i] += sg * q4[i]
-                acc[j, 10] += w
-            else:
+    """Characters ``[n0, n1)`` of :func:`crowd_pose_kernel` (the remaining arguments are its scratch;
+    one call per chunk: a call passing some 60 arrays costs microseconds of reference counting)."""
+    for n in range(n0, n1):
+        C = ticks.shape[1]
+        F = parents.shape[0]
+        M = mesh_frames.shape[0]
+        Ptot = pal_start[M]
+        if mode == 0:
+            acc[:, :] = 0.0
+        else:
+            accm[:, :, :] = 0.0
+        two[:, :] = 0.0
+        # pass 0 blends the clips, pass 1 layers the additive ones on the locals pass 0 made
+        for ph in range(2):
+            if ph == 1:
+                for j in range(F):
+                    if mode == 1:
+                        for a in range(4):
+                            for b in range(4):
+                                local[n, j, a, b] = rest_local[j, a, b] + accm[j, a, b]
+                        continue
+                    W = acc[j, 10]
+                    if W <= 0.0:
+                        for a in range(4):
+                            for b in range(4):
+                                local[n, j, a, b] = rest_local[j, a, b]
+                    else:
+                        fill = 1.0 - W if W < 1.0 else 0.0
+                        inv_w = 1.0 / W if W > 1.0 else 1.0
+                        for i in range(3):
+                            s3[i] = (acc[j, i] + fill * rest_s[j, i]) * inv_w
+                            t3[i] = (acc[j, 7 + i] + fill * rest_t[j, i]) * inv_w
+                        qn = 0.0
+                        for i in range(4):
+                            q4[i] = acc[j, 3 + i] + fill * rest_q[j, i]
+                            qn += q4[i] * q4[i]
+                        inv_q = 1.0 / np.sqrt(qn)
+                        for i in range(4):
+                            q4[i] *= inv_q
+                        _compose(s3, q4, t3, local[n, j])
+                # additive clips, in order: t += w (t - t_ref), s += w (s - s_ref), q = q_base · slerp(1, q_ref⁻¹ q, w)
+                two[0, 3] = 1.0
+            for c in range(C):
+                if additive[c] != (ph == 1):
+                    continue
+                wc = weights[n, c]
+                T = ticks[n, c]
+                for tr in range(clip_start[c], clip_start[c + 1]):
+                    j = track_joint[tr]
+                    w = wc * masks[c, j]
+                    if ph == 0:
+                        if (w <= 0.0) if mode == 0 else (w == 0.0):  # normalised: negative weights count as 0
+                            continue
+                        if has[tr, 3] and not (has[tr, 0] or has[tr, 1] or has[tr, 2]):
+                            # matrix keys only (the usual .X track), inline: a call passing arrays costs ~200 ns
+                            # of reference counting, more than the sampling itself
+                            k1, k2, s = _search(times_m, off[3, tr], off[3, tr + 1], T)
+                            _slerp(mq, k1, k2, s, q4)
+                            for i in range(3):
+                                s3[i] = ms[k1, i] + s * (ms[k2, i] - ms[k1, i])
+                                t3[i] = mt[k1, i] + s * (mt[k2, i] - mt[k1, i])
+                            if mode == 1:
+                                _compose(s3, q4, t3, m3)
+                        else:
+                            _sample_track(tr, T, has, off, times_s, val_s, times_r, val_r, times_p, val_p, times_m, ms, mq, mt,
+                                          s3, q4, t3, qm, m1, m2, m3, mode == 1)
+                        if mode == 0:
+                            d = q4[0] * rest_q[j, 0] + q4[1] * rest_q[j, 1] + q4[2] * rest_q[j, 2] + q4[3] * rest_q[j, 3]
+                            sg = w if d >= 0.0 else -w
+                            for i in range(3):
+                                acc[j, i] += w * s3[i]
+                                acc[j, 7 + i] += w * t3[i]
+                            for i in range(4):
+                                acc[j, 3 + i] += sg * q4[i]
+                            acc[j, 10] += w
+                        else:
+                            for a in range(4):
+                                for b in range(4):
+                                    accm[j, a, b] += w * (m3[a, b] - rest_local[j, a, b])
+                    else:
+                        # no skip at w == 0: like blend_additive, every driven joint is re-composed from its
+                        # scale/rotation/translation (which drops the shear of a book-blended base)
+                        _sample_track(tr, T, has, off, times_s, val_s, times_r, val_r, times_p, val_p, times_m, ms, mq, mt,
+                                      s3, q4, t3, qm, m1, m2, m3, False)
+                        _decompose(local[n, j], bs, bq, bt)
+                        qm[0] = -ref_q[j, 0]
+                        qm[1] = -ref_q[j, 1]
+                        qm[2] = -ref_q[j, 2]
+                        qm[3] = ref_q[j, 3]
+                        _qmul(qm, q4, q5)
+                        for i in range(4):
+                            two[1, i] = q5[i]
+                        _slerp(two, 0, 1, w, q5)
+                        _qmul(bq, q5, q4)
+                        qn = np.sqrt(q4[0] ** 2 + q4[1] ** 2 + q4[2] ** 2 + q4[3] ** 2)
+                        for i in range(4):
+                            q4[i] /= qn
+                        for i in range(3):
+                            bs[i] += w * (s3[i] - ref_s[j, i])
+                            bt[i] += w * (t3[i] - ref_t[j, i])
+                        _compose(bs, q4, bt, local[n, j])
+        for j in range(F):
+            p = parents[j]
+            if p < 0:
                 for a in range(4):
                     for b in range(4):
-                        accm[j, a, b] += w * (m3[a, b] - rest_local[j, a, b])
-    for j in range(F):
-        if mode == 1:
-            for a in range(4):
-                for b in range(4):
-                    local[n, j, a, b] = rest_local[j, a, b] + accm[j, a, b]
-            continue
-        W = acc[j, 10]
-        if W <= 0.0:
-            for a in range(4):
-                for b in range(4):
-                    local[n, j, a, b] = rest_local[j, a, b]
-        else:
-            fill = 1.0 - W if W < 1.0 else 0.0
-            inv_w = 1.0 / W if W > 1.0 else 1.0
-            for i in range(3):
-                s3[i] = (acc[j, i] + fill * rest_s[j, i]) * inv_w
-                t3[i] = (acc[j, 7 + i] + fill * rest_t[j, i]) * inv_w
-            qn = 0.0
-            for i in range(4):
-                q4[i] = acc[j, 3 + i] + fill * rest_q[j, i]
-                qn += q4[i] * q4[i]
-            inv_q = 1.0 / np.sqrt(qn)
-            for i in range(4):
-                q4[i] *= inv_q
-            _compose(s3, q4, t3, local[n, j])
-    # additive clips, in order: t += w (t - t_ref), s += w (s - s_ref), q = q_base · slerp(1, q_ref⁻¹ q, w)
-    two[0, 3] = 1.0
-    for c in range(C):
-        if not additive[c]:
-            continue
-        wc = weights[n, c]
-        T = ticks[n, c]
-        for tr in range(clip_start[c], clip_start[c + 1]):
-            j = track_joint[tr]
-            w = wc * masks[c, j]
-            # no skip at w == 0: like blend_additive, every driven joint is re-composed from its
-            # scale/rotation/translation (which drops the shear of a book-blended base)
-            _sample_track(tr, T, has, off, times_s, val_s, times_r, val_r, times_p, val_p, times_m, ms, mq, mt,
-                          s3, q4, t3, qm, m1, m2, m3, False)
-            _decompose(local[n, j], bs, bq, bt)
-            qm[0] = -ref_q[j, 0]
-            qm[1] = -ref_q[j, 1]
-            qm[2] = -ref_q[j, 2]
-            qm[3] = ref_q[j, 3]
-            _qmul(qm, q4, q5)
-            for i in range(4):
-                two[1, i] = q5[i]
-            _slerp(two, 0, 1, w, q5)
-            _qmul(bq, q5, q4)
-            qn = np.sqrt(q4[0] ** 2 + q4[1] ** 2 + q4[2] ** 2 + q4[3] ** 2)
-            for i in range(4):
-                q4[i] /= qn
-            for i in range(3):
-                bs[i] += w * (s3[i] - ref_s[j, i])
-                bt[i] += w * (t3[i] - ref_t[j, i])
-            _compose(bs, q4, bt, local[n, j])
-    for j in range(F):
-        p = parents[j]
-        if p < 0:
-            for a in range(4):
-                for b in range(4):
-                    model[n, j, a, b] = local[n, j, a, b]
-        else:
-            _matmul4(local[n, j], model[n, p], model[n, j])
-    # palettes of every mesh: 16 floats per entry, the mesh-frame entry after the bones
-    for mi in range(M):
-        b0 = pal_start[mi] - mi  # first bone of this mesh in bone_frames / offsets
-        nb = pal_start[mi + 1] - pal_start[mi] - 1
-        po = (n * Ptot + pal_start[mi]) * 16
-        for b in range(nb + 1):
-            if b < nb:
-                f = bone_frames[b0 + b]
-                if f >= 0:
-                    _matmul4(offsets[b0 + b], model[n, f], pal)
+                        model[n, j, a, b] = local[n, j, a, b]
+            else:
+                _matmul4(local[n, j], model[n, p], model[n, j])
+        # palettes of every mesh: 16 floats per entry, the mesh-frame entry after the bones
+        for mi in range(M):
+            b0 = pal_start[mi] - mi  # first bone of this mesh in bone_frames / offsets
+            nb = pal_start[mi + 1] - pal_start[mi] - 1
+            po = (n * Ptot + pal_start[mi]) * 16
+            for b in range(nb + 1):
+                if b < nb:
+                    f = bone_frames[b0 + b]
+                    if f >= 0:
+                        _matmul4(offsets[b0 + b], model[n, f], pal)
+                    else:
+                        for a in range(4):
+                            for c2 in range(4):
+                                pal[a, c2] = offsets[b0 + b, a, c2]
+                elif mesh_frames[mi] >= 0:
+                    for a in range(4):
+                        for c2 in range(4):
+                            pal[a, c2] = model[n, mesh_frames[mi], a, c2]
                 else:
                     for a in range(4):
                         for c2 in range(4):
-                            pal[a, c2] = offsets[b0 + b, a, c2]
-            elif mesh_frames[mi] >= 0:
-                for a in range(4):
-                    for c2 in range(4):
-                        pal[a, c2] = model[n, mesh_frames[mi], a, c2]
-            else:
-                for a in range(4):
-                    for c2 in range(4):
-                        pal[a, c2] = 1.0 if a == c2 else 0.0
-            o = po + 16 * b
-            for a in range(4):
-                for c2 in range(4):
-                    P[o + 4 * a + c2] = pal[a, c2]
-        gi = n * M + mi
-        shared[gi] = do_normals and shared_normal_matrix(P, po, nb + 1, G, 12 * gi, tol)
-        if do_normals and not shared[gi]:
-            for b in range(nb + 1):
+                            pal[a, c2] = 1.0 if a == c2 else 0.0
                 o = po + 16 * b
-                # cofactor rows (crosses of the other rows) / determinant
-                c00 = P[o + 5] * P[o + 10] - P[o + 6] * P[o + 9]
-                c01 = P[o + 6] * P[o + 8] - P[o + 4] * P[o + 10]
-                c02 = P[o + 4] * P[o + 9] - P[o + 5] * P[o + 8]
-                c10 = P[o + 9] * P[o + 2] - P[o + 10] * P[o + 1]
-                c11 = P[o + 10] * P[o + 0] - P[o + 8] * P[o + 2]
-                c12 = P[o + 8] * P[o + 1] - P[o + 9] * P[o + 0]
-                c20 = P[o + 1] * P[o + 6] - P[o + 2] * P[o + 5]
-                c21 = P[o + 2] * P[o + 4] - P[o + 0] * P[o + 6]
-                c22 = P[o + 0] * P[o + 5] - P[o + 1] * P[o + 4]
-                det = P[o + 0] * c00 + P[o + 1] * c01 + P[o + 2] * c02
-                inv = 1.0 / det if det != 0.0 else 1.0
-                NP[o + 0] = c00 * inv
-                NP[o + 1] = c01 * inv
-                NP[o + 2] = c02 * inv
-                NP[o + 4] = c10 * inv
-                NP[o + 5] = c11 * inv
-                NP[o + 6] = c12 * inv
-                NP[o + 8] = c20 * inv
-                NP[o + 9] = c21 * inv
-                NP[o + 10] = c22 * inv
+                for a in range(4):
+                    for c2 in range(4):
+                        P[o + 4 * a + c2] = pal[a, c2]
+            gi = n * M + mi
+            shared[gi] = do_normals and shared_normal_matrix(P, po, nb + 1, G, 12 * gi, tol)
+            if do_normals and not shared[gi]:
+                for b in range(nb + 1):
+                    o = po + 16 * b
+                    # cofactor rows (crosses of the other rows) / determinant
+                    c00 = P[o + 5] * P[o + 10] - P[o + 6] * P[o + 9]
+                    c01 = P[o + 6] * P[o + 8] - P[o + 4] * P[o + 10]
+                    c02 = P[o + 4] * P[o + 9] - P[o + 5] * P[o + 8]
+                    c10 = P[o + 9] * P[o + 2] - P[o + 10] * P[o + 1]
+                    c11 = P[o + 10] * P[o + 0] - P[o + 8] * P[o + 2]
+                    c12 = P[o + 8] * P[o + 1] - P[o + 9] * P[o + 0]
+                    c20 = P[o + 1] * P[o + 6] - P[o + 2] * P[o + 5]
+                    c21 = P[o + 2] * P[o + 4] - P[o + 0] * P[o + 6]
+                    c22 = P[o + 0] * P[o + 5] - P[o + 1] * P[o + 4]
+                    det = P[o + 0] * c00 + P[o + 1] * c01 + P[o + 2] * c02
+                    inv = 1.0 / det if det != 0.0 else 1.0
+                    NP[o + 0] = c00 * inv
+                    NP[o + 1] = c01 * inv
+                    NP[o + 2] = c02 * inv
+                    NP[o + 4] = c10 * inv
+                    NP[o + 5] = c11 * inv
+                    NP[o + 6] = c12 * inv
+                    NP[o + 8] = c20 * inv
+                    NP[o + 9] = c21 * inv
+                    NP[o + 10] = c22 * inv
 
 
 @_njit
