@@ -59,6 +59,12 @@ def test_binary_errors_carry_offsets():
     assert e.offset == 16 + 12 + 2 + 14 and e.line is None and "flags" in str(e) and e.found == "'}'"
     e = err(_bin(name("Header"), tok(10), tok(99)))
     assert "unknown binary token" in str(e) and e.offset == 16 + 12 + 2
+    # errors inside integer/float lists name the element's own bytes (Tokens.runs, not start[])
+    e = err(_bin(name("Header"), tok(10), ints(1, 2), tok(20), ints(3), tok(11)))  # ';' after a list
+    assert e.offset == 16 + 12 + 2 + 6 + 4 and "minor" in str(e)  # the second element's 4 bytes
+    vec = _bin(name("Mesh"), tok(10), ints(2), floats(0, 0, 0, 1, 0, 0), tok(19), tok(20), ints(1, 3, 0, 1, 9), tok(11))
+    e = err(vec)  # ',;' after the vertex list: a bad separator on its last element (float 6 of 6)
+    assert e.offset == 16 + 10 + 2 + 10 + 6 + 5 * 4 and "bad separator" in str(e)
 
 
 def test_truncated_files_everywhere():
@@ -212,3 +218,23 @@ def test_unusable_texture_names_are_warnings():
         src = TXT + b'Mesh { 3; 0;0;0;, 1;0;0;, 0;1;0;; 1; 3;0,1,2;; MeshMaterialList { 1; 1; 0;; Material { 1;1;1;1;; 0; 0;0;0;; 0;0;0;; TextureFilename { "' + tex.encode() + b'"; } } } }'
         sc = scene_from_xfile(x.read(src))
         assert sc.meshes[0].materials[0].texture_path is None and "not found" in sc.extras["warnings"][0]
+
+
+@pytest.mark.parametrize("lib", ["isal", "zlib"])
+def test_mszip_both_inflate_backends(monkeypatch, lib):
+    """ISA-L (the default) and zlib (the fallback) give the same bytes and the same errors, on a
+    file of many chunks that each refer back into the previous one (compressed here with zlib)."""
+    if lib == "zlib":
+        monkeypatch.setattr(mszip, "_inflate_lib", zlib)
+        monkeypatch.setattr(mszip, "_ERRORS", (zlib.error,))
+    rng = np.random.default_rng(1)
+    words = [b"%d.%06d;" % (int(v), int(v * 1e6) % 1000000) for v in rng.random(30000) * 100]
+    payload = b" Header { 1; 2; 3; }\n" + b"".join(words)  # ~300 KB, 10 chunks of 32 KiB, back references
+    data = mszip.compress(b"xof 0303tzip0032" + payload)
+    out = mszip.decompress(data)
+    assert out[16:] == payload and out[:16] == b"xof 0303tzip0032"
+    assert "wrong size" in str(err(_mszip(b" Header { 1; 2; 3; }", usize=5, declared=16 + 5)))
+    corrupt = bytearray(data)
+    corrupt[30:34] = b"\xff\xff\xff\xff"
+    with pytest.raises(XFileError, match="MSZIP: chunk 0"):
+        mszip.decompress(bytes(corrupt))

@@ -26,9 +26,10 @@ from numpy.typing import NDArray
 
 from ..conventions import FRONT_FACE, gl_matrix_bytes, gl_projection
 from ..math import mat4
-from ..scene import Drawable, Material, Mesh, Snapshot, Sprite
+from ..scene import Camera, Drawable, Material, Mesh, Snapshot, Sprite
 from .context import headless_context
 from .meshgpu import MeshGPU, palette_texels, world_normal_matrix
+from .readback import rgba_rows_to_rgb_top_first
 from .glsl import build_program
 from .textures import TextureCache, default_anisotropy
 from .animtex import AnimatedTextures
@@ -144,6 +145,9 @@ class Renderer:
         self._fbo: moderngl.Framebuffer | None = None
         self._resolve: moderngl.Framebuffer | None = None
         self._attachments: list = []
+        self._read_buf: np.ndarray | None = None  # RGBA readback (read)
+        self._world_bytes: dict[bytes, tuple[bytes, bytes]] = {}  # world matrix -> (u_world, u_world_normal) bytes
+        self._camera_cache: tuple | None = None  # (camera key, matrices): _camera_matrices
         self.resize(size)
 
     # -- targets ----------------------------------------------------------------------------
@@ -188,13 +192,17 @@ class Renderer:
         the renderer's current ``shading``) or "feedback" (transform feedback), ``palette`` None (no
         skinning), "ubo" or "texture", the skinned mesh's influence count, and ``morph`` None or a
         morph variant of :mod:`.morph` ("texture", "streams<n>")."""
-        shading = self.shading if purpose == "mesh" else ""
+        shading = self._shading_key() if purpose == "mesh" else ""
         key = (purpose, palette, influences if palette else 0, shading, morph)
         prog = self._programs.get(key)
         if prog is None:
             defines: list[str] = []
-            if shading == "pixel":
+            if self.shading == "pixel" and purpose == "mesh":
                 defines.append("PER_PIXEL")
+            if self.specular and purpose == "mesh":
+                defines.append("SPECULAR")  # else no specular varying (cheaper per triangle)
+            if self.textures.anisotropy > 1.0 and purpose == "mesh":
+                defines.append("FOOTPRINT_GUARD")  # bounded anisotropic lookups (mesh.frag.glsl)
             if palette is not None:
                 defines += ["SKINNING", f"INFLUENCES {max(1, min(influences, 8))}"]
                 if palette == "ubo":
@@ -215,8 +223,12 @@ class Renderer:
             self._programs[key] = prog
         return prog
 
+    def _shading_key(self) -> str:
+        return self.shading + ("+specular" if self.specular else "") + ("+guard" if self.textures.anisotropy > 1.0 else "")
+
     def _mesh_programs(self) -> list[moderngl.Program]:
-        return [p for k, p in self._programs.items() if k[0] == "mesh" and k[3] == self.shading]
+        key = self._shading_key()
+        return [p for k, p in self._programs.items() if k[0] == "mesh" and k[3] == key]
 
     # -- meshes -----------------------------------------------------------------------------
     def mesh_gpu(self, mesh: Mesh) -> MeshGPU:
@@ -296,9 +308,7 @@ class Renderer:
             self._draw_quad(self._bg_tex, (-1.0, 1.0, 1.0, -1.0))
 
         cam = snapshot.camera
-        view = cam.view()
-        view_proj = view @ gl_projection(cam.projection(self.aspect))
-        vp_bytes = gl_matrix_bytes(view_proj)
+        view, view_proj, vp_bytes = self._camera_matrices(cam)
         eye = tuple(float(v) for v in cam.eye)
         light = np.asarray(snapshot.light_direction, dtype=np.float64)
         light = tuple(float(v) for v in light / max(np.linalg.norm(light), 1e-12))
@@ -406,6 +416,21 @@ class Renderer:
             ctx.copy_framebuffer(self._resolve, self._fbo)
         stats.warnings = list(self.textures.warnings)
 
+    def _camera_matrices(self, cam: Camera) -> tuple[np.ndarray, np.ndarray, bytes]:
+        """``(view, view @ GL projection, its bytes)``, remembered while the camera and size stay
+        (a look-at costs NumPy ~0.1-0.3 ms; most frames reuse the last one's)."""
+        if type(cam) is not Camera:  # a subclass may compute its matrices differently: no cache
+            view = cam.view()
+            view_proj = view @ gl_projection(cam.projection(self.aspect))
+            return view, view_proj, gl_matrix_bytes(view_proj)
+        key = (np.asarray(cam.eye, np.float64).tobytes(), np.asarray(cam.target, np.float64).tobytes(),
+               np.asarray(cam.up, np.float64).tobytes(), float(cam.fov_y), float(cam.near), float(cam.far), self.size)
+        if self._camera_cache is None or self._camera_cache[0] != key:
+            view = cam.view()
+            view_proj = view @ gl_projection(cam.projection(self.aspect))
+            self._camera_cache = (key, (view, view_proj, gl_matrix_bytes(view_proj)))
+        return self._camera_cache[1]
+
     def _prepare(self, d: Drawable, stats: FrameStats) -> "_Item | None":
         """What drawing ``d`` needs: its program, vertex array and this frame's posed data (not
         uploaded yet: several drawables may share one mesh's buffers, see :meth:`_activate`)."""
@@ -419,7 +444,7 @@ class Renderer:
                 g.upload_posed(self.ctx, rp, rn)  # creates the buffers the vertex array needs
                 g.active = None
             prog = self.program()
-            vao = g.vao(self.ctx, prog, f"mesh-{self.shading}", dynamic=True, skinned=False)
+            vao = g.vao(self.ctx, prog, f"mesh-{self._shading_key()}", dynamic=True, skinned=False)
             stats.cpu_skinned += 1
             return _Item(d, g, prog, vao, "cpu", (rp, rn))
         if d.morph_weights is not None and mesh.n_morph_targets:  # GPU morph, then skinning (render/morph.py)
@@ -430,11 +455,11 @@ class Renderer:
             texels = palette_texels(d.bones, g.n_bones)
             kind = g.palette_kind(texels, self.max_ubo_bones)
             prog = self.program("mesh", kind, g.influences)
-            vao = g.vao(self.ctx, prog, f"mesh-{self.shading}-{kind}", dynamic=False, skinned=True)
+            vao = g.vao(self.ctx, prog, f"mesh-{self._shading_key()}-{kind}", dynamic=False, skinned=True)
             stats.gpu_skinned += 1
             return _Item(d, g, prog, vao, kind, texels)
         prog = self.program()
-        vao = g.vao(self.ctx, prog, f"mesh-{self.shading}", dynamic=False, skinned=False)
+        vao = g.vao(self.ctx, prog, f"mesh-{self._shading_key()}", dynamic=False, skinned=False)
         return _Item(d, g, prog, vao, "static", None)
 
     def _activate(self, item: "_Item") -> None:
@@ -444,19 +469,25 @@ class Renderer:
             item.morph.bind(item.prog)  # type: ignore[attr-defined]
         if item.mode == "static":
             return
-        if g.active is not item:
+        if g.active is None or g.active() is not item:
             if item.mode == "cpu":
                 g.upload_posed(self.ctx, *item.data)
             else:
                 g.upload_palette(self.ctx, item.data, item.mode)
-            g.active = item
+            g.active = weakref.ref(item)  # weak: the cached buffers must not keep the frame's mesh alive
         if item.mode != "cpu":
             g.bind_palette(item.mode)
 
     def _set_world(self, prog: moderngl.Program, world: np.ndarray) -> None:
         w = np.asarray(world, dtype=np.float64)
-        prog["u_world"].write(gl_matrix_bytes(w))
-        _write(prog, "u_world_normal", gl_matrix_bytes(world_normal_matrix(w)))
+        key = w.tobytes()
+        cached = self._world_bytes.get(key)  # a crowd's worlds repeat frame after frame
+        if cached is None:
+            if len(self._world_bytes) > 4096:
+                self._world_bytes.clear()
+            cached = self._world_bytes[key] = (gl_matrix_bytes(w), gl_matrix_bytes(world_normal_matrix(w)))
+        prog["u_world"].write(cached[0])
+        _write(prog, "u_world_normal", cached[1])
 
     def _draw_subset(self, item: "_Item", mat: Material, first: int, count: int, stats: FrameStats, mi: int = -1) -> None:
         # World matrix and posed data are set per subset: transparent subsets come after other meshes.
@@ -559,12 +590,15 @@ class Renderer:
     def read(self, alpha: bool = False) -> U8:
         """The last rendered picture, ``(H, W, 3|4)`` uint8, top row first."""
         assert self._resolve is not None
-        # Let GL pack the components (dropping alpha in NumPy is a slow strided copy, ~2 ms at
-        # 640x480); flipping whole rows is a fast contiguous copy.
-        comps = 4 if alpha else 3
-        data = self._resolve.read(components=comps, alignment=1)
-        img = np.frombuffer(data, dtype=np.uint8).reshape(self.size[1], self.size[0], comps)
-        return img[::-1].copy()
+        # RGBA is what llvmpipe copies fastest (RGB costs it a per-pixel conversion, ~0.5 ms at
+        # 640x480); one compiled pass flips the rows and drops alpha (render/readback.py).
+        w, h = self.size
+        if self._read_buf is None or self._read_buf.size != w * h * 4:
+            self._read_buf = np.empty(w * h * 4, np.uint8)
+        self._resolve.read_into(self._read_buf, components=4)
+        if alpha:
+            return self._read_buf.reshape(h, w, 4)[::-1].copy()
+        return rgba_rows_to_rgb_top_first(self._read_buf, w, h)
 
     def render_image(self, snapshot: Snapshot, overlays: Overlays | None = None, *, alpha: bool = False) -> U8:
         """:meth:`render` then :meth:`read`."""

@@ -3,8 +3,10 @@
 The scanner (numba) classifies every byte once and emits the parallel arrays of
 :class:`~kinema.io.x.tokens.Tokens`; numbers are converted on the way (exactly, by the
 Clinger fast path: a mantissa of at most 15 digits times an exact power of ten; anything longer
-is left to Python's ``float``). Lexical rules (spec ch01-03 §3.2, with Wine's and Assimp's
-leniency):
+is left to Python's ``float``). The common form ``-?digits[.digits]`` of at most 15 digits,
+ended by whitespace, a separator or a bracket, takes a lean path first (a third of the scan
+time); everything else the general one. Lexical rules (spec ch01-03 §3.2, with Wine's and
+Assimp's leniency):
 
 - whitespace is any byte <= 0x20; comments run from ``//`` or ``#`` to the end of the line;
 - ``{ } [ ] ( )`` are tokens, ``;`` and ``,`` are separators recorded on the previous token;
@@ -56,14 +58,9 @@ _E_STRING, _E_GUID, _E_CHAR = 1, 2, 3
 
 
 @njit(cache=True, nogil=True)
-def _scan(buf, pos0, pow10, lut):  # pragma: no cover - compiled
+def _scan(buf, pos0, pow10, lut, kind, sep, start, length, num):  # pragma: no cover - compiled
+    """``kind`` ... ``num``: the caller's arrays, ``len(buf) - pos0 + 2`` long (room for every token)."""
     n = buf.shape[0]
-    cap = n - pos0 + 2
-    kind = np.empty(cap, np.uint8)
-    sep = np.empty(cap, np.uint8)
-    start = np.empty(cap, np.int64)
-    length = np.empty(cap, np.int32)
-    num = np.empty(cap, np.float64)
     nt = 0
     i = pos0
     err = 0
@@ -151,6 +148,44 @@ def _scan(buf, pos0, pow10, lut):  # pragma: no cover - compiled
             err = _E_CHAR
             err_pos = i
             break
+        # fast path: [-]digits[.digits] of at most 15 digits in all, ended by whitespace, ';',
+        # ',' or a bracket -- nearly every number in a real file; anything else takes the
+        # general scan below (same result, just slower)
+        p = i
+        fneg = c == 45
+        if fneg:
+            p += 1
+        m = np.int64(0)
+        q = p
+        dot = -1  # index of the '.', if any
+        while q < n:
+            dg = np.int64(buf[q]) - 48
+            if 0 <= dg <= 9:
+                m = m * 10 + dg
+            elif dg == -2 and dot < 0:  # '.'
+                dot = q
+            else:
+                break
+            q += 1
+        isf = dot >= 0
+        nint = (dot if isf else q) - p
+        nfr = q - dot - 1 if isf else 0
+        if 0 < nint + nfr <= 15 and q < n and lut[buf[q]] == 0 and buf[q] != 35:
+            start[nt] = i
+            length[nt] = q - i
+            sep[nt] = 0
+            if isf:
+                v = float(m) / pow10[nfr]
+                kind[nt] = FLOAT
+                if m == 0:
+                    v = 0.0
+                num[nt] = -v if fneg else v
+            else:
+                kind[nt] = INT
+                num[nt] = -float(m) if fneg else float(m)
+            nt += 1
+            i = q
+            continue
         # a word: a number is parsed while scanning; the word runs on (as a name) if a byte
         # that cannot be part of a number comes before the end of the word
         p = i
@@ -275,7 +310,11 @@ def _scan(buf, pos0, pow10, lut):  # pragma: no cover - compiled
 def tokenize_text(data: bytes, path: str | PathLike[str] | None = None, *, start: int = 16, compressed: bool = False) -> Tokens:
     """Tokens of a text .X payload (``data`` is the whole file; scanning starts after the header)."""
     buf = np.frombuffer(data, dtype=np.uint8)
-    kind, sep, st, ln, num, err, err_pos = _scan(buf, start, _POW10, _LUT)
+    cap = max(len(data) - start, 0) + 2
+    # allocated here, not in the compiled scan: NumPy asks for huge pages for big arrays (far
+    # fewer page faults; only the part the tokens fill is ever touched)
+    arrays = (np.empty(cap, np.uint8), np.empty(cap, np.uint8), np.empty(cap, np.int64), np.empty(cap, np.int32), np.empty(cap, np.float64))
+    kind, sep, st, ln, num, err, err_pos = _scan(buf, start, _POW10, _LUT, *arrays)
     if err:
         msg, exp = {
             _E_STRING: ("unterminated string", "a closing '\"'"),

@@ -21,7 +21,7 @@ from ...errors import XFileError
 from . import mszip
 from .binary import tokenize_binary
 from .header import Header, parse_header
-from .layout import Layout, Node, compile_layout, gather, walk
+from .layout import TAKE_DTYPES, Layout, Node, compile_layout, gather, node_span, take_run, walk, walk_counted
 from .lexer import tokenize_text
 from .objects import XFile, XObject, XReference
 from .templates import INT_RANGES, PRIMITIVES, Member, Template, TemplateRegistry, guid_from_token, parse_template
@@ -124,6 +124,7 @@ class _Parser:
         self.kind = tk.kind
         self.sep = tk.sep
         self.num = tk.num
+        self.run_first = None if tk.runs is None else np.ascontiguousarray(tk.runs[:, 0])  # binary lists' first tokens
         self.n = len(tk.kind)
         self.float_dtype = np.dtype("<f4" if header.float_size == 32 else "<f8")
         self.warnings: list[str] = []
@@ -230,7 +231,7 @@ class _Parser:
             raise self.err(f"data object of unknown template '{tname}'", t, expected="a standard template or one declared before its use")
         if S[t] != SEP_NONE:
             raise self.err(f"separator after the template name '{tname}'", t, expected="an object name or '{'")
-        start = int(tk.start[t])
+        start = int(tk.start[t])  # a name token: never a binary list element (see Tokens.runs)
         t += 1
         name = None
         if t < self.n and K[t] == NAME:
@@ -402,12 +403,83 @@ class _Parser:
             )
         return val
 
+    def take(self, t: int, count: int, prim: str) -> np.ndarray | None:
+        """Tokens t..t+count as an array of ``prim`` in one compiled pass (DWORD, FLOAT, DOUBLE),
+        or ``None`` when the type has no fast path or a token is wrong (the caller's checks then
+        raise the located error)."""
+        if prim == "DWORD":
+            dt, cat, lo, hi = TAKE_DTYPES["DWORD"], 0, 0.0, 4294967295.0
+        elif prim == "FLOAT" or prim == "DOUBLE":
+            dt, cat, lo, hi = self.float_dtype if prim == "FLOAT" else TAKE_DTYPES["FLOAT64"], 1, 0.0, 0.0
+        else:
+            return None
+        if count >= 64 and self.run_first is not None:  # (short ones: take_run is cheaper)
+            direct = self.take_list(t, count, dt, cat)
+            if direct is not None:
+                return direct
+        out = np.empty(count, dt)
+        if count and take_run(self.kind, self.sep, self.num, t, cat, lo, hi, out) >= 0:
+            return None
+        return out
+
+    def take_list(self, t: int, count: int, dt: np.dtype, cat: int) -> np.ndarray | None:
+        """Binary files: ``count`` tokens inside one integer/float list are that list's bytes, read
+        as they are (only the list's last element can carry a bad separator)."""
+        i = int(self.run_first.searchsorted(t, side="right")) - 1
+        if i < 0:
+            return None
+        first, n, off, size = self.tk.runs[i].tolist()
+        last = t + count - 1
+        if last >= first + n or self.kind[t] != self.kind[last]:
+            return None
+        if last == first + n - 1 and self.S[last] not in (1, 2):
+            return None
+        is_int = self.kind[t] == INT
+        if cat == 0 and not is_int:
+            return None
+        src = "<u4" if is_int else ("<f4" if size == 4 else "<f8")
+        raw = np.frombuffer(self.tk.data, src, count, off + (t - first) * size)
+        return raw.astype(dt)
+
+    def counted(self, lay: Layout, t: int, count: int) -> tuple[StructArray, int] | None:
+        """An array of elements shaped ``{DWORD a; ... DWORD n; array T v[n];}`` (nested structs
+        allowed: ``TimedFloatKeys``) by :func:`walk_counted`, or ``None`` when a token is wrong
+        (the general walker then raises the located error)."""
+        prim = lay.counted
+        k = len(lay.op_type) - 1
+        scal = np.empty((k, count), np.uint32)
+        offsets = np.empty(count + 1, np.int64)
+        dt = np.uint32 if prim == "DWORD" else (self.float_dtype if prim == "FLOAT" else np.float64)
+        ref, cat = int(lay.op_ref1[k]), 0 if prim == "DWORD" else 1
+        # room for 16 values an element (faces, matrix keys) first; the tokens left if that is short
+        flat = np.empty(min(self.n - t, 16 * count + 64), dt)
+        t_end, total = walk_counted(self.kind, self.sep, self.num, t, ref, cat, scal, offsets, flat)
+        if t_end == -2:
+            flat = np.empty(self.n - t, dt)
+            t_end, total = walk_counted(self.kind, self.sep, self.num, t, ref, cat, scal, offsets, flat)
+        if t_end < 0:
+            return None
+        values = flat[:total].copy() if len(flat) > 2 * total + 4096 else flat[:total]
+
+        def build(node: Node) -> StructArray:
+            cols: dict[str, Any] = {}
+            for f in node.fields:
+                if f[1] == "struct":
+                    cols[f[0]] = build(f[2])
+                elif f[1] == "scalar":
+                    cols[f[0]] = scal[f[2]]
+                else:
+                    cols[f[0]] = Ragged(offsets, values)
+            return StructArray(node.template, cols, count)
+
+        return build(lay.root), int(t_end)
+
     def check_run(self, t: int, count: int, cat: int, what: str, member: str) -> None:
         """Raise unless tokens t..t+count are all of category ``cat``, each with a valid separator."""
         seg_k = self.kind[t : t + count]
         seg_s = self.sep[t : t + count]
         ok = _OK_KIND[cat][seg_k] & _OK_SEP[seg_s]
-        if not ok.all():
+        if not ok.all():  # (the common arrays never get here: take() converts them in one pass)
             i = int(np.argmin(ok))
             q = t + i
             if not _OK_KIND[cat][seg_k[i]]:
@@ -443,6 +515,9 @@ class _Parser:
                 if len(shape) > 1:
                     vals = np.array(vals, dtype=object).reshape(shape).tolist()
                 return vals, t + count
+            arr = self.take(t, count, m.type)
+            if arr is not None:
+                return (arr.reshape(shape) if len(shape) > 1 else arr), t + count
             self.check_run(t, count, cat, what, m.name)
             raw = self.num[t : t + count]
             if cat == 0:
@@ -463,12 +538,20 @@ class _Parser:
                 )
             if lay.uniform_cat >= 0:  # fixed-size struct of one numeric kind (Vector, Coords2d ...): in bulk
                 k = lay.min_tokens
-                self.check_run(t, count * k, lay.uniform_cat, what, f"{m.name} ({sub.name} x {count})")
-                block = self.num[t : t + count * k].reshape(count, k)
-                sa = self.assemble_flat(lay.root, block, lay, count, t, what, m.name)
+                conv = self.take(t, count * k, lay.uniform_prim) if lay.uniform_prim in ("FLOAT", "DOUBLE") else None
+                if conv is None:
+                    self.check_run(t, count * k, lay.uniform_cat, what, f"{m.name} ({sub.name} x {count})")
+                    block = self.num[t : t + count * k].reshape(count, k)
+                else:
+                    block = conv = conv.reshape(count, k)
+                sa = self.assemble_flat(lay.root, block, lay, count, t, what, m.name, conv)
                 if len(shape) > 1:
                     return list(_reshape_list(list(sa), shape)), t + count * k
                 return sa, t + count * k
+            if lay.counted is not None and len(shape) <= 1:  # MeshFace, TimedFloatKeys ...: one fused pass
+                sa2 = self.counted(lay, t, count)
+                if sa2 is not None:
+                    return sa2
             pos, cnt, t_end, err, etok, ee, ej = walk(self.kind, self.sep, self.num, t, count, lay.op_type, lay.op_cat, lay.op_count, lay.op_ref1, lay.op_ref2)
             if err:
                 elem = f"{m.name}[{int(ee)}]"
@@ -496,23 +579,35 @@ class _Parser:
             return list(_reshape_list(items, shape)), t
         return items, t
 
-    def assemble_flat(self, node: Node, block: np.ndarray, lay: Layout, n: int, t0: int, what: str, member: str) -> StructArray:
+    def assemble_flat(self, node: Node, block: np.ndarray, lay: Layout, n: int, t0: int, what: str, member: str, conv: np.ndarray | None = None) -> StructArray:
+        if conv is None and lay.uniform_prim in ("FLOAT", "DOUBLE"):
+            # every member is a FLOAT (or every one a DOUBLE): convert the whole (n, k) block once;
+            # the columns are views of it and StructArray.numeric() hands back the block itself
+            conv = block.astype(self.float_dtype if lay.uniform_prim == "FLOAT" else np.float64)
         cols: dict[str, Any] = {}
         for f in node.fields:
             name, kind = f[0], f[1]
             if kind == "struct":
-                cols[name] = self.assemble_flat(f[2], block, lay, n, t0, what, f"{member}[].{name}")
+                sa = self.assemble_flat(f[2], block, lay, n, t0, what, f"{member}[].{name}", conv)
+                cols[name] = sa
                 continue
             j, prim = f[2], f[3]
             o = int(lay.op_offset[j])
             c = int(lay.op_count[j])
-            vals = block[:, o] if kind == "scalar" else block[:, o : o + c]
-            if PRIMITIVES[prim][1] == 0:
-                vals = self.cast_ints(vals.reshape(-1), prim, t0, what, f"{member}[].{name}").reshape(vals.shape)
+            if conv is not None:
+                vals = conv[:, o] if kind == "scalar" else conv[:, o : o + c]
             else:
-                vals = vals.astype(self.float_dtype if prim == "FLOAT" else np.float64)
+                vals = block[:, o] if kind == "scalar" else block[:, o : o + c]
+                if PRIMITIVES[prim][1] == 0:
+                    vals = self.cast_ints(vals.reshape(-1), prim, t0, what, f"{member}[].{name}").reshape(vals.shape)
+                else:
+                    vals = vals.astype(self.float_dtype if prim == "FLOAT" else np.float64)
             cols[name] = vals if kind == "scalar" else vals.reshape((n,) + tuple(f[4]))
-        return StructArray(node.template, cols, n)
+        whole = None
+        if conv is not None:  # this node's members are consecutive ops of the element
+            first, last = node_span(node, lay)
+            whole = conv[:, first:last]
+        return StructArray(node.template, cols, n, block=whole)
 
     def assemble(self, node: Node, pos: np.ndarray, cnt: np.ndarray, n: int, t0: int, what: str, member: str, lay: Layout | None = None, g: Any = None) -> StructArray:
         if g is None:
