@@ -353,24 +353,30 @@ def _anchor(x, q, jf, j, body, side):
 
 
 @njit(**_J)
+def _rhs(tw, k, pa, pb):
+    """Row ``k``'s right-hand side ``-(pb - pa)`` (the rest of the row zero); returns ``|pb - pa|²``."""
+    for c in range(3, 6):
+        tw[k, W_X + c] = 0.0
+    c0 = pb[0] - pa[0]
+    c1 = pb[1] - pa[1]
+    c2 = pb[2] - pa[2]
+    tw[k, W_X + 0] = -c0
+    tw[k, W_X + 1] = -c1
+    tw[k, W_X + 2] = -c2
+    return c0 * c0 + c1 * c1 + c2 * c2
+
+
+@njit(**_J)
 def solve_positions(x, q, ji, jf, nodes, lo, hi, tw):
     """One direct position correction of every joint of the trees in rows ``[lo, hi)`` (factored
     at these poses or nearly): a Newton step of the whole chain. Returns the largest gap before it (m)."""
     worst = 0.0
     for k in range(lo, hi):
-        for c in range(6):
-            tw[k, W_X + c] = 0.0
-        if nodes[k, 0] == JOINT:
-            j = nodes[k, 1]
-            pa = _anchor(x, q, jf, j, ji[j, 0], 0)
-            pb = _anchor(x, q, jf, j, ji[j, 1], 1)
-            c0 = pb[0] - pa[0]
-            c1 = pb[1] - pa[1]
-            c2 = pb[2] - pa[2]
-            worst = max(worst, c0 * c0 + c1 * c1 + c2 * c2)
-            tw[k, W_X + 0] = -c0
-            tw[k, W_X + 1] = -c1
-            tw[k, W_X + 2] = -c2
+        j = nodes[k, 1]
+        if nodes[k, 0] == BODY:
+            _rhs(tw, k, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+        else:
+            worst = max(worst, _rhs(tw, k, _anchor(x, q, jf, j, ji[j, 0], 0), _anchor(x, q, jf, j, ji[j, 1], 1)))
     _solve(nodes, lo, hi, tw)
     for k in range(lo, hi):
         if nodes[k, 0] == BODY:
@@ -411,13 +417,7 @@ def solve_velocities(x, q, v, w, inv_m, ji, jf, nodes, lo, hi, tw):
             b = ji[j, 1]
             va = _point_velocity(x, q, v, w, jf, j, a, 0) if a >= 0 and inv_m[a] > 0.0 else (0.0, 0.0, 0.0)
             vb = _point_velocity(x, q, v, w, jf, j, b, 1) if b >= 0 and inv_m[b] > 0.0 else (0.0, 0.0, 0.0)
-            c0 = vb[0] - va[0]
-            c1 = vb[1] - va[1]
-            c2 = vb[2] - va[2]
-            worst = max(worst, c0 * c0 + c1 * c1 + c2 * c2)
-            tw[k, W_X + 0] = -c0
-            tw[k, W_X + 1] = -c1
-            tw[k, W_X + 2] = -c2
+            worst = max(worst, _rhs(tw, k, va, vb))
     _solve(nodes, lo, hi, tw)
     for k in range(lo, hi):
         if nodes[k, 0] == BODY:

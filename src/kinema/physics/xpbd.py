@@ -837,51 +837,42 @@ def step_island(x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, force, torque
     return 0
 
 
+@njit(**_J)
+def _worker(wk, st, isl):
+    """The islands of worker ``wk``, one after another. ``st``: the step's arrays and settings,
+    ``isl``: the islands (both packed by :func:`run`)."""
+    (x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, force, torque, planes, plane_mat, spheres, sphere_mat,
+     boxes, box_mat, ji, jf, gravity, dt, substeps, iterations, vel_iterations, lin_damp, ang_damp, margin,
+     depenetration_speed, contact_passes, ci, cf, scratch, jl, isl_stats, jdirect, nodes, tree_start, tw,
+     mscale, ground_scale, local, tvalid) = st
+    bstart, bodies, pstart, ipairs, jstart, joints, tstart, trees, cstart, wstart, wlist = isl
+    for t in range(wstart[wk], wstart[wk + 1]):
+        s = wlist[t]
+        bl = bodies[bstart[s]:bstart[s + 1]]
+        for ii in range(bl.shape[0]):
+            local[bl[ii]] = ii
+        pr = ipairs[pstart[s]:pstart[s + 1]]
+        step_island(x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, force, torque,
+                    planes, plane_mat, spheres, sphere_mat, boxes, box_mat, pr, pr.shape[0],
+                    ji, jf, gravity, dt, substeps, iterations, vel_iterations, lin_damp, ang_damp, margin,
+                    depenetration_speed, contact_passes, ci[cstart[s]:cstart[s + 1]], cf[cstart[s]:cstart[s + 1]],
+                    scratch, jl, isl_stats[s], jdirect, nodes, tree_start, tw, mscale, ground_scale,
+                    bl, joints[jstart[s]:jstart[s + 1]], trees[tstart[s]:tstart[s + 1]], local, tvalid)
+
+
 @njit(cache=True, nogil=True, error_model="numpy", parallel=True)
-def _step_islands(x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, force, torque,
-                  planes, plane_mat, spheres, sphere_mat, boxes, box_mat,
-                  ji, jf, gravity, dt, substeps, iterations, vel_iterations, lin_damp, ang_damp, margin,
-                  depenetration_speed, contact_passes, ci, cf, scratch, jl, isl_stats,
-                  jdirect, nodes, tree_start, tw, mscale, ground_scale, local, tvalid,
-                  bstart, bodies, pstart, ipairs, jstart, joints, tstart, trees, cstart, wstart, wlist):
-    """Every island, the islands of one worker after another, the workers in parallel."""
-    for wk in prange(wstart.shape[0] - 1):
-        for t in range(wstart[wk], wstart[wk + 1]):
-            s = wlist[t]
-            bl = bodies[bstart[s]:bstart[s + 1]]
-            for ii in range(bl.shape[0]):
-                local[bl[ii]] = ii
-            pr = ipairs[pstart[s]:pstart[s + 1]]
-            step_island(x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, force, torque,
-                        planes, plane_mat, spheres, sphere_mat, boxes, box_mat, pr, pr.shape[0],
-                        ji, jf, gravity, dt, substeps, iterations, vel_iterations, lin_damp, ang_damp, margin,
-                        depenetration_speed, contact_passes, ci[cstart[s]:cstart[s + 1]], cf[cstart[s]:cstart[s + 1]],
-                        scratch, jl, isl_stats[s], jdirect, nodes, tree_start, tw, mscale, ground_scale,
-                        bl, joints[jstart[s]:jstart[s + 1]], trees[tstart[s]:tstart[s + 1]], local, tvalid)
+def _step_islands(st, isl):
+    """Every island, the workers in parallel."""
+    for wk in prange(isl[9].shape[0] - 1):
+        _worker(wk, st, isl)
     return 0
 
 
 @njit(**_J)
-def _step_islands_serial(x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, force, torque,
-                  planes, plane_mat, spheres, sphere_mat, boxes, box_mat,
-                  ji, jf, gravity, dt, substeps, iterations, vel_iterations, lin_damp, ang_damp, margin,
-                  depenetration_speed, contact_passes, ci, cf, scratch, jl, isl_stats,
-                  jdirect, nodes, tree_start, tw, mscale, ground_scale, local, tvalid,
-                  bstart, bodies, pstart, ipairs, jstart, joints, tstart, trees, cstart, wstart, wlist):
+def _step_islands_serial(st, isl):
     """Every island, one after another (no thread pool: one worker)."""
-    for wk in range(wstart.shape[0] - 1):
-        for t in range(wstart[wk], wstart[wk + 1]):
-            s = wlist[t]
-            bl = bodies[bstart[s]:bstart[s + 1]]
-            for ii in range(bl.shape[0]):
-                local[bl[ii]] = ii
-            pr = ipairs[pstart[s]:pstart[s + 1]]
-            step_island(x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, force, torque,
-                        planes, plane_mat, spheres, sphere_mat, boxes, box_mat, pr, pr.shape[0],
-                        ji, jf, gravity, dt, substeps, iterations, vel_iterations, lin_damp, ang_damp, margin,
-                        depenetration_speed, contact_passes, ci[cstart[s]:cstart[s + 1]], cf[cstart[s]:cstart[s + 1]],
-                        scratch, jl, isl_stats[s], jdirect, nodes, tree_start, tw, mscale, ground_scale,
-                        bl, joints[jstart[s]:jstart[s + 1]], trees[tstart[s]:tstart[s + 1]], local, tvalid)
+    for wk in range(isl[9].shape[0] - 1):
+        _worker(wk, st, isl)
     return 0
 
 
@@ -913,20 +904,15 @@ def run(nsteps, x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, force, torque
             inv_m, ji, pairs, npairs, nodes, tree_start, per_body, MAX_PAIR_CONTACTS, n_workers)
         m = bstart.shape[0] - 1
         isl_stats = np.zeros((m, 2), np.int64)
+        st = (x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, force, torque, planes, plane_mat, spheres, sphere_mat,
+              boxes, box_mat, ji, jf, gravity, dt, substeps, iterations, vel_iterations, lin_damp, ang_damp, margin,
+              depenetration_speed, contact_passes, ci, cf, scratch, jl, isl_stats, jdirect, nodes, tree_start, tw,
+              mscale, ground_scale, local, tvalid)
+        isl = (bstart, bodies, pstart, ipairs, jstart, joints, tstart, trees, cstart, wstart, wlist)
         if n_workers > 1 and m > 1:
-            _step_islands(x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, force, torque,
-                          planes, plane_mat, spheres, sphere_mat, boxes, box_mat,
-                          ji, jf, gravity, dt, substeps, iterations, vel_iterations, lin_damp, ang_damp, margin,
-                          depenetration_speed, contact_passes, ci, cf, scratch, jl, isl_stats,
-                          jdirect, nodes, tree_start, tw, mscale, ground_scale, local, tvalid,
-                          bstart, bodies, pstart, ipairs, jstart, joints, tstart, trees, cstart, wstart, wlist)
+            _step_islands(st, isl)
         else:
-            _step_islands_serial(x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, force, torque,
-                                 planes, plane_mat, spheres, sphere_mat, boxes, box_mat,
-                                 ji, jf, gravity, dt, substeps, iterations, vel_iterations, lin_damp, ang_damp, margin,
-                                 depenetration_speed, contact_passes, ci, cf, scratch, jl, isl_stats,
-                                 jdirect, nodes, tree_start, tw, mscale, ground_scale, local, tvalid,
-                                 bstart, bodies, pstart, ipairs, jstart, joints, tstart, trees, cstart, wstart, wlist)
+            _step_islands_serial(st, isl)
         tot = 0
         for s in range(m):
             tot += isl_stats[s, 0]
