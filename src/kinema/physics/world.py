@@ -209,7 +209,6 @@ class World:
         nodes, tree_start, direct = build_forest(jb, ok, self.bodies.inv_mass)
         self._forest_cache = (key, (direct, nodes, tree_start))
         self._buffers.pop("tw", None)  # no factorisation kept for the new trees
-        self._tvalid = np.zeros(len(tree_start) - 1, np.int8)
         return direct, nodes, tree_start
 
     def _workers(self) -> int:
@@ -257,7 +256,7 @@ class World:
                 self.joints.bodies, self.joints.params, g, cfg.dt, cfg.substeps, cfg.iterations, cfg.velocity_iterations,
                 cfg.linear_damping, cfg.angular_damping, cfg.contact_margin, cfg.depenetration_speed,
                 cfg.contact_passes, ci, cf, scratch, jl, stats,
-                jdirect, nodes, tree_start, tw, mscale, cfg.ground_mass_scale, local, self._tvalid, self._workers(),
+                jdirect, nodes, tree_start, tw, mscale, cfg.ground_mass_scale, local, self._workers(),
             )
             done += k
             if done < n:  # grow the buffers and go on

@@ -731,14 +731,10 @@ def _normal_part(v, w, inv_m, cf, scratch, k, a, b, ra, rb, n, vrel, wn, lam, h,
 
 
 @njit(**_J)
-def _trees_factor(x, q, inv_m, inv_i, jf, nodes, tree_start, tl, tw, mscale, scaled, tvalid, only_stale):
-    """Factor the trees ``tl`` (with ``only_stale``: those without a physical factorisation kept
-    from the previous substep's velocity pass). ``tvalid[tree]`` says whether ``tw`` holds one."""
+def _trees_factor(x, q, inv_m, inv_i, jf, nodes, tree_start, tl, tw, mscale, scaled):
+    """Factor the trees ``tl`` into ``tw`` (with ``scaled``: the masses scaled by ``mscale``)."""
     for t in range(tl.shape[0]):
-        if only_stale and tvalid[tl[t]]:
-            continue
         jointtree.factor(x, q, inv_m, inv_i, jf, nodes, tree_start[tl[t]], tree_start[tl[t] + 1], tw, mscale, scaled)
-        tvalid[tl[t]] = 0 if scaled else 1
 
 
 @njit(**_J)
@@ -767,7 +763,7 @@ def step_island(x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, force, torque
                 planes, plane_mat, spheres, sphere_mat, boxes, box_mat, pairs, npairs,
                 ji, jf, gravity, dt, substeps, iterations, vel_iterations, lin_damp, ang_damp, margin,
                 depenetration_speed, contact_passes, ci, cf, scratch, jl, stats,
-                jdirect, nodes, tree_start, tw, mscale, ground_scale, bl, jlist, tl, local, tvalid):
+                jdirect, nodes, tree_start, tw, mscale, ground_scale, bl, jlist, tl, local):
     """Advance the bodies ``bl`` of one island by ``dt``: its candidate ``pairs``, joints ``jlist``
     and joint trees ``tl``, its own part of the contact buffers ``ci, cf``. ``stats`` gets (max
     contacts in a substep, contacts wanted)."""
@@ -800,9 +796,9 @@ def step_island(x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, force, torque
                 jl[jlist[jj], c] = 0.0
         if nn:
             # one factorisation for the iterations' joint passes, at the predicted poses (reusing
-            # the previous substep's velocity-pass factorisation, only_stale=True, saves one but
-            # let limbs twice as deep into the ground at 1/120 s substeps: measured, not used)
-            _trees_factor(x, q, inv_m, inv_i, jf, nodes, tree_start, tl, tw, mscale, False, tvalid, False)
+            # the previous substep's velocity-pass factorisation instead saves one but let limbs
+            # twice as deep into the ground at 1/120 s substeps: measured, not used)
+            _trees_factor(x, q, inv_m, inv_i, jf, nodes, tree_start, tl, tw, mscale, False)
         for it in range(iterations):
             _solve_joints(x, q, inv_m, inv_i, ji, jf, jl, h, jdirect, jlist)
             if nn:
@@ -816,7 +812,7 @@ def step_island(x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, force, torque
             # the joints have the last word; the residual is closed mostly by the bodies free to
             # move: those resting on static geometry count ``ground_scale`` times heavier here
             _flag_grounded(x, q, ci, cf, nc, mscale, ground_scale)
-            _trees_factor(x, q, inv_m, inv_i, jf, nodes, tree_start, tl, tw, mscale, True, tvalid, False)
+            _trees_factor(x, q, inv_m, inv_i, jf, nodes, tree_start, tl, tw, mscale, True)
             _flag_grounded(x, q, ci, cf, nc, mscale, 1.0)
             _trees_positions(x, q, ji, jf, nodes, tree_start, tl, tw)
         _update_velocities(x, q, v, w, inv_m, scratch, h, bl)
@@ -824,7 +820,7 @@ def step_island(x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, force, torque
             _prepare_velocities(x, q, inv_m, inv_i, ci, cf, nc, scratch, bl)
             start, lst = _static_blocks(ci, cf, nc, bl, local)
             if nn:  # the velocity projection uses the physical masses, at the final poses
-                _trees_factor(x, q, inv_m, inv_i, jf, nodes, tree_start, tl, tw, mscale, False, tvalid, False)
+                _trees_factor(x, q, inv_m, inv_i, jf, nodes, tree_start, tl, tw, mscale, False)
         for it in range(vel_iterations):
             # stop early once a pass changes no contact velocity by more than 0.01 mm/s
             ch = _solve_blocks(v, w, inv_m, cf, scratch, start, lst, h, v_rest, bA, brn, biwrn, brhs, blo, bp, bl)
@@ -844,7 +840,7 @@ def _worker(wk, st, isl):
     (x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, force, torque, planes, plane_mat, spheres, sphere_mat,
      boxes, box_mat, ji, jf, gravity, dt, substeps, iterations, vel_iterations, lin_damp, ang_damp, margin,
      depenetration_speed, contact_passes, ci, cf, scratch, jl, isl_stats, jdirect, nodes, tree_start, tw,
-     mscale, ground_scale, local, tvalid) = st
+     mscale, ground_scale, local) = st
     bstart, bodies, pstart, ipairs, jstart, joints, tstart, trees, cstart, wstart, wlist = isl
     for t in range(wstart[wk], wstart[wk + 1]):
         s = wlist[t]
@@ -857,7 +853,7 @@ def _worker(wk, st, isl):
                     ji, jf, gravity, dt, substeps, iterations, vel_iterations, lin_damp, ang_damp, margin,
                     depenetration_speed, contact_passes, ci[cstart[s]:cstart[s + 1]], cf[cstart[s]:cstart[s + 1]],
                     scratch, jl, isl_stats[s], jdirect, nodes, tree_start, tw, mscale, ground_scale,
-                    bl, joints[jstart[s]:jstart[s + 1]], trees[tstart[s]:tstart[s + 1]], local, tvalid)
+                    bl, joints[jstart[s]:jstart[s + 1]], trees[tstart[s]:tstart[s + 1]], local)
 
 
 @njit(cache=True, nogil=True, error_model="numpy", parallel=True)
@@ -881,7 +877,7 @@ def run(nsteps, x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, force, torque
         planes, plane_mat, spheres, sphere_mat, boxes, box_mat, pairs, radius,
         ji, jf, gravity, dt, substeps, iterations, vel_iterations, lin_damp, ang_damp, margin,
         depenetration_speed, contact_passes, ci, cf, scratch, jl, stats,
-        jdirect, nodes, tree_start, tw, mscale, ground_scale, local, tvalid, n_workers):
+        jdirect, nodes, tree_start, tw, mscale, ground_scale, local, n_workers):
     """``nsteps`` steps, each with its own broad phase and islands (solved on ``n_workers``
     threads). Returns the steps done: fewer when the pair or contact buffers must grow first
     (``stats[2]`` = pairs wanted, ``stats[3]`` = contacts bound); the caller grows them and calls
@@ -907,7 +903,7 @@ def run(nsteps, x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, force, torque
         st = (x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, force, torque, planes, plane_mat, spheres, sphere_mat,
               boxes, box_mat, ji, jf, gravity, dt, substeps, iterations, vel_iterations, lin_damp, ang_damp, margin,
               depenetration_speed, contact_passes, ci, cf, scratch, jl, isl_stats, jdirect, nodes, tree_start, tw,
-              mscale, ground_scale, local, tvalid)
+              mscale, ground_scale, local)
         isl = (bstart, bodies, pstart, ipairs, jstart, joints, tstart, trees, cstart, wstart, wlist)
         if n_workers > 1 and m > 1:
             _step_islands(st, isl)
