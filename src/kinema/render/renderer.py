@@ -419,17 +419,18 @@ class Renderer:
     def _camera_matrices(self, cam: Camera) -> tuple[np.ndarray, np.ndarray, bytes]:
         """``(view, view @ GL projection, its bytes)``, remembered while the camera and size stay
         (a look-at costs NumPy ~0.1-0.3 ms; most frames reuse the last one's)."""
-        if type(cam) is not Camera:  # a subclass may compute its matrices differently: no cache
-            view = cam.view()
-            view_proj = view @ gl_projection(cam.projection(self.aspect))
-            return view, view_proj, gl_matrix_bytes(view_proj)
-        key = (np.asarray(cam.eye, np.float64).tobytes(), np.asarray(cam.target, np.float64).tobytes(),
-               np.asarray(cam.up, np.float64).tobytes(), float(cam.fov_y), float(cam.near), float(cam.far), self.size)
-        if self._camera_cache is None or self._camera_cache[0] != key:
-            view = cam.view()
-            view_proj = view @ gl_projection(cam.projection(self.aspect))
-            self._camera_cache = (key, (view, view_proj, gl_matrix_bytes(view_proj)))
-        return self._camera_cache[1]
+        key = None
+        if type(cam) is Camera:  # a subclass may compute its matrices differently: no cache
+            key = (np.asarray(cam.eye, np.float64).tobytes(), np.asarray(cam.target, np.float64).tobytes(),
+                   np.asarray(cam.up, np.float64).tobytes(), float(cam.fov_y), float(cam.near), float(cam.far), self.size)
+            if self._camera_cache is not None and self._camera_cache[0] == key:
+                return self._camera_cache[1]
+        view = cam.view()
+        view_proj = view @ gl_projection(cam.projection(self.aspect))
+        mats = (view, view_proj, gl_matrix_bytes(view_proj))
+        if key is not None:
+            self._camera_cache = (key, mats)
+        return mats
 
     def _prepare(self, d: Drawable, stats: FrameStats) -> "_Item | None":
         """What drawing ``d`` needs: its program, vertex array and this frame's posed data (not
