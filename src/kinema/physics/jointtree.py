@@ -28,7 +28,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from ._vec import inertia_mul, qadd_rotvec, qrot
+from ._vec import qadd_rotvec, qrot
 
 _J = dict(cache=True, nogil=True, error_model="numpy")
 
@@ -152,14 +152,14 @@ def _g_block(x, q, jf, j, body, side, g):
 
 @njit(**_J)
 def _cholesky6(tw, k):
-    """Cholesky factor (lower, in place) of the SPD 6×6 block at ``tw[k, W_D:]``."""
+    """Cholesky factor (lower, in place) of the SPD 6×6 block at ``tw[k, W_D:]``; the diagonal
+    keeps the factor's reciprocals (the solves multiply instead of dividing)."""
     for c in range(6):
         s = tw[k, W_D + c * 6 + c]
         for t in range(c):
             s -= tw[k, W_D + c * 6 + t] ** 2
-        d = np.sqrt(s)
-        tw[k, W_D + c * 6 + c] = d
-        inv = 1.0 / d
+        inv = 1.0 / np.sqrt(s)
+        tw[k, W_D + c * 6 + c] = inv
         for r in range(c + 1, 6):
             s = tw[k, W_D + r * 6 + c]
             for t in range(c):
@@ -171,19 +171,19 @@ def _cholesky6(tw, k):
 def _chol_solve6(tw, k, y0, y1, y2, y3, y4, y5):
     """``D⁻¹ y`` with the Cholesky factor of node ``k`` (a 6-tuple)."""
     o = W_D
-    z0 = y0 / tw[k, o + 0]
-    z1 = (y1 - tw[k, o + 6] * z0) / tw[k, o + 7]
-    z2 = (y2 - tw[k, o + 12] * z0 - tw[k, o + 13] * z1) / tw[k, o + 14]
-    z3 = (y3 - tw[k, o + 18] * z0 - tw[k, o + 19] * z1 - tw[k, o + 20] * z2) / tw[k, o + 21]
-    z4 = (y4 - tw[k, o + 24] * z0 - tw[k, o + 25] * z1 - tw[k, o + 26] * z2 - tw[k, o + 27] * z3) / tw[k, o + 28]
+    z0 = y0 * tw[k, o + 0]
+    z1 = (y1 - tw[k, o + 6] * z0) * tw[k, o + 7]
+    z2 = (y2 - tw[k, o + 12] * z0 - tw[k, o + 13] * z1) * tw[k, o + 14]
+    z3 = (y3 - tw[k, o + 18] * z0 - tw[k, o + 19] * z1 - tw[k, o + 20] * z2) * tw[k, o + 21]
+    z4 = (y4 - tw[k, o + 24] * z0 - tw[k, o + 25] * z1 - tw[k, o + 26] * z2 - tw[k, o + 27] * z3) * tw[k, o + 28]
     z5 = (y5 - tw[k, o + 30] * z0 - tw[k, o + 31] * z1 - tw[k, o + 32] * z2 - tw[k, o + 33] * z3
-          - tw[k, o + 34] * z4) / tw[k, o + 35]
-    z5 = z5 / tw[k, o + 35]
-    z4 = (z4 - tw[k, o + 34] * z5) / tw[k, o + 28]
-    z3 = (z3 - tw[k, o + 27] * z4 - tw[k, o + 33] * z5) / tw[k, o + 21]
-    z2 = (z2 - tw[k, o + 20] * z3 - tw[k, o + 26] * z4 - tw[k, o + 32] * z5) / tw[k, o + 14]
-    z1 = (z1 - tw[k, o + 13] * z2 - tw[k, o + 19] * z3 - tw[k, o + 25] * z4 - tw[k, o + 31] * z5) / tw[k, o + 7]
-    z0 = (z0 - tw[k, o + 6] * z1 - tw[k, o + 12] * z2 - tw[k, o + 18] * z3 - tw[k, o + 24] * z4 - tw[k, o + 30] * z5) / tw[k, o + 0]
+          - tw[k, o + 34] * z4) * tw[k, o + 35]
+    z5 = z5 * tw[k, o + 35]
+    z4 = (z4 - tw[k, o + 34] * z5) * tw[k, o + 28]
+    z3 = (z3 - tw[k, o + 27] * z4 - tw[k, o + 33] * z5) * tw[k, o + 21]
+    z2 = (z2 - tw[k, o + 20] * z3 - tw[k, o + 26] * z4 - tw[k, o + 32] * z5) * tw[k, o + 14]
+    z1 = (z1 - tw[k, o + 13] * z2 - tw[k, o + 19] * z3 - tw[k, o + 25] * z4 - tw[k, o + 31] * z5) * tw[k, o + 7]
+    z0 = (z0 - tw[k, o + 6] * z1 - tw[k, o + 12] * z2 - tw[k, o + 18] * z3 - tw[k, o + 24] * z4 - tw[k, o + 30] * z5) * tw[k, o + 0]
     return z0, z1, z2, z3, z4, z5
 
 
@@ -225,11 +225,18 @@ def factor(x, q, inv_m, inv_i, jf, nodes, lo, hi, tw, mscale, scaled):
             tw[k, W_D + 7] = mm
             tw[k, W_D + 14] = mm
             qi = (q[i, 0], q[i, 1], q[i, 2], q[i, 3])
-            ii = (inv_i[i, 0], inv_i[i, 1], inv_i[i, 2])
-            for c in range(3):
-                col = inertia_mul(qi, ii, (1.0 if c == 0 else 0.0, 1.0 if c == 1 else 0.0, 1.0 if c == 2 else 0.0))
-                for r in range(3):
-                    tw[k, W_D + (3 + r) * 6 + 3 + c] = ms * col[r]
+            # I_w = R diag(I) Rᵀ from the body axes R e_c (zero where the inverse inertia is)
+            c0 = qrot(qi, (1.0, 0.0, 0.0))
+            c1 = qrot(qi, (0.0, 1.0, 0.0))
+            c2 = qrot(qi, (0.0, 0.0, 1.0))
+            i0 = ms / inv_i[i, 0] if inv_i[i, 0] > 0.0 else 0.0
+            i1 = ms / inv_i[i, 1] if inv_i[i, 1] > 0.0 else 0.0
+            i2 = ms / inv_i[i, 2] if inv_i[i, 2] > 0.0 else 0.0
+            for r in range(3):
+                for c in range(r, 3):
+                    e = c0[r] * i0 * c0[c] + c1[r] * i1 * c1[c] + c2[r] * i2 * c2[c]
+                    tw[k, W_D + (3 + r) * 6 + 3 + c] = e
+                    tw[k, W_D + (3 + c) * 6 + 3 + r] = e
         else:
             for c in range(9):
                 tw[k, W_D + c] = 0.0
