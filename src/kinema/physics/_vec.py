@@ -49,7 +49,8 @@ def unit(a):
     n = math.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
     if n < 1e-300:
         return (0.0, 0.0, 0.0), 0.0
-    return (a[0] / n, a[1] / n, a[2] / n), n
+    r = 1.0 / n
+    return (a[0] * r, a[1] * r, a[2] * r), n
 
 
 @njit(**_J)
@@ -75,7 +76,8 @@ def qnormalize(q):
     n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
     if n < 1e-300:
         return (0.0, 0.0, 0.0, 1.0)
-    return (q[0] / n, q[1] / n, q[2] / n, q[3] / n)
+    r = 1.0 / n
+    return (q[0] * r, q[1] * r, q[2] * r, q[3] * r)
 
 
 @njit(**_J)

@@ -40,24 +40,36 @@ def sweep_pairs(x, radius, inv_mass, group, self_collision, excluded, out):
     for i in range(n):
         lo[i] = x[i, 0] - radius[i]
     order = np.argsort(lo, kind="mergesort")
+    # the sweep reads the bodies in sorted order from contiguous copies (no gather per test)
+    sx = np.empty((n, 4))
+    slo = np.empty(n)
+    for ii in range(n):
+        a = order[ii]
+        sx[ii, 0] = x[a, 0]
+        sx[ii, 1] = x[a, 1]
+        sx[ii, 2] = x[a, 2]
+        sx[ii, 3] = radius[a]
+        slo[ii] = lo[a]
     count = 0
     cap = out.shape[0]
     for ii in range(n):
         a = order[ii]
-        hi_a = x[a, 0] + radius[a]
+        hi_a = sx[ii, 0] + sx[ii, 3]
+        static_a = inv_mass[a] == 0.0
+        ga = group[a] if not self_collision else -1
         for jj in range(ii + 1, n):
-            b = order[jj]
-            if lo[b] > hi_a:
+            if slo[jj] > hi_a:
                 break
-            if inv_mass[a] == 0.0 and inv_mass[b] == 0.0:
-                continue
-            if not self_collision and group[a] >= 0 and group[a] == group[b]:
-                continue
-            dx = x[a, 0] - x[b, 0]
-            dy = x[a, 1] - x[b, 1]
-            dz = x[a, 2] - x[b, 2]
-            rr = radius[a] + radius[b]
+            dx = sx[ii, 0] - sx[jj, 0]
+            dy = sx[ii, 1] - sx[jj, 1]
+            dz = sx[ii, 2] - sx[jj, 2]
+            rr = sx[ii, 3] + sx[jj, 3]
             if dx * dx + dy * dy + dz * dz > rr * rr:
+                continue
+            b = order[jj]
+            if static_a and inv_mass[b] == 0.0:
+                continue
+            if ga >= 0 and ga == group[b]:
                 continue
             i, j = (a, b) if a < b else (b, a)
             if excluded.shape[0] and _excluded(excluded, np.int64(i) * n + j):

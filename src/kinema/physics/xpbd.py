@@ -427,6 +427,30 @@ def _contact_points(x, q, ci, cf, k):
 
 
 @njit(**_J)
+def _lever_w(inv_m, inv_i, q, i, r, n):
+    """``(w, I_w⁻¹ (r × n))`` of body ``i`` at world lever arm ``r`` along ``n``: its generalised
+    inverse mass and the rotation a unit positional impulse gives it (zeros for -1 / static)."""
+    if i < 0 or inv_m[i] == 0.0:
+        return 0.0, (0.0, 0.0, 0.0)
+    rn = cross(r, n)
+    t = inv_inertia_mul(_q4(q, i), _v3(inv_i, i), rn)
+    return inv_m[i] + dot(rn, t), t
+
+
+@njit(**_J)
+def _push(x, q, inv_m, i, n, dl, rot):
+    """Apply the positional impulse ``dl n`` to body ``i`` whose rotation per unit impulse is ``rot``
+    (from :func:`_lever_w`): the same update as :func:`_apply_pos`, without recomputing ``I_w⁻¹``."""
+    if i < 0 or inv_m[i] == 0.0:
+        return
+    im = inv_m[i] * dl
+    x[i, 0] += n[0] * im
+    x[i, 1] += n[1] * im
+    x[i, 2] += n[2] * im
+    _set4(q, i, qadd_rotvec(_q4(q, i), scale(rot, dl)))
+
+
+@njit(**_J)
 def _solve_contacts(x, q, inv_m, inv_i, ci, cf, nc, scratch, h):
     """Non-penetration and static friction. New overlap is removed whole; overlap the two points
     already had when the substep began (bodies created inside each other) only by ``max_push``
@@ -437,16 +461,15 @@ def _solve_contacts(x, q, inv_m, inv_i, ci, cf, nc, scratch, h):
         d = dot(sub(pb, pa), n) - cf[k, C_KEEP]
         if d <= 0.0:
             continue
-        wa = _pos_w(inv_m, inv_i, q, a, ra, n)
-        wb = _pos_w(inv_m, inv_i, q, b, rb, n)
+        wa, ta = _lever_w(inv_m, inv_i, q, a, ra, n)
+        wb, tb = _lever_w(inv_m, inv_i, q, b, rb, n)
         den = wa + wb
         if den <= 0.0:
             continue
         dl = d / den
         cf[k, C_LN] += dl
-        p = scale(n, dl)
-        _apply_pos(x, q, inv_m, inv_i, a, ra, p)
-        _apply_pos(x, q, inv_m, inv_i, b, rb, scale(p, -1.0))
+        _push(x, q, inv_m, a, n, dl, ta)
+        _push(x, q, inv_m, b, n, -dl, tb)
         # static friction: undo the tangential slip of the contact points in this substep
         mu = cf[k, C_MU]
         if mu <= 0.0:
@@ -462,14 +485,13 @@ def _solve_contacts(x, q, inv_m, inv_i, ci, cf, nc, scratch, h):
         t, lt = unit(dpt)
         if lt < 1e-14:
             continue
-        wa = _pos_w(inv_m, inv_i, q, a, ra, t)
-        wb = _pos_w(inv_m, inv_i, q, b, rb, t)
+        wa, ta = _lever_w(inv_m, inv_i, q, a, ra, t)
+        wb, tb = _lever_w(inv_m, inv_i, q, b, rb, t)
         dlt = lt / (wa + wb)
         if cf[k, C_LT] + dlt <= mu * cf[k, C_LN]:
             cf[k, C_LT] += dlt
-            p = scale(t, -dlt)
-            _apply_pos(x, q, inv_m, inv_i, a, ra, p)
-            _apply_pos(x, q, inv_m, inv_i, b, rb, scale(p, -1.0))
+            _push(x, q, inv_m, a, t, -dlt, ta)
+            _push(x, q, inv_m, b, t, dlt, tb)
 
 
 @njit(**_J)
@@ -585,10 +607,40 @@ def _static_blocks(ci, cf, nc, bl, local):
 
 
 @njit(**_J)
-def _solve_blocks(v, w, inv_m, cf, scratch, start, lst, h, v_rest, A, rn, iwrn, rhs, lo, p, bl):
+def _block_matrices(cf, scratch, start, lst, inv_m, bl):
+    """Per static contact of a block (rows in ``lst`` order): ``r × n`` (0:3), ``I_w⁻¹ (r × n)``
+    (3:6) and its row of the block's Delassus matrix (6:6+MAX_BLOCK). Poses do not change in the
+    velocity passes, so :func:`_solve_blocks` reuses them in every pass."""
+    bk = np.empty((max(lst.shape[0], 1), 6 + MAX_BLOCK))
+    for li in range(start.shape[0] - 1):
+        m = start[li + 1] - start[li]
+        if m == 0 or m > MAX_BLOCK:
+            continue
+        i = bl[li]
+        im = inv_m[i]
+        s0 = start[li]
+        for j in range(m):
+            k = lst[s0 + j]
+            c = cross(_v3o(cf, k, C_RAW), _v3o(cf, k, C_N))
+            t = _iw_mul(scratch, i, c)
+            for d in range(3):
+                bk[s0 + j, d] = c[d]
+                bk[s0 + j, 3 + d] = t[d]
+        for j in range(m):
+            kj = lst[s0 + j]
+            for l in range(m):
+                kl = lst[s0 + l]
+                bk[s0 + j, 6 + l] = im * (cf[kj, C_N] * cf[kl, C_N] + cf[kj, C_N + 1] * cf[kl, C_N + 1] + cf[kj, C_N + 2] * cf[kl, C_N + 2]) \
+                    + bk[s0 + j, 0] * bk[s0 + l, 3] + bk[s0 + j, 1] * bk[s0 + l, 4] + bk[s0 + j, 2] * bk[s0 + l, 5]
+    return bk
+
+
+@njit(**_J)
+def _solve_blocks(v, w, inv_m, cf, bk, start, lst, h, v_rest, rhs, lo, p, bl):
     """Normal impulses of each body's static contacts solved together (projected Gauss-Seidel on
-    the small Delassus matrix until converged): a box landing flat rebounds with exactly ``e`` and
-    no spin, which one sweep over the contacts in turn cannot give. Returns the largest change."""
+    the small Delassus matrix of :func:`_block_matrices` until converged): a box landing flat
+    rebounds with exactly ``e`` and no spin, which one sweep over the contacts in turn cannot
+    give. Returns the largest change."""
     change = 0.0
     for li in range(start.shape[0] - 1):
         m = start[li + 1] - start[li]
@@ -596,37 +648,28 @@ def _solve_blocks(v, w, inv_m, cf, scratch, start, lst, h, v_rest, A, rn, iwrn, 
             continue
         i = bl[li]
         im = inv_m[i]
+        s0 = start[li]
         for j in range(m):
-            k = lst[start[li] + j]
+            k = lst[s0 + j]
             n = _v3o(cf, k, C_N)
             r = _v3o(cf, k, C_RAW)
-            c = cross(r, n)
-            t = _iw_mul(scratch, i, c)
-            for d in range(3):
-                rn[j, d] = c[d]
-                iwrn[j, d] = t[d]
             vn = dot(n, _vel_point(v, w, i, r))
             vn0 = cf[k, C_VN0]
             e = cf[k, C_E] if -vn0 > v_rest else 0.0
             rhs[j] = max(-e * vn0, 0.0) - vn
             lo[j] = -cf[k, C_LN] / h - cf[k, C_JN]
             p[j] = 0.0
-        for j in range(m):
-            kj = lst[start[li] + j]
-            for l in range(m):
-                kl = lst[start[li] + l]
-                A[j, l] = im * (cf[kj, C_N] * cf[kl, C_N] + cf[kj, C_N + 1] * cf[kl, C_N + 1] + cf[kj, C_N + 2] * cf[kl, C_N + 2]) \
-                    + rn[j, 0] * iwrn[l, 0] + rn[j, 1] * iwrn[l, 1] + rn[j, 2] * iwrn[l, 2]
         for it in range(60):
             delta = 0.0
             for j in range(m):
                 res = rhs[j]
                 for l in range(m):
-                    res -= A[j, l] * p[l]
-                new = max(p[j] + res / A[j, j], lo[j])
-                delta = max(delta, abs(new - p[j]) * A[j, j])
+                    res -= bk[s0 + j, 6 + l] * p[l]
+                ajj = bk[s0 + j, 6 + j]
+                new = max(p[j] + res / ajj, lo[j])
+                delta = max(delta, abs(new - p[j]) * ajj)
                 p[j] = new
-            if delta < 1e-9:
+            if delta < 1e-7:
                 break
         dv0 = 0.0
         dv1 = 0.0
@@ -635,15 +678,15 @@ def _solve_blocks(v, w, inv_m, cf, scratch, start, lst, h, v_rest, A, rn, iwrn, 
         dw1 = 0.0
         dw2 = 0.0
         for j in range(m):
-            k = lst[start[li] + j]
+            k = lst[s0 + j]
             cf[k, C_JN] += p[j]
-            change = max(change, abs(p[j]) * A[j, j])
+            change = max(change, abs(p[j]) * bk[s0 + j, 6 + j])
             dv0 += p[j] * cf[k, C_N]
             dv1 += p[j] * cf[k, C_N + 1]
             dv2 += p[j] * cf[k, C_N + 2]
-            dw0 += p[j] * iwrn[j, 0]
-            dw1 += p[j] * iwrn[j, 1]
-            dw2 += p[j] * iwrn[j, 2]
+            dw0 += p[j] * bk[s0 + j, 3]
+            dw1 += p[j] * bk[s0 + j, 4]
+            dw2 += p[j] * bk[s0 + j, 5]
         v[i, 0] += dv0 * im
         v[i, 1] += dv1 * im
         v[i, 2] += dv2 * im
@@ -770,9 +813,6 @@ def step_island(x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, force, torque
     h = dt / substeps
     g = math.sqrt(gravity[0] ** 2 + gravity[1] ** 2 + gravity[2] ** 2)
     v_rest = 2.0 * g * h
-    bA = np.empty((MAX_BLOCK, MAX_BLOCK))
-    brn = np.empty((MAX_BLOCK, 3))
-    biwrn = np.empty((MAX_BLOCK, 3))
     brhs = np.empty(MAX_BLOCK)
     blo = np.empty(MAX_BLOCK)
     bp = np.empty(MAX_BLOCK)
@@ -819,11 +859,12 @@ def step_island(x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, force, torque
         if vel_iterations > 0:
             _prepare_velocities(x, q, inv_m, inv_i, ci, cf, nc, scratch, bl)
             start, lst = _static_blocks(ci, cf, nc, bl, local)
+            bk = _block_matrices(cf, scratch, start, lst, inv_m, bl)
             if nn:  # the velocity projection uses the physical masses, at the final poses
                 _trees_factor(x, q, inv_m, inv_i, jf, nodes, tree_start, tl, tw, mscale, False)
         for it in range(vel_iterations):
             # stop early once a pass changes no contact velocity by more than 0.01 mm/s
-            ch = _solve_blocks(v, w, inv_m, cf, scratch, start, lst, h, v_rest, bA, brn, biwrn, brhs, blo, bp, bl)
+            ch = _solve_blocks(v, w, inv_m, cf, bk, start, lst, h, v_rest, brhs, blo, bp, bl)
             ch = max(ch, _solve_velocities(v, w, inv_m, ci, cf, nc, scratch, h, v_rest))
             if nn:
                 # the joints' velocity constraints, last: contacts' impulses must not open them
