@@ -5,7 +5,7 @@ candidate pair for this step (static bodies belong to none). Islands share no bo
 joint, so the solver runs them on different threads and gets the same numbers as one after the
 other. Each island's lists are contiguous slices of CSR arrays (``start`` has one entry more
 than there are islands); the ``worker`` lists spread the islands over the threads by their size
-(longest first onto the least loaded thread).
+(longest first onto the least loaded thread), each list largest first.
 """
 
 from __future__ import annotations
@@ -129,5 +129,17 @@ def build_islands(inv_m, ji, pairs, npairs, nodes, tree_start, per_body, per_pai
                 best = wk
         owner[s] = best
         load[best] += cost[s]
-    wstart, wlist = _csr(owner, n_workers)
+    # each worker's islands in that order too (largest first): with one list, the order in which
+    # threads sharing it take islands one at a time (``xpbd._step_islands``)
+    wstart = np.zeros(n_workers + 1, np.int64)
+    for s in range(m):
+        wstart[owner[s] + 1] += 1
+    for wk in range(n_workers):
+        wstart[wk + 1] += wstart[wk]
+    fill = wstart[:-1].copy()
+    wlist = np.empty(m, np.int64)
+    for t in range(m):
+        s = order[t]
+        wlist[fill[owner[s]]] = s
+        fill[owner[s]] += 1
     return bstart, bodies, pstart, ipairs, jstart, joints, tstart, trees, cstart, wstart, wlist

@@ -37,6 +37,7 @@ from ._vec import (
 )
 from . import jointtree
 from .broadphase import sweep_pairs
+from ._atomic import fetch_add
 from .islands import build_islands
 from .narrowphase import MAX_PAIR_CONTACTS, SPHERE, collide, collide_plane
 
@@ -875,41 +876,49 @@ def step_island(x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, force, torque
 
 
 @njit(**_J)
-def _worker(wk, st, isl):
-    """The islands of worker ``wk``, one after another. ``st``: the step's arrays and settings,
-    ``isl``: the islands (both packed by :func:`run`)."""
+def _island(st, isl, s):
+    """Step island ``s``. ``st``: the step's arrays and settings, ``isl``: the islands (both packed
+    by :func:`run`)."""
     (x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, force, torque, planes, plane_mat, spheres, sphere_mat,
      boxes, box_mat, ji, jf, gravity, dt, substeps, iterations, vel_iterations, lin_damp, ang_damp, margin,
      depenetration_speed, contact_passes, ci, cf, scratch, jl, isl_stats, jdirect, nodes, tree_start, tw,
      mscale, ground_scale, local) = st
     bstart, bodies, pstart, ipairs, jstart, joints, tstart, trees, cstart, wstart, wlist = isl
-    for t in range(wstart[wk], wstart[wk + 1]):
-        s = wlist[t]
-        bl = bodies[bstart[s]:bstart[s + 1]]
-        for ii in range(bl.shape[0]):
-            local[bl[ii]] = ii
-        pr = ipairs[pstart[s]:pstart[s + 1]]
-        step_island(x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, force, torque,
-                    planes, plane_mat, spheres, sphere_mat, boxes, box_mat, pr, pr.shape[0],
-                    ji, jf, gravity, dt, substeps, iterations, vel_iterations, lin_damp, ang_damp, margin,
-                    depenetration_speed, contact_passes, ci[cstart[s]:cstart[s + 1]], cf[cstart[s]:cstart[s + 1]],
-                    scratch, jl, isl_stats[s], jdirect, nodes, tree_start, tw, mscale, ground_scale,
-                    bl, joints[jstart[s]:jstart[s + 1]], trees[tstart[s]:tstart[s + 1]], local)
+    bl = bodies[bstart[s]:bstart[s + 1]]
+    for ii in range(bl.shape[0]):
+        local[bl[ii]] = ii
+    pr = ipairs[pstart[s]:pstart[s + 1]]
+    step_island(x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, force, torque,
+                planes, plane_mat, spheres, sphere_mat, boxes, box_mat, pr, pr.shape[0],
+                ji, jf, gravity, dt, substeps, iterations, vel_iterations, lin_damp, ang_damp, margin,
+                depenetration_speed, contact_passes, ci[cstart[s]:cstart[s + 1]], cf[cstart[s]:cstart[s + 1]],
+                scratch, jl, isl_stats[s], jdirect, nodes, tree_start, tw, mscale, ground_scale,
+                bl, joints[jstart[s]:jstart[s + 1]], trees[tstart[s]:tstart[s + 1]], local)
 
 
 @njit(cache=True, nogil=True, error_model="numpy", parallel=True)
-def _step_islands(st, isl):
-    """Every island, the workers in parallel."""
-    for wk in prange(isl[9].shape[0] - 1):
-        _worker(wk, st, isl)
+def _step_islands(st, isl, n_workers):
+    """Every island of the one worker list (largest first), on ``n_workers`` threads that take
+    the next island from a shared counter as they finish one: no thread waits for a fixed share
+    while the other is slow or descheduled (the order of the islands cannot change the result)."""
+    wlist = isl[10]
+    m = wlist.shape[0]
+    counter = np.zeros(1, np.int64)
+    for wk in prange(n_workers):
+        while True:
+            t = fetch_add(counter, 0, 1)
+            if t >= m:
+                break
+            _island(st, isl, wlist[t])
     return 0
 
 
 @njit(**_J)
 def _step_islands_serial(st, isl):
-    """Every island, one after another (no thread pool: one worker)."""
-    for wk in range(isl[9].shape[0] - 1):
-        _worker(wk, st, isl)
+    """Every island, one after another (no thread pool)."""
+    wlist = isl[10]
+    for t in range(wlist.shape[0]):
+        _island(st, isl, wlist[t])
     return 0
 
 
@@ -938,7 +947,7 @@ def run(nsteps, x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, force, torque
             stats[3] = need
             return it
         bstart, bodies, pstart, ipairs, jstart, joints, tstart, trees, cstart, wstart, wlist = build_islands(
-            inv_m, ji, pairs, npairs, nodes, tree_start, per_body, MAX_PAIR_CONTACTS, n_workers)
+            inv_m, ji, pairs, npairs, nodes, tree_start, per_body, MAX_PAIR_CONTACTS, 1)
         m = bstart.shape[0] - 1
         isl_stats = np.zeros((m, 2), np.int64)
         st = (x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, force, torque, planes, plane_mat, spheres, sphere_mat,
@@ -947,7 +956,7 @@ def run(nsteps, x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, force, torque
               mscale, ground_scale, local)
         isl = (bstart, bodies, pstart, ipairs, jstart, joints, tstart, trees, cstart, wstart, wlist)
         if n_workers > 1 and m > 1:
-            _step_islands(st, isl)
+            _step_islands(st, isl, n_workers)
         else:
             _step_islands_serial(st, isl)
         tot = 0
