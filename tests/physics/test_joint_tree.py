@@ -5,6 +5,7 @@ import numpy as np
 
 from bench.bench_ragdoll import build_kinema
 from kinema.physics import World, box, jointtree
+from kinema.physics.world import PARALLEL_MIN_BODIES, ThreadChoice
 
 
 def _doll_world(n=2):
@@ -105,3 +106,42 @@ def test_islands_on_two_threads_match_one_thread_bit_for_bit():
     a.step(150)
     b.step(150)
     assert np.array_equal(a.bodies.state(), b.bodies.state())
+
+
+def test_auto_threads_match_one_thread_bit_for_bit():
+    """threads=0 from PARALLEL_MIN_BODIES bodies on switches between one and two threads by
+    measured speed (ThreadChoice), in pieces: the motion is the same as on one thread."""
+    a = build_kinema(24, 1, threads=1)  # 264 bodies
+    b = build_kinema(24, 1)
+    a.step(80)
+    b.step(80)
+    assert len(b.bodies) >= PARALLEL_MIN_BODIES
+    assert np.array_equal(a.bodies.state(), b.bodies.state())
+
+
+def test_thread_choice_keeps_the_faster_count_and_rechecks():
+    c = ThreadChoice(2)
+    seq = []
+
+    def piece(cost):  # cost: seconds per step of each thread count in this piece
+        t = c.pick()
+        seq.append(t)
+        c.record(t, ThreadChoice.PIECE, cost[t] * ThreadChoice.PIECE)
+
+    for _ in range(4):  # alternating start: 2, 1, 2, 1
+        piece({1: 0.010, 2: 0.006})
+    assert seq == [2, 1, 2, 1] and c.best == 2
+    for _ in range(ThreadChoice.RECHECK - 6):
+        piece({1: 0.010, 2: 0.006})
+    assert set(seq[4:]) == {2}
+    piece({1: 0.010, 2: 0.020})  # the second core got busy: the last piece on two threads is slow
+    piece({1: 0.010, 2: 0.020})  # the recheck piece runs on one thread and wins
+    assert seq[-1] == 1 and c.best == 1
+    piece({1: 0.010, 2: 0.020})
+    assert seq[-1] == 1
+    # within 5 % is no reason to switch
+    c2 = ThreadChoice(2)
+    for t_cost in (0.010, 0.0102, 0.010, 0.0102):
+        t = c2.pick()
+        c2.record(t, 1, t_cost)
+    assert c2.best == 2

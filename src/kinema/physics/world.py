@@ -11,6 +11,7 @@ Units are metres, kilograms, seconds; gravity defaults to ``(0, -9.81, 0)`` (kin
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -23,7 +24,7 @@ from .bodies import Bodies
 from .colliders import Colliders
 from .joints import Joints
 
-__all__ = ["World", "WorldConfig", "MAX_SUBSTEP", "MAX_DT"]
+__all__ = ["World", "WorldConfig", "ThreadChoice", "MAX_SUBSTEP", "MAX_DT"]
 
 #: The largest substep the solver accepts (s). Stiff contacts and joints need small substeps.
 MAX_SUBSTEP = 1.0 / 120.0
@@ -64,7 +65,7 @@ class WorldConfig:
     #: times heavier, so closing the joints moves the free limbs instead of pushing into the ground
     ground_mass_scale: float = 10.0
     #: worker threads for independent islands (0: numba's thread count, e.g. ``NUMBA_NUM_THREADS``,
-    #: from ``PARALLEL_MIN_BODIES`` bodies on)
+    #: from ``PARALLEL_MIN_BODIES`` bodies on, or one while one measures faster: :class:`ThreadChoice`)
     threads: int = 0
 
     def validate(self) -> None:
@@ -86,6 +87,47 @@ class StepStats:
     contacts: int = 0
     pairs: int = 0
     steps: int = 0
+
+
+class ThreadChoice:
+    """One thread or ``threads`` for the islands, whichever measured faster per step (wall time).
+
+    The islands give the same numbers bit for bit on any thread count, so switching is invisible
+    in the results; it only avoids losing time to the second thread when its core is busy with
+    other work (each step ends at a barrier). Steps run in pieces of ``PIECE``: the first four
+    alternate between the two counts (the first of each may include compiling or starting the
+    threads), then every ``RECHECK``-th piece runs on the other count and is compared with the
+    piece just before it (neighbouring pieces cost about the same, while a falling scene's steps
+    get dearer as it comes to rest)."""
+
+    PIECE = 16
+    RECHECK = 16
+    MARGIN = 0.95
+
+    def __init__(self, threads: int) -> None:
+        self.threads = threads
+        self.best = threads
+        self.pieces = 0
+        self.last = {1: 0.0, threads: 0.0}
+        self._trying = 0
+
+    def pick(self) -> int:
+        self.pieces += 1
+        if self.pieces <= 4:
+            return self.threads if self.pieces % 2 else 1
+        if self.pieces % self.RECHECK == 0:
+            return 1 if self.best != 1 else self.threads
+        return self.best
+
+    def record(self, threads: int, steps: int, seconds: float) -> None:
+        self.last[threads] = seconds / steps
+        other = 1 if threads != 1 else self.threads
+        if self.pieces == 4 or (self.pieces > 4 and self.pieces % self.RECHECK == 0):
+            # the piece just measured against the one before it on the other count
+            if self.last[threads] < self.MARGIN * self.last[other]:
+                self.best = threads
+            elif self.last[other] < self.MARGIN * self.last[threads]:
+                self.best = other
 
 
 class World:
@@ -110,6 +152,7 @@ class World:
         self._stats = np.zeros(8, np.int64)
         self._excluded_cache: tuple | None = None
         self._forest_cache: tuple | None = None
+        self._chooser: ThreadChoice | None = None
 
     # -- building ------------------------------------------------------------------------------
     def add_body(self, shape, position, orientation=None, **kw) -> int:
@@ -213,7 +256,8 @@ class World:
 
     def _workers(self) -> int:
         """Threads the islands are spread over: ``config.threads``, or numba's thread count for
-        worlds of at least ``PARALLEL_MIN_BODIES`` bodies (smaller steps cost less than waking a thread)."""
+        worlds of at least ``PARALLEL_MIN_BODIES`` bodies (smaller steps cost less than waking a
+        thread); with ``threads=0`` :meth:`step` still falls back to one thread while that measures faster."""
         import numba
 
         t = self.config.threads
@@ -248,18 +292,30 @@ class World:
         done = 0
         stats = self._stats
         stats[:] = 0
+        workers = self._workers()
+        auto = cfg.threads == 0 and workers > 1
+        if auto and (self._chooser is None or self._chooser.threads != workers):
+            self._chooser = ThreadChoice(workers)
         while done < n:
+            todo = n - done
+            threads = workers
+            if auto:
+                threads = self._chooser.pick()
+                todo = min(todo, ThreadChoice.PIECE)
+                t0 = time.perf_counter()
             k = xpbd.run(
-                n - done, b.x, b.q, b.v, b.w, b.inv_mass, b.inv_inertia, b.shape, b.dims, b.bound, b.material,
+                todo, b.x, b.q, b.v, b.w, b.inv_mass, b.inv_inertia, b.shape, b.dims, b.bound, b.material,
                 b.force, b.torque, b.group, cfg.self_collision, excluded,
                 c.planes, c.plane_material, c.spheres, c.sphere_material, c.boxes, c.box_material, pairs, radius,
                 self.joints.bodies, self.joints.params, g, cfg.dt, cfg.substeps, cfg.iterations, cfg.velocity_iterations,
                 cfg.linear_damping, cfg.angular_damping, cfg.contact_margin, cfg.depenetration_speed,
                 cfg.contact_passes, ci, cf, scratch, jl, stats,
-                jdirect, nodes, tree_start, tw, mscale, cfg.ground_mass_scale, local, self._workers(),
+                jdirect, nodes, tree_start, tw, mscale, cfg.ground_mass_scale, local, threads,
             )
+            if auto and k:
+                self._chooser.record(threads, k, time.perf_counter() - t0)
             done += k
-            if done < n:  # grow the buffers and go on
+            if k < todo:  # grow the buffers and go on
                 pairs = self._buf("pairs", (int(stats[2] * 1.5) + 16, 2), np.int32)
                 ci = self._buf("ci", (int(stats[3] * 1.5) + 64, 2), np.int32)
                 cf = self._buf("cf", (ci.shape[0], xpbd.C_COLS))
