@@ -176,10 +176,18 @@ def _time_chunks(step_chunk, steps: int) -> float:
     return time.perf_counter() - t0
 
 
-# default: both cores (islands on numba's threads), joints solved along each doll's tree;
+# default: both cores (islands on numba's threads; one while one measures faster), joints solved along each doll's tree;
 # threads=1: the same on one core; gauss_seidel: the joints solved one at a time like the contacts
 # (the solver before the tree solve)
 KINEMA_VARIANTS = {"default": {}, "threads=1": {"threads": 1}, "gauss_seidel": {"direct_joints": False}}
+
+
+def _threads_used(world) -> str:
+    """The island threads: a fixed count, or threads=0's last choice between 1 and the pool (``ThreadChoice``)."""
+    ch = getattr(world, "_chooser", None)
+    if world.config.threads == 0 and ch is not None:
+        return f"auto 1|{ch.threads}, last {ch.best}"
+    return str(world._workers())
 
 
 def measure(n: int, substeps: int, steps: int, reps: int) -> dict:
@@ -208,7 +216,7 @@ def measure(n: int, substeps: int, steps: int, reps: int) -> dict:
                 out["kinema"][name] = {
                     "check": (float(b.x[:, 1].min()), float(b.x[:, 1].mean()), float(world.joints.gaps(b).max())),
                     "config": (f"iterations={world.config.iterations}, velocity_iterations<={world.config.velocity_iterations}, "
-                               f"direct_joints={world.config.direct_joints}, threads={world._workers()}"),
+                               f"direct_joints={world.config.direct_joints}, threads={_threads_used(world)}"),
                 }
     finally:
         pybullet.disconnect(cid)
