@@ -350,6 +350,25 @@ def _normalize8(builder, base, off):  # type: ignore[no-untyped-def]
         builder.store(builder.fmul(v, spread, flags=_FAST), q, align=4)
 
 
+def _stream_out(builder, sp, sn, dp, dn, off, n):  # type: ignore[no-untyped-def]
+    """Copy ``n`` floats (a multiple of 8) of scratch ``sp``/``sn`` to ``dp``/``dn`` at ``off``:
+    non-temporal 8-float stores when both targets are 32-byte aligned there, plain stores if not."""
+    ft = sp.type.pointee
+    v8 = ir.VectorType(ft, 8)
+    tp, tn = builder.gep(dp, [off]), builder.gep(dn, [off])
+    mis = builder.and_(builder.or_(builder.ptrtoint(tp, _I64), builder.ptrtoint(tn, _I64)), _c64(31))
+    md = builder.module.add_metadata([ir.Constant(_I32, 1)])
+    with builder.if_else(builder.icmp_unsigned("==", mis, _c64(0))) as (aligned, unaligned):
+        for nt in (True, False):
+            with aligned if nt else unaligned:
+                for src, dst in ((sp, tp), (sn, tn)):
+                    for i in range(0, n, 8):
+                        val = builder.load(builder.bitcast(builder.gep(src, [_c64(i)]), v8.as_pointer()), align=32)
+                        st = builder.store(val, builder.bitcast(builder.gep(dst, [_c64(i)]), v8.as_pointer()), align=32 if nt else 4)
+                        if nt:
+                            st.set_metadata("nontemporal", md)
+
+
 def _host_has_avx() -> bool:
     """AVX on the host LLVM compiles for (the batched normalisation uses 8-float x86 intrinsics)."""
     if not _RSQRT:
@@ -371,7 +390,7 @@ def _host_has_avx() -> bool:
 _AVX = _host_has_avx()
 
 
-def _make_loop(K: int, normals: bool, with_g: bool):  # type: ignore[no-untyped-def]
+def _make_loop(K: int, normals: bool, with_g: bool, stream: bool = False):  # type: ignore[no-untyped-def]
     """A whole vertex loop for ``K`` influences as one intrinsic (no per-vertex call, dispatch or
     argument reloads)::
 
@@ -381,19 +400,22 @@ def _make_loop(K: int, normals: bool, with_g: bool):  # type: ignore[no-untyped-
     through one blended matrix ``M`` per vertex: ``[p 1]·M`` and, with ``normals``,
     ``normalize((n·G)·M₃)`` (``with_g``; else ``normalize(n·M₃)``: ``src_n`` already holds ``n·G``,
     see :func:`_skin_one_shared`). Every vertex but the last uses 4-float stores. float32 normals on
-    x86 are normalised in blocks of :data:`NORM_BLOCK` vertices (:func:`_normalize8`)."""
+    x86 are normalised in blocks of :data:`NORM_BLOCK` vertices (:func:`_normalize8`). With
+    ``stream`` such a block is skinned into a scratch block in L1 and copied out with non-temporal
+    (cache-bypassing) 8-float stores where ``dst`` is 32-byte aligned there: a normal store first
+    reads the line it writes (twice the memory traffic), which bounds a large crowd on two cores."""
 
     @intrinsic
     def loop(typingctx, P, p_off, idx, w, src_p, src_n, G, g_off, dst_p, dst_n, v0, v1, d_off):  # type: ignore[no-untyped-def]
         if not _typecheck(P, idx, w, src_p, dst_p) or not (src_n == src_p and dst_n == dst_p and G.dtype == P.dtype):
             return None
         sig = types.void(P, p_off, idx, w, src_p, src_n, G, g_off, dst_p, dst_n, v0, v1, d_off)
-        return sig, _loop_codegen(K, normals, with_g, idx.dtype.signed)
+        return sig, _loop_codegen(K, normals, with_g, idx.dtype.signed, stream)
 
     return loop
 
 
-def _loop_codegen(K: int, normals: bool, with_g: bool, signed: bool):  # type: ignore[no-untyped-def]
+def _loop_codegen(K: int, normals: bool, with_g: bool, signed: bool, stream: bool = False):  # type: ignore[no-untyped-def]
     def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
         (Pd, idd, wd, spd, snd, Gd, dpd, dnd), (poff, goff, v0, v1, doff) = _unpack(
             context, builder, signature, args, (0, 2, 3, 4, 5, 6, 8, 9), (1, 7, 10, 11, 12))
@@ -407,10 +429,14 @@ def _loop_codegen(K: int, normals: bool, with_g: bool, signed: bool):  # type: i
         if normals and with_g:
             g = [builder.load(builder.bitcast(builder.gep(Gd, [builder.add(goff, _c64(4 * r))]), v4.as_pointer()), align=align) for r in range(3)]
 
-        def vertex(v: ir.Value, wide: bool, normalize: bool) -> None:
+        def vertex(v: ir.Value, wide: bool, normalize: bool, to: tuple | None = None) -> None:
+            # ``to``: (positions, normals, offset) of a scratch block instead of dst
             io = builder.mul(v, _c64(K))
             so = builder.mul(v, _c64(3))
             do = builder.add(doff, so)
+            dp, dn = dpd, dnd
+            if to is not None:
+                dp, dn, do = to
             terms = []
             for k in range(K):
                 j = builder.add(io, _c64(k))
@@ -428,14 +454,14 @@ def _loop_codegen(K: int, normals: bool, with_g: bool, signed: bool):  # type: i
                 parts = [builder.fmul(_splat(builder, vals[c], 4), m[c], flags=_FAST) for c in range(3)]
                 return _tree_sum(builder, parts + [m[3]] if t else parts)
 
-            _store3(builder, xform([comp(spd, c) for c in range(3)], rows, True), dpd, do, wide, ft, align)
+            _store3(builder, xform([comp(spd, c) for c in range(3)], rows, True), dp, do, wide, ft, align)
             if normals:
                 nv = [comp(snd, c) for c in range(3)]
                 if with_g:
                     m = xform(nv, g, False)
                     nv = [builder.extract_element(m, ir.Constant(_I32, c)) for c in range(3)]
                 n = xform(nv, rows, False)
-                _store3(builder, _normalize4(builder, n, ft) if normalize else n, dnd, do, wide, ft, align)
+                _store3(builder, _normalize4(builder, n, ft) if normalize else n, dn, do, wide, ft, align)
 
         count = builder.sub(v1, v0)
         with builder.if_then(builder.icmp_signed(">", count, _c64(0))):
@@ -443,13 +469,30 @@ def _loop_codegen(K: int, normals: bool, with_g: bool, signed: bool):  # type: i
             if batched:
                 # full blocks, never the last vertex (its stores must stay inside dst)
                 nblk = builder.sdiv(builder.sub(count, _c64(1)), _c64(NORM_BLOCK))
+                if stream:  # scratch blocks (+8: the last vertex's wide store), one fence at the end
+                    scratch = []
+                    for _ in range(2):
+                        a = cgutils.alloca_once(builder, ir.ArrayType(ft, 3 * NORM_BLOCK + 8))
+                        a.align = 64  # whole cache lines: the 8-float reloads never split one
+                        scratch.append(builder.bitcast(a, ft.as_pointer()))
+                    sp, sn = scratch
                 with cgutils.for_range(builder, nblk) as blk:
                     b0 = builder.add(v0, builder.mul(blk.index, _c64(NORM_BLOCK)))
-                    with cgutils.for_range(builder, _c64(NORM_BLOCK)) as it:
-                        vertex(builder.add(b0, it.index), True, False)
                     nbase = builder.add(doff, builder.mul(b0, _c64(3)))
-                    with cgutils.for_range(builder, _c64(NORM_BLOCK // 8)) as q:
-                        _normalize8(builder, dnd, builder.add(nbase, builder.mul(q.index, _c64(24))))
+                    if stream:
+                        with cgutils.for_range(builder, _c64(NORM_BLOCK)) as it:
+                            vertex(builder.add(b0, it.index), True, False, (sp, sn, builder.mul(it.index, _c64(3))))
+                        with cgutils.for_range(builder, _c64(NORM_BLOCK // 8)) as q:
+                            _normalize8(builder, sn, builder.mul(q.index, _c64(24)))
+                        _stream_out(builder, sp, sn, dpd, dnd, nbase, 3 * NORM_BLOCK)
+                    else:
+                        with cgutils.for_range(builder, _c64(NORM_BLOCK)) as it:
+                            vertex(builder.add(b0, it.index), True, False)
+                        with cgutils.for_range(builder, _c64(NORM_BLOCK // 8)) as q:
+                            _normalize8(builder, dnd, builder.add(nbase, builder.mul(q.index, _c64(24))))
+                if stream:
+                    fence = builder.module.declare_intrinsic("llvm.x86.sse.sfence", fnty=ir.FunctionType(ir.VoidType(), []))
+                    builder.call(fence, [])
                 start = builder.add(v0, builder.mul(nblk, _c64(NORM_BLOCK)))
             last = builder.sub(v1, _c64(1))
             with cgutils.for_range(builder, builder.sub(last, start)) as it:
@@ -462,9 +505,13 @@ def _loop_codegen(K: int, normals: bool, with_g: bool, signed: bool):  # type: i
 
 #: ``_LOOPS[(K, normals, with_g)]`` for K = 1..4.
 _LOOPS = {(k, nrm, wg): _make_loop(k, nrm, wg) for k in (1, 2, 3, 4) for nrm in (False, True) for wg in (False, True) if nrm or not wg}
+#: the position + normal loops with non-temporal output stores (``_LOOPS_NT[(K, with_g)]``)
+_LOOPS_NT = {(k, wg): _make_loop(k, True, wg, stream=True) for k in (1, 2, 3, 4) for wg in (False, True)}
 _pos1, _pos2, _pos3, _pos4 = (_LOOPS[(k, False, False)] for k in (1, 2, 3, 4))
 _pn1, _pn2, _pn3, _pn4 = (_LOOPS[(k, True, False)] for k in (1, 2, 3, 4))
 _png1, _png2, _png3, _png4 = (_LOOPS[(k, True, True)] for k in (1, 2, 3, 4))
+_pns1, _pns2, _pns3, _pns4 = (_LOOPS_NT[(k, False)] for k in (1, 2, 3, 4))
+_pngs1, _pngs2, _pngs3, _pngs4 = (_LOOPS_NT[(k, True)] for k in (1, 2, 3, 4))
 
 
 _njit = numba.njit(cache=True, boundscheck=False, nogil=True)
@@ -494,35 +541,56 @@ def _g_close(G, go, R, ro):  # type: ignore[no-untyped-def]
 
 
 @_njit
-def _skin_one_shared(P, po, G, go, R, ro, idx, w, K, src_p, src_n, src_ng, dst_p, dst_n, do, n_verts):  # type: ignore[no-untyped-def]
+def _skin_one_shared(P, po, G, go, R, ro, idx, w, K, src_p, src_n, src_ng, dst_p, dst_n, do, n_verts, stream=False):  # type: ignore[no-untyped-def]
     """:func:`_skin_one` with normals from the same blend (``G``: the shared normal correction at ``go``).
 
     When ``G`` equals the reference ``R[ro:]`` (:func:`_g_close`), ``src_ng`` holds the normals
     already multiplied by it (``n·R``, computed once per mesh) and the loop skips that product.
-    K = 1..4 run the whole-loop intrinsics (:func:`_make_loop`); other counts two vertices per call
+    K = 1..4 run the whole-loop intrinsics (:func:`_make_loop`; ``stream``: the ones with
+    non-temporal output stores); other counts two vertices per call
     (interleaved dependency chains), the last one alone."""
     if K >= 1 and K <= 4:
         pre = _g_close(G, go, R, ro)
-        if K == 1:
-            if pre:
-                _pn1(P, po, idx, w, src_p, src_ng, G, go, dst_p, dst_n, 0, n_verts, do)
+        sn = src_ng if pre else src_n
+        if stream:
+            if K == 1:
+                if pre:
+                    _pns1(P, po, idx, w, src_p, sn, G, go, dst_p, dst_n, 0, n_verts, do)
+                else:
+                    _pngs1(P, po, idx, w, src_p, sn, G, go, dst_p, dst_n, 0, n_verts, do)
+            elif K == 2:
+                if pre:
+                    _pns2(P, po, idx, w, src_p, sn, G, go, dst_p, dst_n, 0, n_verts, do)
+                else:
+                    _pngs2(P, po, idx, w, src_p, sn, G, go, dst_p, dst_n, 0, n_verts, do)
+            elif K == 3:
+                if pre:
+                    _pns3(P, po, idx, w, src_p, sn, G, go, dst_p, dst_n, 0, n_verts, do)
+                else:
+                    _pngs3(P, po, idx, w, src_p, sn, G, go, dst_p, dst_n, 0, n_verts, do)
+            elif pre:
+                _pns4(P, po, idx, w, src_p, sn, G, go, dst_p, dst_n, 0, n_verts, do)
             else:
-                _png1(P, po, idx, w, src_p, src_n, G, go, dst_p, dst_n, 0, n_verts, do)
+                _pngs4(P, po, idx, w, src_p, sn, G, go, dst_p, dst_n, 0, n_verts, do)
+        elif K == 1:
+            if pre:
+                _pn1(P, po, idx, w, src_p, sn, G, go, dst_p, dst_n, 0, n_verts, do)
+            else:
+                _png1(P, po, idx, w, src_p, sn, G, go, dst_p, dst_n, 0, n_verts, do)
         elif K == 2:
             if pre:
-                _pn2(P, po, idx, w, src_p, src_ng, G, go, dst_p, dst_n, 0, n_verts, do)
+                _pn2(P, po, idx, w, src_p, sn, G, go, dst_p, dst_n, 0, n_verts, do)
             else:
-                _png2(P, po, idx, w, src_p, src_n, G, go, dst_p, dst_n, 0, n_verts, do)
+                _png2(P, po, idx, w, src_p, sn, G, go, dst_p, dst_n, 0, n_verts, do)
         elif K == 3:
             if pre:
-                _pn3(P, po, idx, w, src_p, src_ng, G, go, dst_p, dst_n, 0, n_verts, do)
+                _pn3(P, po, idx, w, src_p, sn, G, go, dst_p, dst_n, 0, n_verts, do)
             else:
-                _png3(P, po, idx, w, src_p, src_n, G, go, dst_p, dst_n, 0, n_verts, do)
+                _png3(P, po, idx, w, src_p, sn, G, go, dst_p, dst_n, 0, n_verts, do)
+        elif pre:
+            _pn4(P, po, idx, w, src_p, sn, G, go, dst_p, dst_n, 0, n_verts, do)
         else:
-            if pre:
-                _pn4(P, po, idx, w, src_p, src_ng, G, go, dst_p, dst_n, 0, n_verts, do)
-            else:
-                _png4(P, po, idx, w, src_p, src_n, G, go, dst_p, dst_n, 0, n_verts, do)
+            _png4(P, po, idx, w, src_p, sn, G, go, dst_p, dst_n, 0, n_verts, do)
         return
     last = n_verts - 1
     pairs = last // 2  # vertices 0 .. 2·pairs - 1, each followed by another one (wide stores)
@@ -750,6 +818,32 @@ def _matmul4(a, b, out):  # type: ignore[no-untyped-def]
         for j in range(4):
             out[i, j] = a[i, 0] * b[0, j] + a[i, 1] * b[1, j] + a[i, 2] * b[2, j] + a[i, 3] * b[3, j]
 
+@intrinsic
+def _mm4(typingctx, a, b, out):  # type: ignore[no-untyped-def]
+    """``out = a @ b`` for C-contiguous float64 4x4 arrays, one ``<4 x double>`` row at a time.
+
+    Bit-identical to :func:`_matmul4` (the same products summed in the same order, no fused
+    multiply-add); all inputs are loaded before ``out`` is written, so ``out`` may be ``a`` or
+    ``b``. The scalar form was ~100 cycles a product, a third of the crowd's pose stage."""
+    ok = all(isinstance(x, types.Array) and x.ndim == 2 and x.layout == "C" and x.dtype == types.float64 for x in (a, b, out))
+    if not ok:
+        return None
+
+    def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
+        pa, pb, po = _unpack(context, builder, signature, args, (0, 1, 2), ())[0]
+        v4 = ir.VectorType(ir.DoubleType(), 4)
+        rows = [builder.load(builder.bitcast(builder.gep(pb, [_c64(4 * k)]), v4.as_pointer()), align=8) for k in range(4)]
+        av = [[builder.load(builder.gep(pa, [_c64(4 * i + k)])) for k in range(4)] for i in range(4)]
+        for i in range(4):
+            r = builder.fmul(_splat(builder, av[i][0], 4), rows[0])
+            for k in range(1, 4):
+                r = builder.fadd(r, builder.fmul(_splat(builder, av[i][k], 4), rows[k]))
+            builder.store(r, builder.bitcast(builder.gep(po, [_c64(4 * i)]), v4.as_pointer()), align=8)
+        return context.get_dummy_value()
+
+    return types.void(a, b, out), codegen
+
+
 @_njit
 def _decompose(m, s, q, t):  # type: ignore[no-untyped-def]
     """``(scale, quaternion, translation)`` of an ``S·R·T`` matrix, as :func:`.sampling.decompose`
@@ -857,7 +951,7 @@ def _sample_track(tr, T, has, off, times_s, val_s, times_r, val_r, times_p, val_
         _lerp3(mt, k1, k2, s, t3)
         if mixed:
             _compose(s3, qm, t3, m2)
-            _matmul4(m1, m2, m3)
+            _mm4(m1, m2, m3)
             _decompose(m3, s3, q4, t3)
             return
         for i in range(4):
@@ -1020,7 +1114,7 @@ def _pose_range(  # type: ignore[no-untyped-def]
                     for b in range(4):
                         model[n, j, a, b] = local[n, j, a, b]
             else:
-                _matmul4(local[n, j], model[n, p], model[n, j])
+                _mm4(local[n, j], model[n, p], model[n, j])
         # palettes of every mesh: 16 floats per entry, the mesh-frame entry after the bones
         for mi in range(M):
             b0 = pal_start[mi] - mi  # first bone of this mesh in bone_frames / offsets
@@ -1030,7 +1124,7 @@ def _pose_range(  # type: ignore[no-untyped-def]
                 if b < nb:
                     f = bone_frames[b0 + b]
                     if f >= 0:
-                        _matmul4(offsets[b0 + b], model[n, f], pal)
+                        _mm4(offsets[b0 + b], model[n, f], pal)
                     else:
                         for a in range(4):
                             for c2 in range(4):
@@ -1078,12 +1172,13 @@ def _pose_range(  # type: ignore[no-untyped-def]
 @_njit
 def crowd_skin_kernel(  # type: ignore[no-untyped-def]
     N, pal_start, vert_start, infl_start, Ks, pos, nrm, idx, wts, P, NP, G, shared, out_p, out_n, do_normals, n0, n1,
-    G_ref, nrm_g,
+    G_ref, nrm_g, stream,
 ):
     """Skin every mesh of the characters ``[n0, n1)``; mesh ``m`` of character ``n`` goes to
     ``out[(N·vert_start[m] + n·V_m)·3 :]`` (each mesh's characters contiguous, ``(N, V_m, 3)``).
     ``G_ref[12m:]`` is mesh ``m``'s usual normal correction (its rest pose's) and ``nrm_g`` its
-    normals times it: a character whose ``G`` matches skips that product per vertex."""
+    normals times it: a character whose ``G`` matches skips that product per vertex. ``stream``:
+    non-temporal output stores (see :func:`_make_loop`)."""
     M = Ks.shape[0]
     Ptot = pal_start[M]
     for n in range(n0, n1):
@@ -1100,6 +1195,6 @@ def crowd_skin_kernel(  # type: ignore[no-untyped-def]
             ii = idx[ia:ia + K * V]
             ww = wts[ia:ia + K * V]
             if do_normals and shared[i]:
-                _skin_one_shared(P, po, G, 12 * i, G_ref, 12 * m, ii, ww, K, src_p, src_n, nrm_g[vs:vs + 3 * V], out_p, out_n, do, V)
+                _skin_one_shared(P, po, G, 12 * i, G_ref, 12 * m, ii, ww, K, src_p, src_n, nrm_g[vs:vs + 3 * V], out_p, out_n, do, V, stream)
             else:
                 _skin_one(P, NP, po, ii, ww, K, src_p, src_n, out_p, out_n, do, V, do_normals)

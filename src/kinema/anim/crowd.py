@@ -73,6 +73,7 @@ class Crowd:
         normals: bool = True,
         threads: int | None = None,
         skin: bool = True,
+        stream: bool = True,
     ) -> None:
         self.animator = animator
         self.n = int(n)
@@ -117,6 +118,9 @@ class Crowd:
         self.mesh_index = self.meshes[0]
         self.do_normals = bool(normals and all(b.normals is not None for b in self.bindings))
         self.threads = threads
+        #: True: the outputs are written with non-temporal stores (they bypass the caches: a 1000-Tiny
+        #: crowd writes ~106 MB a frame, and a normal store reads each line before writing it)
+        self.stream = bool(stream)
         #: False: :meth:`update` poses and builds palettes only (GPU skinning draws from :meth:`palettes`)
         self.skin = bool(skin)
         self._pool: ThreadPoolExecutor | None = None
@@ -216,8 +220,9 @@ class Crowd:
                     n3 = self.nrm[a : a + 3 * V].reshape(V, 3).astype(np.float64)
                     self.nrm_g[a : a + 3 * V] = (n3 @ self.G_ref[12 * m : 12 * m + 12].reshape(3, 4)[:, :3].astype(np.float64)).reshape(-1)
         vtot = int(self.vert_start[-1])
-        self._out_p = np.empty(N * vtot * 3, dt)
-        self._out_n = np.empty(N * vtot * 3, dt) if self.do_normals else np.zeros(3, dt)
+        # 64-byte aligned: the streaming stores need each 64-vertex block of a mesh 32-byte aligned
+        self._out_p = aligned_empty((N * vtot * 3,), dt)
+        self._out_n = aligned_empty((N * vtot * 3,), dt) if self.do_normals else np.zeros(3, dt)
         self.mesh_positions: list[NDArray] = []
         self.mesh_normals: list[NDArray | None] = []
         for m, b in enumerate(bs):
@@ -259,6 +264,7 @@ class Crowd:
             skin_k(
                 N, self.pal_start, self.vert_start, self.infl_start, self.Ks, self.pos, self.nrm, self.idx, self.wts,
                 self.P, self.NP, self.G, self.shared, self._out_p, self._out_n, self.do_normals, n0, n1, self.G_ref, self.nrm_g,
+                self.stream,
             )
 
         threads = self._threads()
