@@ -194,3 +194,29 @@ def test_threads_give_the_same_result():
     pa, na = (x.copy() for x in a.update(t, w))
     pb, nb = b.update(t, w)
     assert np.array_equal(pa, pb) and np.array_equal(na, nb)
+
+
+def test_streaming_stores_equal_plain_stores_aligned_or_not():
+    """The non-temporal output path (64-vertex blocks through a scratch block) equals plain stores and
+    the reference, also where a character's blocks are not 32-byte aligned (204 vertices: every other
+    character starts 612 floats on, off the boundary, and takes the plain-store copy)."""
+    fr = chain([mat4.translation([0, 1, 0]), mat4.translation([0, 1, 0]), mat4.translation([1, 0, 0])], names=["a", "b", "c"])
+    rng = np.random.default_rng(3)
+    V = 204
+    nrm = rng.normal(size=(V, 3))
+    nrm /= np.linalg.norm(nrm, axis=1, keepdims=True)
+    infl = [(v, v % 3, 0.6) for v in range(V)] + [(v, (v + 1) % 3, 0.4) for v in range(V)]
+    mesh = point_mesh(rng.normal(size=(V, 3)), ["a", "b", "c"], np.linalg.inv(fr.model()), infl, normals=nrm)
+    keys = [mat4.rotation_x(0.3 * k) @ mat4.translation([0, 1, 0.1 * k]) for k in range(4)]
+    s1 = set_of("m", Animation("a", matrix=track([0, 10, 20, 30], keys)), Animation("c", rotation=track([0, 30], [rot_y_quat(0), rot_y_quat(80)])))
+    an = SceneAnimator(scene(fr, [mesh], [s1]), matrix_interpolation="rigid", normalize_rotations=True)
+    times = np.array([[0.005], [0.017], [0.03], [0.011]])
+    _check(an, ["m"], times, np.ones((4, 1)))  # the default (streaming) path against SceneAnimator + LBS
+    plain = Crowd(an, ["m"], n=4, stream=False)
+    fast = Crowd(an, ["m"], n=4)
+    assert fast.stream and not plain.stream
+    pp, pn = (x.copy() for x in plain.update(times, np.ones((4, 1))))
+    fp, fn = fast.update(times, np.ones((4, 1)))
+    assert [(fast._out_p[c * 3 * V :].ctypes.data % 32 == 0) for c in range(4)] == [True, False, True, False]
+    assert np.array_equal(pp, fp) and np.array_equal(pn, fn)
+    assert not np.allclose(fp[0], fp[2])  # the characters really differ

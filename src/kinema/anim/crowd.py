@@ -55,7 +55,10 @@ class Crowd:
     locals ``(F, 4, 4)`` (default the rest pose); ``meshes`` the skinned meshes to pose (default
     all; ``mesh_index`` one). :attr:`positions`/:attr:`normals` are the first mesh's outputs,
     :meth:`mesh_output` any mesh's. ``threads`` is how many threads :meth:`update` runs chunks of characters on (default: the
-    cores this process may use).
+    cores this process may use). ``stream`` writes the outputs with non-temporal stores (default):
+    they bypass the caches, so a large crowd moves half the bytes (a plain store reads each line
+    first) and two cores are not held back by memory; pass False when the outputs are small and
+    read straight away (then they are still in cache).
     """
 
     def __init__(
