@@ -5,7 +5,8 @@ benchmark blend, peer-baselines §3b), and every character is at its own frame (
 Both sides produce posed positions and normals of all 4432 vertices of every character.
 
 * kinema: :class:`kinema.anim.crowd.Crowd` -- one numba call per frame for all characters
-  (key search, rigid matrix-key interpolation, normalised blend, hierarchy, palettes, LBS).
+  (key search, rigid matrix-key interpolation, normalised blend, hierarchy, palettes, LBS), on one
+  thread and on all cores; on all cores also with plain instead of streaming output stores.
 * Panda3D 1.10 (peer), in a subprocess kept alive, its repetitions alternating with kinema's: ``Actor(tiny.x)`` via Panda's own DirectX loader
   (``load-file-type p3ptloader`` first), ``hardware-animated-vertices false``, blending by binding
   the animation twice with ``setAnimBlendFlag``/``setControlEffect(0.5)``; per frame
@@ -98,6 +99,8 @@ def run(quick: bool = False) -> list[Result]:
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
     crowds = {1: Crowd(an, [None, None], n=n, threads=1), cores: Crowd(an, [None, None], n=n, threads=cores)}
     crowd = crowds[cores]
+    # the same work with plain (cache-allocating) output stores: what the streaming stores give on all cores
+    plain = Crowd(an, [None, None], n=n, threads=cores, stream=False)
     weights = np.full((n, 2), 0.5)
     phase = np.arange(n)
 
@@ -106,14 +109,15 @@ def run(quick: bool = False) -> list[Result]:
         b = ((f + phase + n_frames // 2) % n_frames) * key_dt
         return np.stack([a, b], axis=1)
 
-    for c in crowds.values():
+    for c in [*crowds.values(), plain]:
         c.update_ticks(ticks_at(0), weights)  # compile / load the cached kernel
     p0 = crowd.positions[0].copy()
     crowd.update_ticks(ticks_at(1), weights)
     moved = float((np.abs(crowd.positions[0] - p0).max(axis=1) > 1e-6).mean())
     crowds[1].update_ticks(ticks_at(1), weights)
-    if not np.array_equal(crowds[1].positions, crowd.positions):
-        raise RuntimeError("Crowd with one thread and with all threads disagree")
+    plain.update_ticks(ticks_at(1), weights)
+    if not (np.array_equal(crowds[1].positions, crowd.positions) and np.array_equal(plain.normals, crowd.normals)):
+        raise RuntimeError("Crowd with one thread, with all threads and with plain stores disagree")
     proc = subprocess.Popen([sys.executable, "-c", PANDA, str(tiny), str(n), str(frames), str(reps)],
                             stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
@@ -121,14 +125,17 @@ def run(quick: bool = False) -> list[Result]:
         if not line:
             raise RuntimeError(f"Panda3D run failed: {proc.stderr.read().strip().splitlines()[-1:]}")  # type: ignore[union-attr]
         panda = json.loads(line)
-        ktimes: dict[int, list[float]] = {k: [] for k in crowds}
+        runs: dict = {**crowds, "plain": plain}
+        ktimes: dict = {k: [] for k in runs}
+        kcpu: dict = {k: [] for k in runs}  # process CPU time per frame (all threads): the load disturbs it less
         ptimes = []
-        for r in range(reps):  # alternate kinema (1 core, all cores) and Panda repetitions so all see the same load
-            for k, c in crowds.items():
-                t = time.perf_counter()
+        for r in range(reps):  # alternate kinema (1 core, all cores, plain stores) and Panda repetitions so all see the same load
+            for k, c in runs.items():
+                t, cpu = time.perf_counter(), time.process_time()
                 for f in range(frames):
                     c.update_ticks(ticks_at(2 + r * frames + f), weights)
                 ktimes[k].append((time.perf_counter() - t) / frames)
+                kcpu[k].append((time.process_time() - cpu) / frames)
             proc.stdin.write("go\n")  # type: ignore[union-attr]
             proc.stdin.flush()  # type: ignore[union-attr]
             ptimes.append(json.loads(proc.stdout.readline())["rep"])  # type: ignore[union-attr]
@@ -140,16 +147,25 @@ def run(quick: bool = False) -> list[Result]:
     one_best, one_med = min(ktimes[1]), float(np.median(ktimes[1]))
     k_best, k_med = min(ktimes[cores]), float(np.median(ktimes[cores]))
     shared = float(crowd.shared.mean())
+    pl_best = min(ktimes["plain"])
+
+    def cpu_at_best(k: object) -> float:  # the CPU time of the repetition with the best wall time
+        return kcpu[k][int(np.argmin(ktimes[k]))] * 1e3
     return [
         Result(
             f"characters_{n}_fps_1core", 1.0 / one_best, "frames/s", peer="Panda3D Actor blend + CPU skinning (1 core)", peer_value=1.0 / panda["best"],
-            notes=f"kinema on one thread: {one_best * 1e3:.1f} ms/frame (median {one_med * 1e3:.1f}); normals from the position blend for {shared:.0%} of the characters",
+            notes=f"kinema on one thread: {one_best * 1e3:.1f} ms/frame (median {one_med * 1e3:.1f}, CPU {cpu_at_best(1):.1f} ms); normals from the position blend for {shared:.0%} of the characters",
         ),
         Result(
             f"characters_{n}_fps", 1.0 / k_best, "frames/s", peer="Panda3D Actor blend + CPU skinning", peer_value=1.0 / panda["best"],
             notes=f"kinema on {cores} threads (goal 60 fps); {n} x tiny.x ({V} vertices, <=2 influences, positions+normals), 2-set blend; kinema {k_best * 1e3:.1f} ms/frame "
-            f"(median {k_med * 1e3:.1f}), Panda {panda['best'] * 1e3:.1f} ms (median {panda['median'] * 1e3:.1f}); "
+            f"(median {k_med * 1e3:.1f}, CPU of all threads {cpu_at_best(cores):.1f} ms), Panda {panda['best'] * 1e3:.1f} ms (median {panda['median'] * 1e3:.1f}); "
             f"moved fraction kinema {moved:.3f} / Panda {panda['moved']:.3f}; Panda created {panda['chars']} actors in {panda['create']:.1f} s",
+        ),
+        Result(
+            f"characters_{n}_fps_plain_stores", 1.0 / pl_best, "frames/s", peer="kinema with streaming stores (the line above)", peer_value=1.0 / k_best,
+            notes=f"the same crowd on {cores} threads with plain output stores: {pl_best * 1e3:.1f} ms/frame (median {float(np.median(ktimes['plain'])) * 1e3:.1f}, "
+            f"CPU {cpu_at_best('plain'):.1f} ms); a ratio < 1: the streaming (non-temporal) stores help",
         ),
         Result(
             f"characters_{n}_us_per_character", k_best / n * 1e6, "us", peer="Panda3D", peer_value=panda["best"] / n * 1e6, higher_is_better=False,
