@@ -321,13 +321,14 @@ def _shuffle(builder, a, b, lanes):  # type: ignore[no-untyped-def]
     return builder.shuffle_vector(a, b, ir.Constant(ir.VectorType(_I32, len(lanes)), list(lanes)))
 
 
-def _normalize8(builder, base, off):  # type: ignore[no-untyped-def]
+def _normalize8(builder, base, off, dst=None, doff=None, nontemporal=False):  # type: ignore[no-untyped-def]
     """Scale the 8 interleaved float32 3-vectors at ``base[off:off+24]`` to unit length, in place.
 
     Per-vertex normalisation is a long dependency chain of shuffles (the squared length summed
     across lanes), most of the normal pass; here 8 vertices share it: three 8-float loads,
     de-interleave into x/y/z vectors, ``rsqrt`` + one Newton step on 8 lanes, the factor spread
-    back to the interleaved lanes, three multiplies and stores. Zero vectors stay zero."""
+    back to the interleaved lanes, three multiplies and stores (to ``dst[doff:]`` when given,
+    ``nontemporal``: cache-bypassing, ``dst`` 32-byte aligned there). Zero vectors stay zero."""
     v8 = ir.VectorType(base.type.pointee, 8)
     ptrs = [builder.bitcast(builder.gep(base, [builder.add(off, _c64(8 * i))]), v8.as_pointer()) for i in range(3)]
     a, b, c = (builder.load(q, align=4) for q in ptrs)
@@ -345,13 +346,18 @@ def _normalize8(builder, base, off):  # type: ignore[no-untyped-def]
     hdr2 = builder.fmul(builder.fmul(d, ir.Constant(v8, [0.5] * 8), flags=_FAST), builder.fmul(r, r, flags=_FAST), flags=_FAST)
     inv = builder.fmul(r, builder.fsub(ir.Constant(v8, [1.5] * 8), hdr2, flags=_FAST), flags=_FAST)
     u8 = ir.Constant(v8, ir.Undefined)
+    if dst is not None:
+        ptrs = [builder.bitcast(builder.gep(dst, [builder.add(doff, _c64(8 * i))]), v8.as_pointer()) for i in range(3)]
     for i, (q, v) in enumerate(zip(ptrs, (a, b, c))):
         spread = _shuffle(builder, inv, u8, [(8 * i + j) // 3 for j in range(8)])
-        builder.store(builder.fmul(v, spread, flags=_FAST), q, align=4)
+        st = builder.store(builder.fmul(v, spread, flags=_FAST), q, align=32 if nontemporal else 4)
+        if nontemporal:
+            st.set_metadata("nontemporal", builder.module.add_metadata([ir.Constant(_I32, 1)]))
 
 
 def _stream_out(builder, sp, sn, dp, dn, off, n):  # type: ignore[no-untyped-def]
-    """Copy ``n`` floats (a multiple of 8) of scratch ``sp``/``sn`` to ``dp``/``dn`` at ``off``:
+    """Write a scratch block of ``n`` floats (a multiple of 24) to ``dp``/``dn`` at ``off``: the
+    positions ``sp`` copied, the normals ``sn`` normalised on the way (:func:`_normalize8`), with
     non-temporal 8-float stores when both targets are 32-byte aligned there, plain stores if not."""
     ft = sp.type.pointee
     v8 = ir.VectorType(ft, 8)
@@ -361,12 +367,13 @@ def _stream_out(builder, sp, sn, dp, dn, off, n):  # type: ignore[no-untyped-def
     with builder.if_else(builder.icmp_unsigned("==", mis, _c64(0))) as (aligned, unaligned):
         for nt in (True, False):
             with aligned if nt else unaligned:
-                for src, dst in ((sp, tp), (sn, tn)):
-                    for i in range(0, n, 8):
-                        val = builder.load(builder.bitcast(builder.gep(src, [_c64(i)]), v8.as_pointer()), align=32)
-                        st = builder.store(val, builder.bitcast(builder.gep(dst, [_c64(i)]), v8.as_pointer()), align=32 if nt else 4)
-                        if nt:
-                            st.set_metadata("nontemporal", md)
+                for i in range(0, n, 8):
+                    val = builder.load(builder.bitcast(builder.gep(sp, [_c64(i)]), v8.as_pointer()), align=32)
+                    st = builder.store(val, builder.bitcast(builder.gep(tp, [_c64(i)]), v8.as_pointer()), align=32 if nt else 4)
+                    if nt:
+                        st.set_metadata("nontemporal", md)
+                for i in range(0, n, 24):
+                    _normalize8(builder, sn, _c64(i), tn, _c64(i), nt)
 
 
 def _host_has_avx() -> bool:
@@ -482,8 +489,6 @@ def _loop_codegen(K: int, normals: bool, with_g: bool, signed: bool, stream: boo
                     if stream:
                         with cgutils.for_range(builder, _c64(NORM_BLOCK)) as it:
                             vertex(builder.add(b0, it.index), True, False, (sp, sn, builder.mul(it.index, _c64(3))))
-                        with cgutils.for_range(builder, _c64(NORM_BLOCK // 8)) as q:
-                            _normalize8(builder, sn, builder.mul(q.index, _c64(24)))
                         _stream_out(builder, sp, sn, dpd, dnd, nbase, 3 * NORM_BLOCK)
                     else:
                         with cgutils.for_range(builder, _c64(NORM_BLOCK)) as it:
