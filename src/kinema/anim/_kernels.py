@@ -397,35 +397,38 @@ def _host_has_avx() -> bool:
 _AVX = _host_has_avx()
 
 
-def _make_loop(K: int, normals: bool, with_g: bool, stream: bool = False):  # type: ignore[no-untyped-def]
+def _make_loop(K: int, normals: bool, with_g: bool):  # type: ignore[no-untyped-def]
     """A whole vertex loop for ``K`` influences as one intrinsic (no per-vertex call, dispatch or
     argument reloads)::
 
-        loop(P, p_off, idx, w, src_p, src_n, G, g_off, dst_p, dst_n, v0, v1, d_off)
+        loop(P, p_off, idx, w, src_p, src_n, G, g_off, dst_p, dst_n, v0, v1, d_off, stream)
 
     skins vertices ``[v0, v1)`` (sources at ``3v``, influences at ``K·v``) into ``dst[d_off + 3v]``
     through one blended matrix ``M`` per vertex: ``[p 1]·M`` and, with ``normals``,
     ``normalize((n·G)·M₃)`` (``with_g``; else ``normalize(n·M₃)``: ``src_n`` already holds ``n·G``,
     see :func:`_skin_one_shared`). Every vertex but the last uses 4-float stores. float32 normals on
     x86 are normalised in blocks of :data:`NORM_BLOCK` vertices (:func:`_normalize8`). With
-    ``stream`` such a block is skinned into a scratch block in L1 and copied out with non-temporal
+    ``stream`` (a run-time bool) such a block is skinned into a scratch block in L1 and copied out with non-temporal
     (cache-bypassing) 8-float stores where ``dst`` is 32-byte aligned there: a normal store first
     reads the line it writes (twice the memory traffic), which bounds a large crowd on two cores."""
 
     @intrinsic
-    def loop(typingctx, P, p_off, idx, w, src_p, src_n, G, g_off, dst_p, dst_n, v0, v1, d_off):  # type: ignore[no-untyped-def]
+    def loop(typingctx, P, p_off, idx, w, src_p, src_n, G, g_off, dst_p, dst_n, v0, v1, d_off, stream):  # type: ignore[no-untyped-def]
         if not _typecheck(P, idx, w, src_p, dst_p) or not (src_n == src_p and dst_n == dst_p and G.dtype == P.dtype):
             return None
-        sig = types.void(P, p_off, idx, w, src_p, src_n, G, g_off, dst_p, dst_n, v0, v1, d_off)
-        return sig, _loop_codegen(K, normals, with_g, idx.dtype.signed, stream)
+        if not isinstance(stream, types.Boolean):
+            return None
+        sig = types.void(P, p_off, idx, w, src_p, src_n, G, g_off, dst_p, dst_n, v0, v1, d_off, stream)
+        return sig, _loop_codegen(K, normals, with_g, idx.dtype.signed)
 
     return loop
 
 
-def _loop_codegen(K: int, normals: bool, with_g: bool, signed: bool, stream: bool = False):  # type: ignore[no-untyped-def]
+def _loop_codegen(K: int, normals: bool, with_g: bool, signed: bool):  # type: ignore[no-untyped-def]
     def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
         (Pd, idd, wd, spd, snd, Gd, dpd, dnd), (poff, goff, v0, v1, doff) = _unpack(
             context, builder, signature, args, (0, 2, 3, 4, 5, 6, 8, 9), (1, 7, 10, 11, 12))
+        stream = args[13]
         ft = Pd.type.pointee
         v16 = ir.VectorType(ft, 16)
         v4 = ir.VectorType(ft, 4)
@@ -476,28 +479,29 @@ def _loop_codegen(K: int, normals: bool, with_g: bool, signed: bool, stream: boo
             if batched:
                 # full blocks, never the last vertex (its stores must stay inside dst)
                 nblk = builder.sdiv(builder.sub(count, _c64(1)), _c64(NORM_BLOCK))
-                if stream:  # scratch blocks (+8: the last vertex's wide store), one fence at the end
-                    scratch = []
-                    for _ in range(2):
-                        a = cgutils.alloca_once(builder, ir.ArrayType(ft, 3 * NORM_BLOCK + 8))
-                        a.align = 64  # whole cache lines: the 8-float reloads never split one
-                        scratch.append(builder.bitcast(a, ft.as_pointer()))
-                    sp, sn = scratch
-                with cgutils.for_range(builder, nblk) as blk:
-                    b0 = builder.add(v0, builder.mul(blk.index, _c64(NORM_BLOCK)))
-                    nbase = builder.add(doff, builder.mul(b0, _c64(3)))
-                    if stream:
-                        with cgutils.for_range(builder, _c64(NORM_BLOCK)) as it:
-                            vertex(builder.add(b0, it.index), True, False, (sp, sn, builder.mul(it.index, _c64(3))))
-                        _stream_out(builder, sp, sn, dpd, dnd, nbase, 3 * NORM_BLOCK)
-                    else:
-                        with cgutils.for_range(builder, _c64(NORM_BLOCK)) as it:
-                            vertex(builder.add(b0, it.index), True, False)
-                        with cgutils.for_range(builder, _c64(NORM_BLOCK // 8)) as q:
-                            _normalize8(builder, dnd, builder.add(nbase, builder.mul(q.index, _c64(24))))
-                if stream:
-                    fence = builder.module.declare_intrinsic("llvm.x86.sse.sfence", fnty=ir.FunctionType(ir.VoidType(), []))
-                    builder.call(fence, [])
+                # streaming: scratch blocks (+8: the last vertex's wide store), one fence at the end
+                scratch = []
+                for _ in range(2):
+                    a = cgutils.alloca_once(builder, ir.ArrayType(ft, 3 * NORM_BLOCK + 8))
+                    a.align = 64  # whole cache lines: the 8-float reloads never split one
+                    scratch.append(builder.bitcast(a, ft.as_pointer()))
+                sp, sn = scratch
+                with builder.if_else(stream) as (streamed, plain):
+                    for st in (True, False):
+                        with streamed if st else plain:
+                            with cgutils.for_range(builder, nblk) as blk:
+                                b0 = builder.add(v0, builder.mul(blk.index, _c64(NORM_BLOCK)))
+                                nbase = builder.add(doff, builder.mul(b0, _c64(3)))
+                                with cgutils.for_range(builder, _c64(NORM_BLOCK)) as it:
+                                    vertex(builder.add(b0, it.index), True, False, (sp, sn, builder.mul(it.index, _c64(3))) if st else None)
+                                if st:
+                                    _stream_out(builder, sp, sn, dpd, dnd, nbase, 3 * NORM_BLOCK)
+                                else:
+                                    with cgutils.for_range(builder, _c64(NORM_BLOCK // 8)) as q:
+                                        _normalize8(builder, dnd, builder.add(nbase, builder.mul(q.index, _c64(24))))
+                            if st:
+                                fence = builder.module.declare_intrinsic("llvm.x86.sse.sfence", fnty=ir.FunctionType(ir.VoidType(), []))
+                                builder.call(fence, [])
                 start = builder.add(v0, builder.mul(nblk, _c64(NORM_BLOCK)))
             last = builder.sub(v1, _c64(1))
             with cgutils.for_range(builder, builder.sub(last, start)) as it:
@@ -510,13 +514,9 @@ def _loop_codegen(K: int, normals: bool, with_g: bool, signed: bool, stream: boo
 
 #: ``_LOOPS[(K, normals, with_g)]`` for K = 1..4.
 _LOOPS = {(k, nrm, wg): _make_loop(k, nrm, wg) for k in (1, 2, 3, 4) for nrm in (False, True) for wg in (False, True) if nrm or not wg}
-#: the position + normal loops with non-temporal output stores (``_LOOPS_NT[(K, with_g)]``)
-_LOOPS_NT = {(k, wg): _make_loop(k, True, wg, stream=True) for k in (1, 2, 3, 4) for wg in (False, True)}
 _pos1, _pos2, _pos3, _pos4 = (_LOOPS[(k, False, False)] for k in (1, 2, 3, 4))
 _pn1, _pn2, _pn3, _pn4 = (_LOOPS[(k, True, False)] for k in (1, 2, 3, 4))
 _png1, _png2, _png3, _png4 = (_LOOPS[(k, True, True)] for k in (1, 2, 3, 4))
-_pns1, _pns2, _pns3, _pns4 = (_LOOPS_NT[(k, False)] for k in (1, 2, 3, 4))
-_pngs1, _pngs2, _pngs3, _pngs4 = (_LOOPS_NT[(k, True)] for k in (1, 2, 3, 4))
 
 
 _njit = numba.njit(cache=True, boundscheck=False, nogil=True)
@@ -546,56 +546,36 @@ def _g_close(G, go, R, ro):  # type: ignore[no-untyped-def]
 
 
 @_njit
-def _skin_one_shared(P, po, G, go, R, ro, idx, w, K, src_p, src_n, src_ng, dst_p, dst_n, do, n_verts, stream=False):  # type: ignore[no-untyped-def]
+def _skin_one_shared(P, po, G, go, R, ro, idx, w, K, src_p, src_n, src_ng, dst_p, dst_n, do, n_verts, stream):  # type: ignore[no-untyped-def]
     """:func:`_skin_one` with normals from the same blend (``G``: the shared normal correction at ``go``).
 
     When ``G`` equals the reference ``R[ro:]`` (:func:`_g_close`), ``src_ng`` holds the normals
     already multiplied by it (``n·R``, computed once per mesh) and the loop skips that product.
-    K = 1..4 run the whole-loop intrinsics (:func:`_make_loop`; ``stream``: the ones with
-    non-temporal output stores); other counts two vertices per call
+    K = 1..4 run the whole-loop intrinsics (:func:`_make_loop`; ``stream``: with non-temporal
+    output stores); other counts two vertices per call
     (interleaved dependency chains), the last one alone."""
     if K >= 1 and K <= 4:
         pre = _g_close(G, go, R, ro)
         sn = src_ng if pre else src_n
-        if stream:
-            if K == 1:
-                if pre:
-                    _pns1(P, po, idx, w, src_p, sn, G, go, dst_p, dst_n, 0, n_verts, do)
-                else:
-                    _pngs1(P, po, idx, w, src_p, sn, G, go, dst_p, dst_n, 0, n_verts, do)
-            elif K == 2:
-                if pre:
-                    _pns2(P, po, idx, w, src_p, sn, G, go, dst_p, dst_n, 0, n_verts, do)
-                else:
-                    _pngs2(P, po, idx, w, src_p, sn, G, go, dst_p, dst_n, 0, n_verts, do)
-            elif K == 3:
-                if pre:
-                    _pns3(P, po, idx, w, src_p, sn, G, go, dst_p, dst_n, 0, n_verts, do)
-                else:
-                    _pngs3(P, po, idx, w, src_p, sn, G, go, dst_p, dst_n, 0, n_verts, do)
-            elif pre:
-                _pns4(P, po, idx, w, src_p, sn, G, go, dst_p, dst_n, 0, n_verts, do)
-            else:
-                _pngs4(P, po, idx, w, src_p, sn, G, go, dst_p, dst_n, 0, n_verts, do)
-        elif K == 1:
+        if K == 1:
             if pre:
-                _pn1(P, po, idx, w, src_p, sn, G, go, dst_p, dst_n, 0, n_verts, do)
+                _pn1(P, po, idx, w, src_p, sn, G, go, dst_p, dst_n, 0, n_verts, do, stream)
             else:
-                _png1(P, po, idx, w, src_p, sn, G, go, dst_p, dst_n, 0, n_verts, do)
+                _png1(P, po, idx, w, src_p, sn, G, go, dst_p, dst_n, 0, n_verts, do, stream)
         elif K == 2:
             if pre:
-                _pn2(P, po, idx, w, src_p, sn, G, go, dst_p, dst_n, 0, n_verts, do)
+                _pn2(P, po, idx, w, src_p, sn, G, go, dst_p, dst_n, 0, n_verts, do, stream)
             else:
-                _png2(P, po, idx, w, src_p, sn, G, go, dst_p, dst_n, 0, n_verts, do)
+                _png2(P, po, idx, w, src_p, sn, G, go, dst_p, dst_n, 0, n_verts, do, stream)
         elif K == 3:
             if pre:
-                _pn3(P, po, idx, w, src_p, sn, G, go, dst_p, dst_n, 0, n_verts, do)
+                _pn3(P, po, idx, w, src_p, sn, G, go, dst_p, dst_n, 0, n_verts, do, stream)
             else:
-                _png3(P, po, idx, w, src_p, sn, G, go, dst_p, dst_n, 0, n_verts, do)
+                _png3(P, po, idx, w, src_p, sn, G, go, dst_p, dst_n, 0, n_verts, do, stream)
         elif pre:
-            _pn4(P, po, idx, w, src_p, sn, G, go, dst_p, dst_n, 0, n_verts, do)
+            _pn4(P, po, idx, w, src_p, sn, G, go, dst_p, dst_n, 0, n_verts, do, stream)
         else:
-            _png4(P, po, idx, w, src_p, sn, G, go, dst_p, dst_n, 0, n_verts, do)
+            _png4(P, po, idx, w, src_p, sn, G, go, dst_p, dst_n, 0, n_verts, do, stream)
         return
     last = n_verts - 1
     pairs = last // 2  # vertices 0 .. 2·pairs - 1, each followed by another one (wide stores)
@@ -692,13 +672,13 @@ def _skin_one(P, NP, po, idx, w, K, src_p, src_n, dst_p, dst_n, do, n_verts, do_
             blend_transform_normal(NP, po, idx, w, last * K, K, src_n, 3 * last, dst_n, do + 3 * last)
     else:  # positions only: the whole-loop intrinsics for K = 1..4 (src_n/dst_n/G are not read)
         if K == 1:
-            _pos1(P, po, idx, w, src_p, src_p, P, 0, dst_p, dst_p, 0, n_verts, do)
+            _pos1(P, po, idx, w, src_p, src_p, P, 0, dst_p, dst_p, 0, n_verts, do, False)
         elif K == 2:
-            _pos2(P, po, idx, w, src_p, src_p, P, 0, dst_p, dst_p, 0, n_verts, do)
+            _pos2(P, po, idx, w, src_p, src_p, P, 0, dst_p, dst_p, 0, n_verts, do, False)
         elif K == 3:
-            _pos3(P, po, idx, w, src_p, src_p, P, 0, dst_p, dst_p, 0, n_verts, do)
+            _pos3(P, po, idx, w, src_p, src_p, P, 0, dst_p, dst_p, 0, n_verts, do, False)
         elif K == 4:
-            _pos4(P, po, idx, w, src_p, src_p, P, 0, dst_p, dst_p, 0, n_verts, do)
+            _pos4(P, po, idx, w, src_p, src_p, P, 0, dst_p, dst_p, 0, n_verts, do, False)
         else:
             for v in range(last):
                 blend_transform_point_w(P, po, idx, w, v * K, K, src_p, 3 * v, dst_p, do + 3 * v)
@@ -718,7 +698,7 @@ def lbs_kernel(P, NP, G, shared, idx, w, K, src_p, src_n, dst_p, dst_n, n_chars,
     R = G_IDENTITY.astype(G.dtype)
     for c in range(n_chars):
         if do_normals and shared[c]:
-            _skin_one_shared(P, c * n_pal * 16, G, 12 * c, R, 0, idx, w, K, src_p, src_n, src_n, dst_p, dst_n, c * n_verts * 3, n_verts)
+            _skin_one_shared(P, c * n_pal * 16, G, 12 * c, R, 0, idx, w, K, src_p, src_n, src_n, dst_p, dst_n, c * n_verts * 3, n_verts, False)
         else:
             _skin_one(P, NP, c * n_pal * 16, idx, w, K, src_p, src_n, dst_p, dst_n, c * n_verts * 3, n_verts, do_normals)
 
