@@ -11,7 +11,7 @@ in below 1, quaternions sign-aligned and renormalised) or ``mode="book"``, the b
 blend :func:`~.blending.blend_book` (``L = O + Σ w·(A - O)``); per-clip joint ``masks``;
 ``additive`` clips layered on top as :func:`~.blending.blend_additive`; local-to-model; every
 skinned mesh's bone palette (``offset @ combined``); then fused LBS of positions and normals for
-every (character, mesh) pair (:mod:`._kernels`). When a character's palette entries share one
+every (character, mesh) pair (:mod:`._kernels`), written with non-temporal stores (``stream``). When a character's palette entries share one
 ``Pᵢ·Pᵢᵀ`` (rigid bones under one bind scale, as tiny.x) the normals come from the same blend as
 the positions (exact, see :func:`.skinning.shared_normal_correction`); when that correction is
 the mesh's rest-pose one (rigid animation), the normals premultiplied by it once are used. It equals
