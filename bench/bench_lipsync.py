@@ -18,6 +18,7 @@ hybrid and by phones alone; the hybrid also on voices its model never heard in t
 
 from __future__ import annotations
 
+import os
 import tempfile
 import time
 import wave
@@ -106,7 +107,13 @@ def run(quick: bool = False) -> list[Result]:
         warm, raw = audio_s / best_k, audio_s / best_p
         audio_only = audio_s / min(all_files(False) for _ in range(reps))
         hybrid = audio_s / min(all_files(False, "hybrid") for _ in range(reps))
-        words = audio_s / all_files(False, "words")
+        all_files(False, "words")  # starts the word recogniser's worker process (as the first call of a session does)
+        words = audio_s / min(all_files(False, "words") for _ in range(reps))
+        os.environ["KINEMA_LIPSYNC_WORKERS"] = "0"
+        try:
+            words_1 = audio_s / min(all_files(False, "words") for _ in range(reps))
+        finally:
+            del os.environ["KINEMA_LIPSYNC_WORKERS"]
         src = "CD speech3-5" if inputs[0][0].parent == DATA else "espeak-ng sentences"
         results.append(Result("lipsync_realtime_factor", warm, "x real time", peer="pocketsphinx alignment alone", peer_value=raw,
                               notes=f"{src}, {audio_s:.1f} s of audio, with transcripts, warm decoder; goal >= 5"))
@@ -114,7 +121,9 @@ def run(quick: bool = False) -> list[Result]:
         results.append(Result("lipsync_realtime_factor_hybrid", hybrid, "x real time",
                               notes="no transcript: phone recognition + viseme-class model (the default); goal >= 5"))
         results.append(Result("lipsync_realtime_factor_audio_only", audio_only, "x real time", notes="phone recognition, no transcript"))
-        results.append(Result("lipsync_realtime_factor_words", words, "x real time", notes="word recognition + alignment, no transcript"))
+        results.append(Result("lipsync_realtime_factor_words", words, "x real time",
+                              notes="no transcript: word recognition (two halves on 2 processes) + alignment; goal >= 5"))
+        results.append(Result("lipsync_realtime_factor_words_1core", words_1, "x real time", notes="the same in one process (KINEMA_LIPSYNC_WORKERS=0)"))
         results += _accuracy(ls)
     return results
 

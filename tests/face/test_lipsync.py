@@ -142,13 +142,17 @@ def test_cli_lipsync(tmp_path, capsys, spoken):
 
 @pytest.mark.shared
 def test_cd_speech_without_transcript_words_method():
-    """No transcript: word recognition (bundled language model) then alignment, on natural speech."""
+    """No transcript: word recognition (bundled language model, two overlapping halves on two
+    processes) then alignment, on the CD's natural speech3-5 (the acceptance's >= 60 % of frames;
+    measured 62.1 / 72.6 / 73.6 %)."""
     data = shared_path("book", "cd", "Chap11", "Data")
-    lwv = read_lwv(data / "speech4.lwv")
-    seq, _ = lipsync(data / "speech4.wav", None, method="words")
-    a = viseme_agreement(lwv_to_sequence(lwv, read_ipa(data / "Phoneme.ipa")), seq)
-    print(f"speech4 without transcript (words): {a:.3f}")
-    assert a >= 0.60
+    tab = read_ipa(data / "Phoneme.ipa")
+    agree = []
+    for n in (3, 4, 5):
+        seq, _ = lipsync(data / f"speech{n}.wav", None, method="words")
+        agree.append(viseme_agreement(lwv_to_sequence(read_lwv(data / f"speech{n}.lwv"), tab), seq))
+    print("speech3-5 without transcript (words):", " ".join(f"{a:.3f}" for a in agree))
+    assert min(agree) >= 0.60
 
 
 def test_stereo_44k_and_a_word_the_dictionary_lacks(tmp_path):

@@ -11,7 +11,8 @@ bundled US-English acoustic model -- nothing is downloaded:
   Viterbi pass over the classes (a switch penalty as minimum-duration prior); the key keeps the
   recognised phone where it shows the chosen class, else the class's representative phone;
 - ``method="phones"``: the phone recognition alone; ``method="words"``: word recognition with the
-  bundled language model, then alignment of that (slow).
+  bundled language model (long audio in two overlapping halves on two processes,
+  :mod:`kinema.face.wordsplit`), then alignment of that -- the most accurate on natural speech.
 
 Phones (ARPAbet) become the book demo's codes 0..37 (diphthongs AY/AW/OY split in two halves),
 times in ms, in a :class:`~kinema.io.phonemes.PhonemeSequence` whose IPA comments give Table 11.2's
@@ -121,6 +122,12 @@ def _words(text: str) -> list[str]:
     return _WORD.findall(text.lower().replace("’", "'"))
 
 
+#: Word search limits: at most 3000 active HMMs and 5 word exits per frame (pocketsphinx's defaults:
+#: 30000, unlimited). The tightest of 3000/2000/1500/1000 that left the frame agreement of the tuning
+#: sets unchanged (the CD's speech1-2 and 12 espeak-ng sentences; speech3-5, which the tests and the
+#: benchmark use, were not looked at): 1.7x faster than the defaults.
+WORDS_SEARCH = {"maxhmmpf": 3000, "maxwpf": 5}
+
 _DECODERS: dict[str, object] = {}
 _DECODER_LOCK = threading.Lock()
 
@@ -136,7 +143,7 @@ def _decoder(kind: str):  # type: ignore[no-untyped-def]
         if kind == "align":
             dec = Decoder(hmm=hmm, dict=dic, lm=None, bestpath=False, loglevel="FATAL")
         elif kind == "words":
-            dec = Decoder(hmm=hmm, dict=dic, lm=str(Path(phone_lm).with_name("en-us.lm.bin")), loglevel="FATAL")
+            dec = Decoder(hmm=hmm, dict=dic, lm=str(Path(phone_lm).with_name("en-us.lm.bin")), loglevel="FATAL", **WORDS_SEARCH)
         else:
             # beams 1e-8: as accurate as 1e-20 on the tuning sets, about twice as fast
             dec = Decoder(hmm=hmm, allphone=phone_lm, lm=None, loglevel="FATAL", backtrace=True, beam=1e-8, pbeam=1e-8, lw=1.0)
@@ -261,11 +268,23 @@ def recognize_visemes(x16: ArrayLike, phone_weight: float = HYBRID_PHONE_WEIGHT,
     return Phones(names, starts[keep] * float(FRAME_MS), ends[keep] * float(FRAME_MS))
 
 
-def recognize_words(x16: ArrayLike) -> str:
-    """Word recognition with the bundled US-English language model (the hypothesis text)."""
+def _decode_words_pcm(pcm: bytes) -> list[tuple[str, int, int]]:
+    """Recognised words ``(word, first frame, last frame)`` of 16 kHz 16-bit PCM (fillers included)."""
     with _DECODER_LOCK:
-        hyp = _decode("words", x16).hyp()
-    return hyp.hypstr if hyp is not None else ""
+        dec = _decoder("words")
+        dec.reinit_feat()
+        dec.start_utt()
+        dec.process_raw(pcm, full_utt=True)
+        dec.end_utt()
+        return [(s.word, s.start_frame, s.end_frame) for s in dec.seg()]
+
+
+def recognize_words(x16: ArrayLike) -> str:
+    """Word recognition with the bundled US-English language model (the hypothesis text); audio over
+    a few seconds in two overlapping halves on two cores (:mod:`kinema.face.wordsplit`)."""
+    from .wordsplit import recognize
+
+    return recognize(_pcm16(np.asarray(x16, dtype=np.float64)), _decode_words_pcm)
 
 
 def code_ipa(codes: ArrayLike) -> NDArray[np.uint32]:
@@ -332,7 +351,7 @@ def lipsync(audio: str | PathLike[str], text: str | None = None, name: str = "PS
     With ``text``: forced alignment to it. Without: ``method="hybrid"`` (default) fuses phone
     recognition with the viseme-class model (:func:`recognize_visemes`); ``"phones"`` is the
     phone recognition alone; ``"words"`` recognises words with the bundled language model and
-    aligns those (slow). Measured in bench/RESULTS.md.
+    aligns those (the best on natural recordings). Measured in bench/RESULTS.md.
     """
     if method not in METHODS:
         raise InputError(f"unknown lip sync method {method!r}", expected="'hybrid', 'phones' or 'words'")
