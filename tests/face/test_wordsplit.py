@@ -4,6 +4,7 @@ and the worker process giving what this process gives."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from kinema.face import espeak, wordsplit
 from kinema.face.lipsync import _decode_words_pcm, _pcm16, recognize_words, resample
@@ -31,11 +32,32 @@ def test_worker_recognises_what_this_process_does():
     text = "The goalkeeper blocked every shot in the second half of the match and then we scored twice."
     sp = espeak.synthesize(text)
     pcm = _pcm16(resample(sp.samples / 32768.0, sp.rate))
-    pool = wordsplit._pool()
-    assert pool is not None  # CI machines have two cores
-    there = pool.submit(wordsplit._worker_decode, pcm).result(timeout=300)
+    w = wordsplit.worker()
+    assert w is not None  # CI machines have two cores
+    with w.lock:
+        w.send(pcm)
+        there = w.receive()
     here = _decode_words_pcm(pcm)
     assert there == here and len([w for w, _, _ in here if w.isalpha()]) >= 5
     # long enough to be split: the stitched words are real words, in order, none twice at the seam
     words = recognize_words(resample(sp.samples / 32768.0, sp.rate)).split()
     assert len(words) >= 5 and all(not w.startswith(("<", "[")) for w in words)
+
+
+def test_a_dead_worker_falls_back_to_this_process(monkeypatch):
+    """The worker killed: a warning, the same words from this process, a new worker next time."""
+    text = "We will meet again next week to practice our passing and our shooting."
+    sp = espeak.synthesize(text)
+    x16 = resample(sp.samples / 32768.0, sp.rate)
+    expected = recognize_words(x16)
+    w = wordsplit.worker()
+    assert w is not None
+    w.proc.kill()
+    w.proc.wait()
+    monkeypatch.setattr(wordsplit, "_WARNED", False)
+    with pytest.warns(RuntimeWarning, match="one core"):
+        again = recognize_words(x16)
+    assert again == expected
+    assert wordsplit.worker() is not w and wordsplit.worker().proc.poll() is None
+    monkeypatch.setenv("KINEMA_LIPSYNC_WORKERS", "0")
+    assert wordsplit.worker() is None and recognize_words(x16).split()[:2] == expected.split()[:2]

@@ -1,8 +1,8 @@
 """Word recognition on both cores: long audio in two overlapping halves, the second in a worker process.
 
 pocketsphinx holds the GIL while it decodes, so a thread cannot help; one long-lived worker
-process (started on first use, with its own warm decoder) recognises the second half while the
-caller recognises the first. The halves meet at the quietest 150 ms in the middle fifth of the
+process (:mod:`kinema.face.wordworker`, started on first use, with its own warm decoder)
+recognises the second half while the caller recognises the first. The halves meet at the quietest 150 ms in the middle fifth of the
 audio and overlap by :data:`OVERLAP_S` on each side, so each half's language model has context at
 the seam; a word belongs to the half that holds its midpoint. Audio under :data:`SPLIT_MIN_S`, a
 one-core machine, ``KINEMA_LIPSYNC_WORKERS=0`` or a failed worker: all in the caller's process.
@@ -11,15 +11,22 @@ one-core machine, ``KINEMA_LIPSYNC_WORKERS=0`` or a failed worker: all in the ca
 from __future__ import annotations
 
 import atexit
+import json
 import os
 import re
+import struct
+import subprocess
+import sys
 import threading
-from concurrent.futures import Future, ProcessPoolExecutor
+import warnings
+from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["recognize", "split_frame", "stitch", "Words", "SPLIT_MIN_S", "OVERLAP_S"]
+from .wordworker import read_exact
+
+__all__ = ["recognize", "split_frame", "stitch", "worker", "Worker", "Words", "SPLIT_MIN_S", "OVERLAP_S"]
 
 #: Shorter audio is recognised in one pass.
 SPLIT_MIN_S = 3.0
@@ -30,8 +37,6 @@ FRAME = 160  # samples per 10 ms frame at 16 kHz
 #: (word, first frame, last frame) of a recognised word.
 Words = list[tuple[str, int, int]]
 
-_POOL: ProcessPoolExecutor | None = None
-_POOL_LOCK = threading.Lock()
 _FILLER = re.compile(r"^(<.*>|\[.*\]|\+\+.*\+\+|\(NULL\))$")
 _ALT = re.compile(r"\(\d+\)$")
 
@@ -54,18 +59,52 @@ def stitch(first: Words, second: Words, seam: int, offset: int) -> str:
     return " ".join(words(first, 0, lambda m: m < seam) + words(second, offset, lambda m: m >= seam))
 
 
-def _worker_decode(pcm: bytes) -> Words:
-    """In the worker: one utterance through its own warm word decoder."""
-    from .lipsync import _decode_words_pcm
+class Worker:
+    """One ``python -m kinema.face.wordworker`` process with its own warm decoder."""
 
-    return _decode_words_pcm(pcm)
+    def __init__(self) -> None:
+        import kinema
+
+        env = dict(os.environ)
+        root = str(Path(kinema.__file__).resolve().parents[1])  # where this kinema is imported from
+        env["PYTHONPATH"] = os.pathsep.join([root] + ([env["PYTHONPATH"]] if env.get("PYTHONPATH") else []))
+        self.proc = subprocess.Popen([sys.executable, "-m", "kinema.face.wordworker"], stdin=subprocess.PIPE,
+                                     stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, env=env)
+        self.lock = threading.Lock()  # one request at a time
+        try:  # a request fits the pipe even while the worker still loads its model (Linux)
+            import fcntl
+
+            fcntl.fcntl(self.proc.stdin.fileno(), getattr(fcntl, "F_SETPIPE_SZ", 1031), 1 << 20)  # type: ignore[union-attr]
+        except (ImportError, OSError):
+            pass
+
+    def send(self, pcm: bytes) -> None:
+        """Ask for the words of ``pcm`` (returns once the worker has the request; it decodes on)."""
+        assert self.proc.stdin is not None
+        self.proc.stdin.write(struct.pack("<I", len(pcm)) + pcm)
+        self.proc.stdin.flush()
+
+    def receive(self) -> Words:
+        """The answer to the last :meth:`send` (waits for it)."""
+        assert self.proc.stdout is not None
+        head = read_exact(self.proc.stdout, 4)
+        body = read_exact(self.proc.stdout, struct.unpack("<I", head)[0]) if head is not None else None
+        if body is None:
+            raise RuntimeError(f"the word recogniser's worker ended (exit status {self.proc.poll()})")
+        return [(str(w), int(a), int(b)) for w, a, b in json.loads(body)]
+
+    def close(self) -> None:
+        try:
+            if self.proc.stdin is not None:
+                self.proc.stdin.close()
+            self.proc.wait(timeout=5)
+        except (OSError, subprocess.TimeoutExpired):
+            self.proc.kill()
 
 
-def _worker_warm() -> bool:
-    from .lipsync import _decoder
-
-    _decoder("words")
-    return True
+_WORKER: Worker | None = None
+_WORKER_LOCK = threading.Lock()
+_WARNED = False
 
 
 def _cores() -> int:
@@ -75,27 +114,40 @@ def _cores() -> int:
         return os.cpu_count() or 1
 
 
-def _pool() -> ProcessPoolExecutor | None:
+def worker() -> Worker | None:
     """The worker, started on first use; None on one core or with ``KINEMA_LIPSYNC_WORKERS=0``."""
-    global _POOL
+    global _WORKER
     if _cores() < 2 or os.environ.get("KINEMA_LIPSYNC_WORKERS", "1") == "0":
         return None
-    with _POOL_LOCK:
-        if _POOL is None:
-            import multiprocessing
-
-            _POOL = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"))
-            _POOL.submit(_worker_warm)  # loads the model while the caller works
+    with _WORKER_LOCK:
+        if _WORKER is None:
+            try:
+                _WORKER = Worker()
+            except OSError as e:
+                _warn(e)
+                return None
             atexit.register(_shutdown)
-        return _POOL
+        return _WORKER
 
 
 def _shutdown() -> None:
-    global _POOL
-    with _POOL_LOCK:
-        if _POOL is not None:
-            _POOL.shutdown(wait=False, cancel_futures=True)
-            _POOL = None
+    global _WORKER
+    with _WORKER_LOCK:
+        if _WORKER is not None:
+            _WORKER.close()
+            _WORKER = None
+
+
+def _failed(e: Exception) -> None:
+    _shutdown()  # a new worker next time
+    _warn(e)
+
+
+def _warn(e: Exception) -> None:
+    global _WARNED
+    if not _WARNED:
+        _WARNED = True
+        warnings.warn(f"lip sync: the second core's word recogniser failed ({e}); recognising on one core", RuntimeWarning, stacklevel=3)
 
 
 def recognize(pcm: bytes, decode) -> str:  # type: ignore[no-untyped-def]
@@ -103,22 +155,31 @@ def recognize(pcm: bytes, decode) -> str:  # type: ignore[no-untyped-def]
     for the first half (or all of it), the worker for the second half when the audio is long enough."""
     x = np.frombuffer(pcm, dtype="<i2")
     n = len(x) // FRAME
-    pool = _pool() if n >= SPLIT_MIN_S * 100 else None
-    if pool is None:
+    w = worker() if n >= SPLIT_MIN_S * 100 else None
+    if w is None:
         return stitch(decode(pcm), [], n + 1, 0)
     seam = split_frame(x)
     ov = int(OVERLAP_S * 100)
     head, tail = pcm[: min(n, seam + ov) * FRAME * 2], pcm[max(0, seam - ov) * FRAME * 2:]
-    fut: Future[Words] | None
-    try:
-        fut = pool.submit(_worker_decode, tail)
-    except Exception:  # a broken pool: the second half is recognised here
-        fut = None
-    first = decode(head)
-    second: Words
-    try:
-        second = fut.result() if fut is not None else decode(tail)
-    except Exception:  # the worker died: the second half here, and a new worker next time
-        _shutdown()
+    with w.lock:
+        try:
+            w.send(tail)  # before this process's decoder takes the GIL for the first half
+            sent = True
+        except OSError as e:
+            _failed(e)
+            sent = False
+        try:
+            first = decode(head)
+        except BaseException:
+            if sent:  # its answer would be read as the next request's
+                _shutdown()
+            raise
+        second: Words | None = None
+        if sent:
+            try:
+                second = w.receive()
+            except (OSError, RuntimeError, ValueError) as e:
+                _failed(e)
+    if second is None:
         second = decode(tail)
     return stitch(first, second, seam, max(0, seam - ov))
