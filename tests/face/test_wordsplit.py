@@ -59,5 +59,6 @@ def test_a_dead_worker_falls_back_to_this_process(monkeypatch):
         again = recognize_words(x16)
     assert again == expected
     assert wordsplit.worker() is not w and wordsplit.worker().proc.poll() is None
-    monkeypatch.setenv("KINEMA_LIPSYNC_WORKERS", "0")
-    assert wordsplit.worker() is None and recognize_words(x16).split()[:2] == expected.split()[:2]
+    monkeypatch.setenv("KINEMA_LIPSYNC_WORKERS", "0")  # one process: the whole audio in one pass
+    assert wordsplit.worker() is None
+    assert recognize_words(x16) == wordsplit.stitch(_decode_words_pcm(_pcm16(x16)), [], 10 ** 9, 0)
