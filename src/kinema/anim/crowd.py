@@ -11,7 +11,7 @@ in below 1, quaternions sign-aligned and renormalised) or ``mode="book"``, the b
 blend :func:`~.blending.blend_book` (``L = O + Σ w·(A - O)``); per-clip joint ``masks``;
 ``additive`` clips layered on top as :func:`~.blending.blend_additive`; local-to-model; every
 skinned mesh's bone palette (``offset @ combined``); then fused LBS of positions and normals for
-every (character, mesh) pair (:mod:`._kernels`). When a character's palette entries share one
+every (character, mesh) pair (:mod:`._kernels`), written with non-temporal stores (``stream``). When a character's palette entries share one
 ``Pᵢ·Pᵢᵀ`` (rigid bones under one bind scale, as tiny.x) the normals come from the same blend as
 the positions (exact, see :func:`.skinning.shared_normal_correction`); when that correction is
 the mesh's rest-pose one (rigid animation), the normals premultiplied by it once are used. It equals
@@ -55,7 +55,10 @@ class Crowd:
     locals ``(F, 4, 4)`` (default the rest pose); ``meshes`` the skinned meshes to pose (default
     all; ``mesh_index`` one). :attr:`positions`/:attr:`normals` are the first mesh's outputs,
     :meth:`mesh_output` any mesh's. ``threads`` is how many threads :meth:`update` runs chunks of characters on (default: the
-    cores this process may use).
+    cores this process may use). ``stream`` writes the outputs with non-temporal stores (default):
+    they bypass the caches, so a large crowd moves half the bytes (a plain store reads each line
+    first) and two cores are not held back by memory; pass False when the outputs are small and
+    read straight away (then they are still in cache).
     """
 
     def __init__(
@@ -73,6 +76,7 @@ class Crowd:
         normals: bool = True,
         threads: int | None = None,
         skin: bool = True,
+        stream: bool = True,
     ) -> None:
         self.animator = animator
         self.n = int(n)
@@ -117,6 +121,9 @@ class Crowd:
         self.mesh_index = self.meshes[0]
         self.do_normals = bool(normals and all(b.normals is not None for b in self.bindings))
         self.threads = threads
+        #: True: the outputs are written with non-temporal stores (they bypass the caches: a 1000-Tiny
+        #: crowd writes ~106 MB a frame, and a normal store reads each line before writing it)
+        self.stream = bool(stream)
         #: False: :meth:`update` poses and builds palettes only (GPU skinning draws from :meth:`palettes`)
         self.skin = bool(skin)
         self._pool: ThreadPoolExecutor | None = None
@@ -216,8 +223,9 @@ class Crowd:
                     n3 = self.nrm[a : a + 3 * V].reshape(V, 3).astype(np.float64)
                     self.nrm_g[a : a + 3 * V] = (n3 @ self.G_ref[12 * m : 12 * m + 12].reshape(3, 4)[:, :3].astype(np.float64)).reshape(-1)
         vtot = int(self.vert_start[-1])
-        self._out_p = np.empty(N * vtot * 3, dt)
-        self._out_n = np.empty(N * vtot * 3, dt) if self.do_normals else np.zeros(3, dt)
+        # 64-byte aligned: the streaming stores need each 64-vertex block of a mesh 32-byte aligned
+        self._out_p = aligned_empty((N * vtot * 3,), dt)
+        self._out_n = aligned_empty((N * vtot * 3,), dt) if self.do_normals else np.zeros(3, dt)
         self.mesh_positions: list[NDArray] = []
         self.mesh_normals: list[NDArray | None] = []
         for m, b in enumerate(bs):
@@ -259,6 +267,7 @@ class Crowd:
             skin_k(
                 N, self.pal_start, self.vert_start, self.infl_start, self.Ks, self.pos, self.nrm, self.idx, self.wts,
                 self.P, self.NP, self.G, self.shared, self._out_p, self._out_n, self.do_normals, n0, n1, self.G_ref, self.nrm_g,
+                self.stream,
             )
 
         threads = self._threads()
