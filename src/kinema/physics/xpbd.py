@@ -608,40 +608,31 @@ def _static_blocks(ci, cf, nc, bl, local):
 
 
 @njit(**_J)
-def _block_matrices(cf, scratch, start, lst, inv_m, bl):
-    """Per static contact of a block (rows in ``lst`` order): ``r × n`` (0:3), ``I_w⁻¹ (r × n)``
-    (3:6) and its row of the block's Delassus matrix (6:6+MAX_BLOCK). Poses do not change in the
-    velocity passes, so :func:`_solve_blocks` reuses them in every pass."""
-    bk = np.empty((max(lst.shape[0], 1), 6 + MAX_BLOCK))
-    for li in range(start.shape[0] - 1):
-        m = start[li + 1] - start[li]
-        if m == 0 or m > MAX_BLOCK:
-            continue
-        i = bl[li]
-        im = inv_m[i]
-        s0 = start[li]
-        for j in range(m):
-            k = lst[s0 + j]
-            c = cross(_v3o(cf, k, C_RAW), _v3o(cf, k, C_N))
-            t = _iw_mul(scratch, i, c)
-            for d in range(3):
-                bk[s0 + j, d] = c[d]
-                bk[s0 + j, 3 + d] = t[d]
-        for j in range(m):
-            kj = lst[s0 + j]
-            for l in range(m):
-                kl = lst[s0 + l]
-                bk[s0 + j, 6 + l] = im * (cf[kj, C_N] * cf[kl, C_N] + cf[kj, C_N + 1] * cf[kl, C_N + 1] + cf[kj, C_N + 2] * cf[kl, C_N + 2]) \
-                    + bk[s0 + j, 0] * bk[s0 + l, 3] + bk[s0 + j, 1] * bk[s0 + l, 4] + bk[s0 + j, 2] * bk[s0 + l, 5]
-    return bk
+def _block_rows(cf, scratch, bk, lst, s0, m, i, im):
+    """Rows ``s0:s0+m`` of ``bk`` for body ``i``'s block: ``r × n`` (0:3), ``I_w⁻¹ (r × n)`` (3:6)
+    and the block's Delassus matrix row (6:6+m). Poses do not change in the velocity passes, so
+    :func:`_solve_blocks` builds them in the first pass and reuses them after."""
+    for j in range(m):
+        k = lst[s0 + j]
+        c = cross(_v3o(cf, k, C_RAW), _v3o(cf, k, C_N))
+        t = _iw_mul(scratch, i, c)
+        for d in range(3):
+            bk[s0 + j, d] = c[d]
+            bk[s0 + j, 3 + d] = t[d]
+    for j in range(m):
+        kj = lst[s0 + j]
+        for l in range(m):
+            kl = lst[s0 + l]
+            bk[s0 + j, 6 + l] = im * (cf[kj, C_N] * cf[kl, C_N] + cf[kj, C_N + 1] * cf[kl, C_N + 1] + cf[kj, C_N + 2] * cf[kl, C_N + 2]) \
+                + bk[s0 + j, 0] * bk[s0 + l, 3] + bk[s0 + j, 1] * bk[s0 + l, 4] + bk[s0 + j, 2] * bk[s0 + l, 5]
 
 
 @njit(**_J)
-def _solve_blocks(v, w, inv_m, cf, bk, start, lst, h, v_rest, rhs, lo, p, bl):
+def _solve_blocks(v, w, inv_m, cf, scratch, bk, build, start, lst, h, v_rest, rhs, lo, p, bl):
     """Normal impulses of each body's static contacts solved together (projected Gauss-Seidel on
-    the small Delassus matrix of :func:`_block_matrices` until converged): a box landing flat
-    rebounds with exactly ``e`` and no spin, which one sweep over the contacts in turn cannot
-    give. Returns the largest change."""
+    the small Delassus matrix, in ``bk``: built first when ``build``, see :func:`_block_rows`,
+    until converged): a box landing flat rebounds with exactly ``e`` and no spin, which one sweep
+    over the contacts in turn cannot give. Returns the largest change."""
     change = 0.0
     for li in range(start.shape[0] - 1):
         m = start[li + 1] - start[li]
@@ -650,6 +641,8 @@ def _solve_blocks(v, w, inv_m, cf, bk, start, lst, h, v_rest, rhs, lo, p, bl):
         i = bl[li]
         im = inv_m[i]
         s0 = start[li]
+        if build:
+            _block_rows(cf, scratch, bk, lst, s0, m, i, im)
         for j in range(m):
             k = lst[s0 + j]
             n = _v3o(cf, k, C_N)
@@ -860,12 +853,12 @@ def step_island(x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, force, torque
         if vel_iterations > 0:
             _prepare_velocities(x, q, inv_m, inv_i, ci, cf, nc, scratch, bl)
             start, lst = _static_blocks(ci, cf, nc, bl, local)
-            bk = _block_matrices(cf, scratch, start, lst, inv_m, bl)
+            bk = np.empty((max(lst.shape[0], 1), 6 + MAX_BLOCK))
             if nn:  # the velocity projection uses the physical masses, at the final poses
                 _trees_factor(x, q, inv_m, inv_i, jf, nodes, tree_start, tl, tw, mscale, False)
         for it in range(vel_iterations):
             # stop early once a pass changes no contact velocity by more than 0.01 mm/s
-            ch = _solve_blocks(v, w, inv_m, cf, bk, start, lst, h, v_rest, brhs, blo, bp, bl)
+            ch = _solve_blocks(v, w, inv_m, cf, scratch, bk, it == 0, start, lst, h, v_rest, brhs, blo, bp, bl)
             ch = max(ch, _solve_velocities(v, w, inv_m, ci, cf, nc, scratch, h, v_rest))
             if nn:
                 # the joints' velocity constraints, last: contacts' impulses must not open them
