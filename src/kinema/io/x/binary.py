@@ -35,31 +35,101 @@ def _u32(buf, i):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
-def _scan(buf, pos0, fsize, kind, sep, num, runs, start, length, u0, u1, u2, u3, f0, f1, f2, f3, d0, d1, d2, d3, d4, d5, d6, d7):  # pragma: no cover - compiled
-    """``u*``/``f*``/``d*``: uint32/float32/float64 views of ``buf`` starting at byte offsets 0..7.
+def _expand(code, es, i, m, nt, kind, sep, num, u0, u1, u2, u3, f0, f1, f2, f3, d0, d1, d2, d3, d4, d5, d6, d7):  # pragma: no cover - compiled
+    """``m`` elements of an integer (``code`` 6) or float list from byte ``i`` as tokens ``nt..nt+m``."""
+    # views indexed from 0 (no negative-index wraparound: the loops below vectorise)
+    kv, sv, nv = kind[nt : nt + m], sep[nt : nt + m], num[nt : nt + m]
+    if code == 6:
+        r = i % 4
+        a = u0 if r == 0 else (u1 if r == 1 else (u2 if r == 2 else u3))
+        k0 = i // 4
+        av = a[k0 : k0 + m]
+        for e in range(m):
+            nv[e] = float(av[e])
+            kv[e] = INT
+            sv[e] = 2  # virtual comma
+    elif es == 4:
+        r = i % 4
+        fa = f0 if r == 0 else (f1 if r == 1 else (f2 if r == 2 else f3))
+        k0 = i // 4
+        fv = fa[k0 : k0 + m]
+        for e in range(m):
+            nv[e] = fv[e]
+            kv[e] = FLOAT
+            sv[e] = 2
+    else:
+        r = i % 8
+        if r == 0:
+            da = d0
+        elif r == 1:
+            da = d1
+        elif r == 2:
+            da = d2
+        elif r == 3:
+            da = d3
+        elif r == 4:
+            da = d4
+        elif r == 5:
+            da = d5
+        elif r == 6:
+            da = d6
+        else:
+            da = d7
+        k0 = i // 8
+        dv = da[k0 : k0 + m]
+        for e in range(m):
+            nv[e] = dv[e]
+            kv[e] = FLOAT
+            sv[e] = 2
 
+
+@njit(cache=True, nogil=True)
+def _scan(buf, pos0, limit, end, fsize, kind, sep, num, runs, start, length, nt0, nr0, lst, u0, u1, u2, u3, f0, f1, f2, f3, d0, d1, d2, d3, d4, d5, d6, d7):  # pragma: no cover - compiled
+    """Scan ``buf[pos0:limit]`` (the data ends at ``end``), appending tokens after the first
+    ``nt0`` and list rows after ``nr0``; returns ``(nt, nr, resume, err, err_pos)``.
+
+    ``limit < end`` (:mod:`.stream`: the bytes after ``limit`` are still being inflated): the
+    scan stops before the first token that has not fully arrived, or inside a list after its
+    elements that have (``lst``: ``[elements left, list code]``, 0 left when none is open), and
+    ``resume`` is where the next call starts. A token running past ``end`` is an error either way.
+    ``u*``/``f*``/``d*``: uint32/float32/float64 views of ``buf`` starting at byte offsets 0..7.
     ``start``/``length`` come zeroed from the caller (lazily mapped pages): list elements do not
     write them (see :attr:`Tokens.runs`), so the pages under long lists are never touched."""
-    n = buf.shape[0]
-    nr = 0
-    nt = 0
+    n = limit
+    nr = nr0
+    nt = nt0
     i = pos0
     err = 0
     err_pos = 0
+    if lst[0] > 0:  # the rest of a list that had not fully arrived
+        es = 4 if lst[1] == 6 else fsize
+        m = min(lst[0], (n - i) // es)
+        _expand(lst[1], es, i, m, nt, kind, sep, num, u0, u1, u2, u3, f0, f1, f2, f3, d0, d1, d2, d3, d4, d5, d6, d7)
+        nt += m
+        i += m * es
+        lst[0] -= m
+        if lst[0] > 0:
+            return nt, nr, i, 0, 0
     while i + 2 <= n:
         code = _u16(buf, i)
         tok = i
         i += 2
         if code == 1 or code == 2:  # NAME / STRING
-            if i + 4 > n:
+            if i + 4 > end:
                 err = _E_TRUNC
                 err_pos = tok
                 break
+            if i + 4 > n:
+                i = tok
+                break
             cnt = _u32(buf, i)
             i += 4
-            if cnt > n - i:
+            if cnt > end - i:
                 err = _E_TRUNC
                 err_pos = tok
+                break
+            if cnt > n - i:
+                i = tok
                 break
             kind[nt] = NAME if code == 1 else STRING
             sep[nt] = 0
@@ -69,9 +139,12 @@ def _scan(buf, pos0, fsize, kind, sep, num, runs, start, length, u0, u1, u2, u3,
             nt += 1
             i += cnt
         elif code == 3:  # INTEGER
-            if i + 4 > n:
+            if i + 4 > end:
                 err = _E_TRUNC
                 err_pos = tok
+                break
+            if i + 4 > n:
+                i = tok
                 break
             kind[nt] = INT
             sep[nt] = 0
@@ -81,9 +154,12 @@ def _scan(buf, pos0, fsize, kind, sep, num, runs, start, length, u0, u1, u2, u3,
             nt += 1
             i += 4
         elif code == 5:  # GUID
-            if i + 16 > n:
+            if i + 16 > end:
                 err = _E_TRUNC
                 err_pos = tok
+                break
+            if i + 16 > n:
+                i = tok
                 break
             kind[nt] = GUID
             sep[nt] = 0
@@ -93,14 +169,17 @@ def _scan(buf, pos0, fsize, kind, sep, num, runs, start, length, u0, u1, u2, u3,
             nt += 1
             i += 16
         elif code == 6 or code == 7:  # INTEGER_LIST / FLOAT_LIST
-            if i + 4 > n:
+            if i + 4 > end:
                 err = _E_TRUNC
                 err_pos = tok
+                break
+            if i + 4 > n:
+                i = tok
                 break
             cnt = _u32(buf, i)
             i += 4
             es = 4 if code == 6 else fsize
-            if cnt > (n - i) // es:
+            if cnt > (end - i) // es:
                 err = _E_TRUNC
                 err_pos = tok
                 break
@@ -109,52 +188,14 @@ def _scan(buf, pos0, fsize, kind, sep, num, runs, start, length, u0, u1, u2, u3,
             runs[nr, 2] = i
             runs[nr, 3] = es
             nr += 1
-            # views indexed from 0 (no negative-index wraparound: the loops below vectorise)
-            kv, sv, nv = kind[nt : nt + cnt], sep[nt : nt + cnt], num[nt : nt + cnt]
-            if code == 6:
-                r = i % 4
-                a = u0 if r == 0 else (u1 if r == 1 else (u2 if r == 2 else u3))
-                k0 = i // 4
-                av = a[k0 : k0 + cnt]
-                for e in range(cnt):
-                    nv[e] = float(av[e])
-                    kv[e] = INT
-                    sv[e] = 2  # virtual comma
-            elif es == 4:
-                r = i % 4
-                fa = f0 if r == 0 else (f1 if r == 1 else (f2 if r == 2 else f3))
-                k0 = i // 4
-                fv = fa[k0 : k0 + cnt]
-                for e in range(cnt):
-                    nv[e] = fv[e]
-                    kv[e] = FLOAT
-                    sv[e] = 2
-            else:
-                r = i % 8
-                if r == 0:
-                    da = d0
-                elif r == 1:
-                    da = d1
-                elif r == 2:
-                    da = d2
-                elif r == 3:
-                    da = d3
-                elif r == 4:
-                    da = d4
-                elif r == 5:
-                    da = d5
-                elif r == 6:
-                    da = d6
-                else:
-                    da = d7
-                k0 = i // 8
-                dv = da[k0 : k0 + cnt]
-                for e in range(cnt):
-                    nv[e] = dv[e]
-                    kv[e] = FLOAT
-                    sv[e] = 2
-            nt += cnt
-            i += cnt * es
+            m = min(cnt, (n - i) // es)  # (all of it unless the data is still arriving)
+            _expand(code, es, i, m, nt, kind, sep, num, u0, u1, u2, u3, f0, f1, f2, f3, d0, d1, d2, d3, d4, d5, d6, d7)
+            nt += m
+            i += m * es
+            if m < cnt:
+                lst[0] = cnt - m
+                lst[1] = code
+                break
         elif code == 19 or code == 20:  # ',' ';'  (same separator rule as lexer.py's text scan)
             if nt == 0:
                 kind[0] = SEPARATOR
@@ -204,7 +245,7 @@ def _scan(buf, pos0, fsize, kind, sep, num, runs, start, length, u0, u1, u2, u3,
             err = _E_CODE
             err_pos = tok
             break
-    return kind[:nt], sep[:nt], num[:nt], runs[:nr], nt, err, err_pos
+    return nt, nr, i, err, err_pos
 
 
 def _view(data: bytes, offset: int, dtype: str) -> np.ndarray:
@@ -228,11 +269,11 @@ def tokenize_binary(data: bytes, float_size: int, path: str | PathLike[str] | No
     runs = np.empty((max(len(data) - start, 0) // 6 + 1, 4), np.int64)
     st = np.zeros(cap, np.int64)
     ln = np.zeros(cap, np.int32)
-    kind, sep, num, runs, nt, err, err_pos = _scan(buf, start, 4 if float_size == 32 else 8, kind, sep, num, runs, st, ln, *views)
+    nt, nr, _, err, err_pos = _scan(buf, start, len(buf), len(buf), 4 if float_size == 32 else 8, kind, sep, num, runs, st, ln, 0, 0, np.zeros(2, np.int64), *views)
     if err:
         msg = "truncated token (its count runs past the end of the data)" if err == _E_TRUNC else "unknown binary token code"
         found = None
         if err == _E_CODE:
             found = f"code {data[err_pos] | (data[err_pos + 1] << 8)}"
         raise located_error(data, int(err_pos), msg, path=path, binary=True, compressed=compressed, found=found)
-    return Tokens(kind, sep, st[:nt], ln[:nt], num, data, True, path, compressed, runs=runs.copy())
+    return Tokens(kind[:nt], sep[:nt], st[:nt], ln[:nt], num[:nt], data, True, path, compressed, runs=runs[:nr].copy())

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from ...errors import XFileError
-from . import mszip
+from . import mszip, stream
 from .binary import tokenize_binary
 from .header import Header, parse_header
 from .layout import TAKE_DTYPES, Layout, Node, compile_layout, gather, node_span, take_run, walk, walk_counted
@@ -99,6 +99,17 @@ def parse_bytes(data: bytes, *, path: Path | None = None, templates: TemplateReg
 
 def _parse_bytes(data: bytes, path: Path | None, templates: TemplateRegistry | None, skip_unknown: bool, strict: bool) -> XFile:
     header = parse_header(data, path)
+    if header.compressed and header.binary:  # inflate + tokenise on a second core while parsing (stream.py)
+        st = stream.start(data, header.float_size, path)
+        if st is not None:
+            try:
+                base = templates if templates is not None else TemplateRegistry.standard()
+                xf = _Parser(st.tokens, header, base.child(), skip_unknown=skip_unknown, strict=strict, stream=st).parse()
+                xf.data = st.data()
+                xf.path = path
+                return xf
+            except Exception:  # a bad file (or chunk, or token): the one-core path below says what is wrong
+                st.close()
     if header.compressed:
         data = mszip.decompress(data, path)
     if header.binary:
@@ -113,14 +124,19 @@ def _parse_bytes(data: bytes, path: Path | None, templates: TemplateRegistry | N
 
 
 class _Parser:
-    def __init__(self, tk: Tokens, header: Header, registry: TemplateRegistry, *, skip_unknown: bool, strict: bool) -> None:
+    def __init__(self, tk: Tokens, header: Header, registry: TemplateRegistry, *, skip_unknown: bool, strict: bool, stream: "stream.Stream | None" = None) -> None:
         self.tk = tk
         self.header = header
         self.reg = registry
         self.skip_unknown = skip_unknown
         self.strict = strict
-        self.K = tk.kind.tobytes()
-        self.S = tk.sep.tobytes()
+        self.stream = stream
+        if stream is None:
+            self.K = tk.kind.tobytes()
+            self.S = tk.sep.tobytes()
+        else:  # the arrays grow while parsing: views of the whole buffers (read below self.n only)
+            self.K = memoryview(stream.kind)
+            self.S = memoryview(stream.sep)
         self.kind = tk.kind
         self.sep = tk.sep
         self.num = tk.num
@@ -137,6 +153,47 @@ class _Parser:
         self._types: dict[tuple[int, str], Template] = {}
 
     # ----- helpers -------------------------------------------------------------------------
+    def need(self, t: int) -> None:
+        """Streaming (stream.py): wait until token ``t`` exists or the file has ended. Every read
+        of token ``t >= self.n`` goes through here first, so the parse sees what a one-core
+        parse sees."""
+        st = self.stream
+        if st is None or t < self.n or self.complete():
+            return
+        n, nr = st.wait(t)
+        tk = self.tk
+        tk.kind, tk.sep, tk.num = st.kind[:n], st.sep[:n], st.num[:n]
+        tk.start, tk.length, tk.runs = st.start[:n], st.length[:n], st.runs[:nr]
+        self.kind, self.sep, self.num = tk.kind, tk.sep, tk.num
+        self.run_first = np.ascontiguousarray(tk.runs[:, 0])
+        self.n = n
+
+    def need_close(self, t: int) -> None:
+        """Streaming: wait until a '}' after token ``t`` exists (a template definition is parsed in one go)."""
+        st = self.stream
+        lo = t
+        while st is not None:
+            hi = min(self.n, lo + 1024)
+            if (self.kind[lo:hi] == CBRACE).any():
+                return
+            if hi < self.n:
+                lo = hi
+                continue
+            if self.complete():
+                return
+            lo = hi
+            self.need(self.n)
+
+    def need_all(self) -> None:
+        """Streaming: wait for the whole file (before a pass whose extent is not known)."""
+        while not self.complete():
+            self.need(self.n)
+
+    def complete(self) -> bool:
+        """All tokens of the file are in the arrays (always, unless streaming)."""
+        st = self.stream
+        return st is None or (st.final is not None and self.n == st.final[0])
+
     def err(self, msg: str, t: int | None, expected: str | None = None, found: str | None = None) -> XFileError:
         return self.tk.error(msg, t, expected=expected, found=found)
 
@@ -167,11 +224,16 @@ class _Parser:
         K = self.K
         t = 0
         objects: list[XObject] = []
-        while t < self.n:
+        while True:
+            if t >= self.n:
+                self.need(t)
+                if t >= self.n:
+                    break
             k = K[t]
             if k == NAME or k == KEYWORD:
                 w = self.tk.word(t)
                 if w is not None and w.lower() == "template":
+                    self.need_close(t)
                     tmpl, t = parse_template(self.tk, t, self.reg)
                     tmpl._cache["registry"] = self.reg  # member types resolve here (the writer uses it)
                     self.reg.add(tmpl)
@@ -201,12 +263,17 @@ class _Parser:
         K = self.K
         t0 = t
         t += 1
+        self.need(t + 1)
         if t < self.n and K[t] == NAME:
             t += 1
         if t >= self.n or K[t] != OBRACE:
             raise self.err("bad data object", t, expected="'{'")
         depth = 0
-        while t < self.n:
+        while True:
+            if t >= self.n:
+                self.need(t)
+                if t >= self.n:
+                    break
             k = K[t]
             if k == OBRACE:
                 depth += 1
@@ -222,6 +289,7 @@ class _Parser:
         tk = self.tk
         if depth > MAX_DEPTH:
             raise self.err(f"data objects nested deeper than {MAX_DEPTH} levels", t, expected=f"at most {MAX_DEPTH} levels of nesting")
+        self.need(t + 3)  # (streaming) name, object name, '{', GUID
         tname = tk.text(t)
         tmpl = self.lookup_data_template(tname)
         if tmpl is None:
@@ -261,6 +329,8 @@ class _Parser:
         children = obj.children
         while True:
             if t >= self.n:
+                self.need(t)
+            if t >= self.n:
                 raise self.err(f"{what}: unexpected end of file", t, expected="'}'")
             k = K[t]
             if k == CBRACE:
@@ -293,6 +363,7 @@ class _Parser:
     def parse_reference(self, t: int, parent: Template, ancestors: tuple[int, ...]) -> tuple[XReference, int]:
         K, S, tk = self.K, self.S, self.tk
         t0 = t
+        self.need(t + 3)
         t += 1
         name = None
         guid = None
@@ -371,6 +442,8 @@ class _Parser:
         return values, t
 
     def scalar(self, t: int, prim: str, what: str, member: str) -> Any:
+        if t >= self.n:
+            self.need(t)
         if t >= self.n:
             raise self.err(f"{what}: unexpected end of file reading {member}", t, expected=_CAT_WORD[PRIMITIVES[prim][1]])
         k = self.K[t]
@@ -502,6 +575,8 @@ class _Parser:
         return vals.astype(PRIMITIVES[prim][0])
 
     def parse_array(self, m: Member, count: int, shape: tuple[int, ...], t: int, what: str, depth: int) -> tuple[Any, int]:
+        if m.primitive and count:
+            self.need(t + count - 1)
         left = self.n - t
         if m.primitive:
             cat = PRIMITIVES[m.type][1]
@@ -531,6 +606,9 @@ class _Parser:
         sub = self.member_template(m.type, t)
         lay = self.layout(sub)
         if lay is not None:
+            if count and self.stream is not None:  # (the fixed part; counted arrays: a typical 3 more an element)
+                self.need(t + count * (max(lay.min_tokens, 1) + (3 if lay.counted is not None else 0)) - 1)
+                left = self.n - t
             if count * max(lay.min_tokens, 1) > left:
                 raise self.err(
                     f"{what}: {m.name} claims {count} {sub.name} elements but the file holds at most {left} more values", t,
@@ -550,9 +628,15 @@ class _Parser:
                 return sa, t + count * k
             if lay.counted is not None and len(shape) <= 1:  # MeshFace, TimedFloatKeys ...: one fused pass
                 sa2 = self.counted(lay, t, count)
+                if sa2 is None and not self.complete():  # ran past the tokens made so far
+                    self.need_all()
+                    sa2 = self.counted(lay, t, count)
                 if sa2 is not None:
                     return sa2
             pos, cnt, t_end, err, etok, ee, ej = walk(self.kind, self.sep, self.num, t, count, lay.op_type, lay.op_cat, lay.op_count, lay.op_ref1, lay.op_ref2)
+            if err and not self.complete():  # perhaps only past the tokens made so far
+                self.need_all()
+                pos, cnt, t_end, err, etok, ee, ej = walk(self.kind, self.sep, self.num, t, count, lay.op_type, lay.op_cat, lay.op_count, lay.op_ref1, lay.op_ref2)
             if err:
                 elem = f"{m.name}[{int(ee)}]"
                 cat = int(lay.op_cat[ej])
@@ -571,6 +655,8 @@ class _Parser:
         # general fallback: one element at a time
         items = []
         for i in range(count):
+            if t >= self.n:
+                self.need(t)
             if t >= self.n:
                 raise self.err(f"{what}: unexpected end of file in {m.name}[{i}]", t, expected=f"{count} elements")
             v, t = self.parse_members(sub, t, f"{what}.{m.name}[{i}]", depth + 1)

@@ -1,0 +1,235 @@
+"""Compressed binary .X on two cores: MSZIP inflate and binary tokenising in a background thread
+while the parser consumes the tokens already made.
+
+MSZIP chunks chain their 32 KiB deflate dictionaries, so inflating is one serial stream; what
+can run beside it is everything after it. :func:`start` launches one compiled, GIL-free
+producer (:func:`_produce`: zlib's ``inflate`` through ctypes, chunk by chunk straight into the
+output buffer, then :func:`.binary._scan` over the bytes that arrived) and returns a
+:class:`Stream`: the parser (``reader._Parser`` with ``stream=``) reads the token arrays as they
+grow and waits (:meth:`Stream.wait`) only where it needs a token not made yet.
+
+Published tokens are final: a token's separator can still change while the next bytes are
+scanned, so the producer publishes all tokens but the last until the end. The producer checks
+what :func:`.mszip.decompress` checks, but on any problem (a bad chunk, a token error) it only
+stops and says so: the reader then parses the file again the one-core way, which raises the
+error with its usual message -- errors never depend on this module, and neither do values
+(the tokens of a finished stream are those of :func:`.binary.tokenize_binary`).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import ctypes.util
+import os
+import struct
+import threading
+
+import numpy as np
+from numba import njit
+
+from . import mszip
+from .binary import _scan, _view
+from .tokens import Tokens
+
+__all__ = ["Stream", "start", "MIN_COMPRESSED", "StreamFailed"]
+
+#: compressed files smaller than this are read on one core (a thread costs ~0.1 ms)
+MIN_COMPRESSED = 64 << 10
+
+_Z_FINISH, _Z_STREAM_END = 4, 1
+_ZSTREAM_WORDS = 14  # sizeof(z_stream) on LP64 is 112 bytes
+
+
+class StreamFailed(Exception):
+    """The producer stopped (corrupt data, a bad token): parse again the one-core way."""
+
+
+def _load_zlib():  # -> (inflateInit2_, inflateReset, inflateSetDictionary, inflate, inflateEnd, version) or None
+    name = ctypes.util.find_library("z") or "libz.so.1"
+    try:
+        lib = ctypes.CDLL(name)
+        init = lib.inflateInit2_
+        reset, setdict, inflate, end, version = lib.inflateReset, lib.inflateSetDictionary, lib.inflate, lib.inflateEnd, lib.zlibVersion
+    except (OSError, AttributeError):
+        return None
+    init.argtypes, init.restype = [ctypes.c_void_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_int], ctypes.c_int
+    reset.argtypes, reset.restype = [ctypes.c_void_p], ctypes.c_int
+    setdict.argtypes, setdict.restype = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_uint], ctypes.c_int
+    inflate.argtypes, inflate.restype = [ctypes.c_void_p, ctypes.c_int], ctypes.c_int
+    end.argtypes, end.restype = [ctypes.c_void_p], ctypes.c_int
+    version.argtypes, version.restype = [], ctypes.c_char_p
+    if ctypes.sizeof(ctypes.c_void_p) != 8 or ctypes.sizeof(ctypes.c_ulong) != 8:
+        return None  # the z_stream layout below is LP64's
+    return init, reset, setdict, inflate, end, version()
+
+
+_ZLIB = _load_zlib()
+
+
+def _load_write():  # libc write(2): the producer's wake-up call
+    try:
+        w = ctypes.CDLL(None).write
+    except (OSError, AttributeError):
+        return None
+    w.argtypes, w.restype = [ctypes.c_int, ctypes.c_void_p, ctypes.c_size_t], ctypes.c_ssize_t
+    return w
+
+
+_WRITE = _load_write() if hasattr(os, "eventfd") else None
+
+
+@njit(cache=True, nogil=True)
+def _inflate_scan(src, out, total, fsize, kind, sep, num, runs, start, length, prog, strm, zreset, zsetdict, zinflate, wake, fd, tick,
+                  u0, u1, u2, u3, f0, f1, f2, f3, d0, d1, d2, d3, d4, d5, d6, d7):  # pragma: no cover - compiled
+    """Inflate every MSZIP chunk of ``src`` into ``out[16:total]`` (``total`` > 16) and tokenise
+    as it arrives; returns ``(ok, tokens, list rows)``. ``prog[:2]``: tokens and list rows
+    published, each publication followed by ``wake(fd, tick, 8)`` (an eventfd write: the parser
+    sleeps in a read of it). The tokens of one chunk are published after the next chunk's
+    inflate call: an opaque call, so every store of the scan is done by then."""
+    ns = src.shape[0]
+    src_p = src.ctypes.data
+    out_p = out.ctypes.data
+    strm_p = strm.ctypes.data
+    tick_p = tick.ctypes.data
+    pos = 20
+    w = 16
+    resume = 16
+    nt = 0
+    nr = 0
+    pub_nt = 0
+    pub_nr = 0
+    lst = np.zeros(2, np.int64)  # a list still arriving (binary._scan)
+    while w < total:
+        if pos + 6 > ns:
+            return False, nt, nr
+        usize = np.int64(src[pos]) | (np.int64(src[pos + 1]) << 8)
+        csize = np.int64(src[pos + 2]) | (np.int64(src[pos + 3]) << 8)
+        if src[pos + 4] != 67 or src[pos + 5] != 75:  # "CK"
+            return False, nt, nr
+        if usize == 0 or usize > 32768 or usize > total - w or csize < 2 or pos + 4 + csize > ns:
+            return False, nt, nr
+        if zreset(strm_p) != 0:
+            return False, nt, nr
+        h = w - 16 if w - 16 < 32768 else 32768  # the dictionary: the last 32 KiB of output
+        if h > 0 and zsetdict(strm_p, out_p + (w - h), h) != 0:
+            return False, nt, nr
+        strm[0] = src_p + pos + 6  # next_in
+        strm[1] = csize - 2  # avail_in
+        strm[3] = out_p + w  # next_out
+        strm[4] = usize + 1  # avail_out (one byte more: a chunk inflating to more is caught)
+        ret = zinflate(strm_p, 4)  # Z_FINISH
+        made = usize + 1 - (strm[4] & 0xFFFFFFFF)
+        if ret != 1 or made != usize:  # Z_STREAM_END with exactly the declared size
+            return False, nt, nr
+        if pub_nt > prog[0]:
+            prog[0] = pub_nt  # the previous scan's tokens (stored before the calls above)
+            prog[1] = pub_nr
+            wake(fd, tick_p, 8)
+        w += usize
+        pos += 4 + csize
+        nt, nr, resume, err, _ = _scan(out, resume, w, total, fsize, kind, sep, num, runs, start, length, nt, nr, lst,
+                                       u0, u1, u2, u3, f0, f1, f2, f3, d0, d1, d2, d3, d4, d5, d6, d7)
+        if err:
+            return False, nt, nr
+        pub_nt = nt - 1 if nt > 0 else 0  # (the last token's separator may still change)
+        pub_nr = nr
+    return True, nt, nr
+
+
+@njit(cache=True, nogil=True)
+def _produce(src, out, total, fsize, kind, sep, num, runs, start, length, prog, strm, zreset, zsetdict, zinflate, wake, fd, tick,
+             u0, u1, u2, u3, f0, f1, f2, f3, d0, d1, d2, d3, d4, d5, d6, d7):  # pragma: no cover - compiled
+    """:func:`_inflate_scan`, then ``prog[2]`` = 1 (done) or 2 (failed) and a last wake-up."""
+    ok, nt, nr = _inflate_scan(src, out, total, fsize, kind, sep, num, runs, start, length, prog, strm, zreset, zsetdict, zinflate, wake, fd, tick,
+                               u0, u1, u2, u3, f0, f1, f2, f3, d0, d1, d2, d3, d4, d5, d6, d7)
+    prog[2] = 1 if ok else 2
+    wake(fd, tick.ctypes.data, 8)
+    return nt, nr
+
+
+class Stream:
+    """The growing token arrays of one compressed binary file (see the module docstring)."""
+
+    def __init__(self, data: bytes, total: int, float_size: int, path) -> None:
+        self.total = total
+        self.buf = bytearray(total + 1)  # + 1: room for the byte that proves a chunk too long
+        self.buf[:16] = data[:16]
+        out = np.frombuffer(self.buf, np.uint8)
+        cap = (total - 16) // 2 + 2
+        self.kind = np.empty(cap, np.uint8)
+        self.sep = np.empty(cap, np.uint8)
+        self.num = np.empty(cap, np.float64)
+        self.runs = np.empty(((total - 16) // 6 + 1, 4), np.int64)
+        self.start = np.zeros(cap, np.int64)
+        self.length = np.zeros(cap, np.int32)
+        self.prog = np.zeros(3, np.int64)
+        self.failed = False
+        self.final: tuple[int, int] | None = None
+        self._strm = np.zeros(_ZSTREAM_WORDS, np.int64)
+        init, reset, setdict, inflate, self._end, version = _ZLIB  # type: ignore[misc]
+        if init(self._strm.ctypes.data, -15, version, 8 * _ZSTREAM_WORDS) != 0:
+            raise StreamFailed("inflateInit2 failed")
+        views = [_view(self.buf, k, "<u4") for k in range(4)] + [_view(self.buf, k, "<f4") for k in range(4)] + [_view(self.buf, k, "<f8") for k in range(8)]
+        src = np.frombuffer(data, np.uint8)
+        self._result: list = []
+        self._fd = os.eventfd(0, os.EFD_CLOEXEC)
+        self._tick = np.ones(1, np.uint64)  # what each wake-up adds to the eventfd's counter
+        args = (src, out, total, 4 if float_size == 32 else 8, self.kind, self.sep, self.num, self.runs, self.start, self.length,
+                self.prog, self._strm, reset, setdict, inflate, _WRITE, self._fd, self._tick, *views)
+        self._thread = threading.Thread(target=lambda: self._result.append(_produce(*args)), name="kinema-x-inflate", daemon=True)
+        self._thread.start()
+        self.tokens = Tokens(self.kind[:0], self.sep[:0], self.start[:0], self.length[:0], self.num[:0], self.buf, True, path, True, runs=self.runs[:0])
+
+    @property
+    def done(self) -> bool:
+        return self.final is not None
+
+    def _finish(self) -> None:
+        self._thread.join()
+        self._end(self._strm.ctypes.data)
+        os.close(self._fd)
+        if self.prog[2] != 1 or not self._result:
+            self.failed = True
+            raise StreamFailed("the producer stopped")
+        self.final = tuple(int(v) for v in self._result[0])  # type: ignore[assignment]
+
+    def wait(self, t: int) -> tuple[int, int]:
+        """Block until token ``t`` is published or the stream has ended; ``(tokens, list rows)``
+        usable now. Raises :class:`StreamFailed` when the producer stopped."""
+        if self.final is not None:
+            return self.final
+        if self.failed:
+            raise StreamFailed("the producer stopped")
+        prog = self.prog
+        while prog[0] <= t and prog[2] == 0:
+            os.eventfd_read(self._fd)  # sleeps (GIL released) until the producer's next wake-up
+        if prog[2] != 0:
+            self._finish()
+            return self.final  # type: ignore[return-value]
+        return int(prog[0]), int(prog[1])
+
+    def close(self) -> None:
+        """Wait for the producer (after a failed parse) without raising."""
+        if self.final is None and not self.failed:
+            try:
+                self._finish()
+            except StreamFailed:
+                pass
+
+    def data(self) -> bytes:
+        """The decompressed file (once the stream has ended)."""
+        return bytes(memoryview(self.buf)[: self.total])
+
+
+def start(data: bytes, float_size: int, path=None) -> Stream | None:
+    """A :class:`Stream` over a compressed binary file, or ``None`` (too small, no zlib, a
+    header the one-core path should judge)."""
+    if _ZLIB is None or _WRITE is None or len(data) < max(MIN_COMPRESSED, 20):
+        return None
+    (total,) = struct.unpack_from("<I", data, 16)
+    if total <= 16 or total > min(mszip.MAX_DECOMPRESSED, 16 + mszip.MAX_RATIO * max(len(data) - 20, 1)):
+        return None
+    try:
+        return Stream(data, total, float_size, path)
+    except StreamFailed:
+        return None
