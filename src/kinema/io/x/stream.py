@@ -77,6 +77,11 @@ def _load_write():  # libc write(2): the producer's wake-up call
 
 _WRITE = _load_write() if hasattr(os, "eventfd") else None
 
+_new_bytes = ctypes.pythonapi.PyBytes_FromStringAndSize
+_new_bytes.argtypes, _new_bytes.restype = [ctypes.c_void_p, ctypes.c_ssize_t], ctypes.py_object
+_bytes_address = ctypes.pythonapi.PyBytes_AsString
+_bytes_address.argtypes, _bytes_address.restype = [ctypes.py_object], ctypes.c_void_p
+
 
 @njit(cache=True, nogil=True)
 def _inflate_scan(src, out, total, fsize, kind, sep, num, runs, start, length, prog, strm, zreset, zsetdict, zinflate, wake, fd, tick,
@@ -116,9 +121,10 @@ def _inflate_scan(src, out, total, fsize, kind, sep, num, runs, start, length, p
         strm[0] = src_p + pos + 6  # next_in
         strm[1] = csize - 2  # avail_in
         strm[3] = out_p + w  # next_out
-        strm[4] = usize + 1  # avail_out (one byte more: a chunk inflating to more is caught)
+        room = usize + 1 if w + usize < total else usize  # one byte more catches a chunk too long (the last: Z_STREAM_END does)
+        strm[4] = room  # avail_out
         ret = zinflate(strm_p, 4)  # Z_FINISH
-        made = usize + 1 - (strm[4] & 0xFFFFFFFF)
+        made = room - (strm[4] & 0xFFFFFFFF)
         if ret != 1 or made != usize:  # Z_STREAM_END with exactly the declared size
             return False, nt, nr
         if pub_nt > prog[0]:
@@ -152,9 +158,12 @@ class Stream:
 
     def __init__(self, data: bytes, total: int, float_size: int, path) -> None:
         self.total = total
-        self.buf = bytearray(total + 1)  # + 1: room for the byte that proves a chunk too long
-        self.buf[:16] = data[:16]
-        out = np.frombuffer(self.buf, np.uint8)
+        # the decompressed file, inflated straight into a new bytes object (no copy at the end):
+        # the C API's PyBytes_FromStringAndSize(NULL, n) + fill; nothing else sees it before the
+        # producer is done except the parser, which reads only the bytes of published tokens
+        self.buf = _new_bytes(None, total)
+        out = np.ctypeslib.as_array((ctypes.c_uint8 * total).from_address(_bytes_address(self.buf)))
+        out[:16] = np.frombuffer(data, np.uint8, 16)
         cap = (total - 16) // 2 + 2
         self.kind = np.empty(cap, np.uint8)
         self.sep = np.empty(cap, np.uint8)
@@ -218,7 +227,8 @@ class Stream:
 
     def data(self) -> bytes:
         """The decompressed file (once the stream has ended)."""
-        return bytes(memoryview(self.buf)[: self.total])
+        assert self.final is not None
+        return self.buf
 
 
 def start(data: bytes, float_size: int, path=None) -> Stream | None:
