@@ -88,10 +88,15 @@ def _same_objects(a, b) -> None:
             assert (c.name, c.target.name if c.target else None) == (d.name, d.target.name if d.target else None)
 
 
-def test_streamed_read_equals_one_core(bzip, monkeypatch):
+@pytest.mark.parametrize("inflater", ["isal", "zlib"])
+def test_streamed_read_equals_one_core(bzip, monkeypatch, inflater):
+    assert stream._inflater() is not None  # python-isal is a dependency: its ISA-L passes the layout self-test
+    if inflater == "zlib":
+        monkeypatch.setattr(stream, "_inflater", lambda: None)
     ref = _one_core(monkeypatch, bzip)
     got, used = _streamed(monkeypatch, bzip)
     assert len(used) == 1 and used[0] is not None and used[0].final is not None and not used[0].failed  # really streamed
+    assert used[0].mode == (1 if inflater == "isal" else 0)
     assert type(got.data) is bytes and got.data == ref.data == mszip.decompress(bzip)
     assert got.warnings == ref.warnings and got.declared_templates == ref.declared_templates
     assert len(got.objects) == len(ref.objects)
@@ -157,8 +162,11 @@ def _damaged(bzip: bytes) -> dict[str, bytes]:
     }
 
 
+@pytest.mark.parametrize("inflater", ["isal", "zlib"])
 @pytest.mark.parametrize("damage", ["truncated mid-file", "corrupt deflate data", "bad chunk signature", "unknown token code", "declared size too large"])
-def test_damaged_file_same_error(bzip, monkeypatch, damage):
+def test_damaged_file_same_error(bzip, monkeypatch, damage, inflater):
+    if inflater == "zlib":
+        monkeypatch.setattr(stream, "_inflater", lambda: None)
     bad = _damaged(bzip)[damage]
     ref = _one_core(monkeypatch, bad)
     got, used = _streamed(monkeypatch, bad)

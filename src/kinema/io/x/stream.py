@@ -65,6 +65,65 @@ def _load_zlib():  # -> (inflateInit2_, inflateReset, inflateSetDictionary, infl
 
 _ZLIB = _load_zlib()
 
+#: bytes reserved for ISA-L's ``struct inflate_state`` (~80 KB in ISA-L 2.3x)
+_ISAL_STATE_BYTES = 256 << 10
+
+
+def _isal_step(fns, st: np.ndarray, dict_: bytes, payload: bytes, room: int) -> tuple[int, bytes]:
+    """One chunk through ISA-L from Python (the self-test): ``(return code, output)``. Fields
+    used: ``next_out`` (byte 0), ``avail_out`` (8), ``next_in`` (16), ``avail_in`` (32) -- the
+    head of ``struct inflate_state``, the same in every ISA-L 2.x."""
+    init, reset, setdict, inflate = fns
+    reset(st.ctypes.data)
+    d = np.frombuffer(dict_, np.uint8) if dict_ else None
+    if d is not None and setdict(st.ctypes.data, d.ctypes.data, len(d)) != 0:
+        return -100, b""
+    src = np.frombuffer(payload, np.uint8)
+    out = np.zeros(room, np.uint8)
+    s64, s32 = st.view(np.int64), st.view(np.uint32)
+    s64[0], s32[2], s64[2], s32[8] = out.ctypes.data, room, src.ctypes.data, len(src)
+    ret = inflate(st.ctypes.data)
+    return ret, out[: room - int(s32[2])].tobytes()
+
+
+def _load_isal():  # -> (init, reset, set_dict, inflate) of the ISA-L inside python-isal, or None
+    try:
+        from isal import isal_zlib
+
+        lib = ctypes.CDLL(isal_zlib.__file__)
+        fns = (lib["isal_inflate_init"], lib["isal_inflate_reset"], lib["isal_inflate_set_dict"], lib["isal_inflate"])
+    except (ImportError, OSError, AttributeError):
+        return None
+    fns[0].argtypes, fns[0].restype = [ctypes.c_void_p], None
+    fns[1].argtypes, fns[1].restype = [ctypes.c_void_p], None
+    fns[2].argtypes, fns[2].restype = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_uint32], ctypes.c_int
+    fns[3].argtypes, fns[3].restype = [ctypes.c_void_p], ctypes.c_int
+    # self-test of the struct layout assumed above: an MSZIP-like pair of chunks, the second
+    # referring back into the first through the dictionary (and a chunk too long: caught)
+    import zlib
+
+    rng = np.random.default_rng(7)
+    a = bytes(rng.integers(0, 16, 32768, dtype=np.uint8))
+    b = a[1000:9000] + bytes(rng.integers(0, 16, 4000, dtype=np.uint8)) + a[20000:30000]
+    c = zlib.compressobj(6, zlib.DEFLATED, -15, zdict=a)
+    payload = c.compress(b) + c.flush()
+    st = np.zeros(_ISAL_STATE_BYTES, np.uint8)
+    fns[0](st.ctypes.data)
+    ok = _isal_step(fns, st, a, payload, len(b) + 1) == (0, b) and _isal_step(fns, st, a, payload, len(b) - 5)[1] == b[:-5]
+    return fns if ok else None
+
+
+_ISAL = None  # loaded (and self-tested) on first use: _inflater()
+_ISAL_TRIED = False
+
+
+def _inflater():  # -> (mode, state words, ctypes functions ...) for _produce: ISA-L when it passes its self-test, else zlib
+    global _ISAL, _ISAL_TRIED
+    if not _ISAL_TRIED:
+        _ISAL_TRIED = True
+        _ISAL = _load_isal()
+    return _ISAL
+
 
 def _load_write():  # libc write(2): the producer's wake-up call
     try:
@@ -77,6 +136,20 @@ def _load_write():  # libc write(2): the producer's wake-up call
 
 _WRITE = _load_write() if hasattr(os, "eventfd") else None
 
+
+def _dummy_isal():  # libz functions declared with ISA-L's signatures (one compiled kernel type either way)
+    if _ZLIB is None:
+        return None
+    lib = ctypes.CDLL(ctypes.util.find_library("z") or "libz.so.1")
+    r, sd, i = lib["inflateReset"], lib["inflateSetDictionary"], lib["inflateEnd"]
+    r.argtypes, r.restype = [ctypes.c_void_p], None
+    sd.argtypes, sd.restype = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_uint32], ctypes.c_int
+    i.argtypes, i.restype = [ctypes.c_void_p], ctypes.c_int
+    return r, sd, i
+
+
+_DUMMY_ISAL = _dummy_isal()
+
 _new_bytes = ctypes.pythonapi.PyBytes_FromStringAndSize
 _new_bytes.argtypes, _new_bytes.restype = [ctypes.c_void_p, ctypes.c_ssize_t], ctypes.py_object
 _bytes_address = ctypes.pythonapi.PyBytes_AsString
@@ -84,18 +157,23 @@ _bytes_address.argtypes, _bytes_address.restype = [ctypes.py_object], ctypes.c_v
 
 
 @njit(cache=True, nogil=True)
-def _inflate_scan(src, out, total, fsize, kind, sep, num, runs, start, length, prog, strm, zreset, zsetdict, zinflate, wake, fd, tick,
-                  u0, u1, u2, u3, f0, f1, f2, f3, d0, d1, d2, d3, d4, d5, d6, d7):  # pragma: no cover - compiled
+def _inflate_scan(src, out, total, fsize, kind, sep, num, runs, start, length, prog, mode, strm, strm32, zreset, zsetdict, zinflate,
+                  ireset, isetdict, iinflate, wake, fd, tick, u0, u1, u2, u3, f0, f1, f2, f3, d0, d1, d2, d3, d4, d5, d6, d7):  # pragma: no cover - compiled
     """Inflate every MSZIP chunk of ``src`` into ``out[16:total]`` (``total`` > 16) and tokenise
     as it arrives; returns ``(ok, tokens, list rows)``. ``prog[:2]``: tokens and list rows
     published, each publication followed by ``wake(fd, tick, 8)`` (an eventfd write: the parser
     sleeps in a read of it). The tokens of one chunk are published after the next chunk's
-    inflate call: an opaque call, so every store of the scan is done by then."""
+    inflate call: an opaque call, so every store of the scan is done by then. ``mode`` 1: ISA-L
+    (``strm``/``strm32``: its ``inflate_state`` as int64/uint32 words; ``i*`` its functions), 0:
+    zlib (``strm``: a ``z_stream``; ``z*``). Each chunk inflates into a scratch buffer with one
+    byte more room than declared (a chunk too long is caught), then goes to ``out``."""
     ns = src.shape[0]
     src_p = src.ctypes.data
     out_p = out.ctypes.data
     strm_p = strm.ctypes.data
     tick_p = tick.ctypes.data
+    scratch = np.empty(32769, np.uint8)
+    scratch_p = scratch.ctypes.data
     pos = 20
     w = 16
     resume = 16
@@ -113,20 +191,31 @@ def _inflate_scan(src, out, total, fsize, kind, sep, num, runs, start, length, p
             return False, nt, nr
         if usize == 0 or usize > 32768 or usize > total - w or csize < 2 or pos + 4 + csize > ns:
             return False, nt, nr
-        if zreset(strm_p) != 0:
-            return False, nt, nr
         h = w - 16 if w - 16 < 32768 else 32768  # the dictionary: the last 32 KiB of output
-        if h > 0 and zsetdict(strm_p, out_p + (w - h), h) != 0:
+        room = usize + 1
+        if mode == 1:
+            ireset(strm_p)
+            if h > 0 and isetdict(strm_p, out_p + (w - h), h) != 0:
+                return False, nt, nr
+            strm[0] = scratch_p  # next_out
+            strm32[2] = room  # avail_out
+            strm[2] = src_p + pos + 6  # next_in
+            strm32[8] = csize - 2  # avail_in
+            ok = iinflate(strm_p) == 0 and room - strm32[2] == usize  # ISAL_DECOMP_OK, the declared size
+        else:
+            if zreset(strm_p) != 0:
+                return False, nt, nr
+            if h > 0 and zsetdict(strm_p, out_p + (w - h), h) != 0:
+                return False, nt, nr
+            strm[0] = src_p + pos + 6  # next_in
+            strm[1] = csize - 2  # avail_in
+            strm[3] = scratch_p  # next_out
+            strm[4] = room  # avail_out
+            ret = zinflate(strm_p, 4)  # Z_FINISH
+            ok = ret == 1 and room - (strm[4] & 0xFFFFFFFF) == usize  # Z_STREAM_END, the declared size
+        if not ok:
             return False, nt, nr
-        strm[0] = src_p + pos + 6  # next_in
-        strm[1] = csize - 2  # avail_in
-        strm[3] = out_p + w  # next_out
-        room = usize + 1 if w + usize < total else usize  # one byte more catches a chunk too long (the last: Z_STREAM_END does)
-        strm[4] = room  # avail_out
-        ret = zinflate(strm_p, 4)  # Z_FINISH
-        made = room - (strm[4] & 0xFFFFFFFF)
-        if ret != 1 or made != usize:  # Z_STREAM_END with exactly the declared size
-            return False, nt, nr
+        out[w : w + usize] = scratch[:usize]
         if pub_nt > prog[0]:
             prog[0] = pub_nt  # the previous scan's tokens (stored before the calls above)
             prog[1] = pub_nr
@@ -143,11 +232,11 @@ def _inflate_scan(src, out, total, fsize, kind, sep, num, runs, start, length, p
 
 
 @njit(cache=True, nogil=True)
-def _produce(src, out, total, fsize, kind, sep, num, runs, start, length, prog, strm, zreset, zsetdict, zinflate, wake, fd, tick,
-             u0, u1, u2, u3, f0, f1, f2, f3, d0, d1, d2, d3, d4, d5, d6, d7):  # pragma: no cover - compiled
+def _produce(src, out, total, fsize, kind, sep, num, runs, start, length, prog, mode, strm, strm32, zreset, zsetdict, zinflate,
+             ireset, isetdict, iinflate, wake, fd, tick, u0, u1, u2, u3, f0, f1, f2, f3, d0, d1, d2, d3, d4, d5, d6, d7):  # pragma: no cover - compiled
     """:func:`_inflate_scan`, then ``prog[2]`` = 1 (done) or 2 (failed) and a last wake-up."""
-    ok, nt, nr = _inflate_scan(src, out, total, fsize, kind, sep, num, runs, start, length, prog, strm, zreset, zsetdict, zinflate, wake, fd, tick,
-                               u0, u1, u2, u3, f0, f1, f2, f3, d0, d1, d2, d3, d4, d5, d6, d7)
+    ok, nt, nr = _inflate_scan(src, out, total, fsize, kind, sep, num, runs, start, length, prog, mode, strm, strm32, zreset, zsetdict, zinflate,
+                               ireset, isetdict, iinflate, wake, fd, tick, u0, u1, u2, u3, f0, f1, f2, f3, d0, d1, d2, d3, d4, d5, d6, d7)
     prog[2] = 1 if ok else 2
     wake(fd, tick.ctypes.data, 8)
     return nt, nr
@@ -174,17 +263,28 @@ class Stream:
         self.prog = np.zeros(3, np.int64)
         self.failed = False
         self.final: tuple[int, int] | None = None
-        self._strm = np.zeros(_ZSTREAM_WORDS, np.int64)
-        init, reset, setdict, inflate, self._end, version = _ZLIB  # type: ignore[misc]
-        if init(self._strm.ctypes.data, -15, version, 8 * _ZSTREAM_WORDS) != 0:
-            raise StreamFailed("inflateInit2 failed")
+        zinit, reset, setdict, inflate, zend, version = _ZLIB  # type: ignore[misc]
+        isal = _inflater()
+        if isal is not None:  # ISA-L (~1.4x zlib's inflate); zlib's functions are passed along unused
+            self.mode = 1
+            self._strm = np.zeros(_ISAL_STATE_BYTES // 8, np.int64)
+            isal[0](self._strm.ctypes.data)
+            ifns = isal[1:]
+            self._end = lambda p: None
+        else:  # zlib; _DUMMY_ISAL: functions of ISA-L's signatures, never called in this mode
+            self.mode = 0
+            self._strm = np.zeros(_ZSTREAM_WORDS, np.int64)
+            if zinit(self._strm.ctypes.data, -15, version, 8 * _ZSTREAM_WORDS) != 0:
+                raise StreamFailed("inflateInit2 failed")
+            ifns = _DUMMY_ISAL
+            self._end = zend
         views = [_view(self.buf, k, "<u4") for k in range(4)] + [_view(self.buf, k, "<f4") for k in range(4)] + [_view(self.buf, k, "<f8") for k in range(8)]
         src = np.frombuffer(data, np.uint8)
         self._result: list = []
         self._fd = os.eventfd(0, os.EFD_CLOEXEC)
         self._tick = np.ones(1, np.uint64)  # what each wake-up adds to the eventfd's counter
         args = (src, out, total, 4 if float_size == 32 else 8, self.kind, self.sep, self.num, self.runs, self.start, self.length,
-                self.prog, self._strm, reset, setdict, inflate, _WRITE, self._fd, self._tick, *views)
+                self.prog, self.mode, self._strm, self._strm.view(np.uint32), reset, setdict, inflate, *ifns, _WRITE, self._fd, self._tick, *views)
         self._thread = threading.Thread(target=lambda: self._result.append(_produce(*args)), name="kinema-x-inflate", daemon=True)
         self._thread.start()
         self.tokens = Tokens(self.kind[:0], self.sep[:0], self.start[:0], self.length[:0], self.num[:0], self.buf, True, path, True, runs=self.runs[:0])
