@@ -52,6 +52,7 @@ _OK_KIND[1, INT] = True
 _OK_KIND[1, FLOAT] = True
 _OK_KIND[2, STRING] = True
 _SIGNED = frozenset(('CHAR', 'SWORD', 'SDWORD'))
+_CBRACE_BYTE = bytes([CBRACE])
 _OK_SEP = np.array([False, True, True, False] + [False] * 252, dtype=bool)
 
 #: when a reference's name matches several objects: the template a reference inside a given
@@ -173,8 +174,8 @@ class _Parser:
         st = self.stream
         lo = t
         while st is not None:
-            hi = min(self.n, lo + 1024)
-            if (self.kind[lo:hi] == CBRACE).any():
+            hi = min(self.n, lo + 256)
+            if self.K[lo:hi].tobytes().find(_CBRACE_BYTE) >= 0:
                 return
             if hi < self.n:
                 lo = hi

@@ -25,7 +25,9 @@ import struct
 import threading
 
 import numpy as np
-from numba import njit
+from llvmlite import ir
+from numba import njit, types
+from numba.extending import intrinsic
 
 from . import mszip
 from .binary import _scan, _view
@@ -137,18 +139,6 @@ def _load_write():  # libc write(2): the producer's wake-up call
 _WRITE = _load_write() if hasattr(os, "eventfd") else None
 
 
-def _dummy_isal():  # libz functions declared with ISA-L's signatures (one compiled kernel type either way)
-    if _ZLIB is None:
-        return None
-    lib = ctypes.CDLL(ctypes.util.find_library("z") or "libz.so.1")
-    r, sd, i = lib["inflateReset"], lib["inflateSetDictionary"], lib["inflateEnd"]
-    r.argtypes, r.restype = [ctypes.c_void_p], None
-    sd.argtypes, sd.restype = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_uint32], ctypes.c_int
-    i.argtypes, i.restype = [ctypes.c_void_p], ctypes.c_int
-    return r, sd, i
-
-
-_DUMMY_ISAL = _dummy_isal()
 
 _new_bytes = ctypes.pythonapi.PyBytes_FromStringAndSize
 _new_bytes.argtypes, _new_bytes.restype = [ctypes.c_void_p, ctypes.c_ssize_t], ctypes.py_object
@@ -156,16 +146,53 @@ _bytes_address = ctypes.pythonapi.PyBytes_AsString
 _bytes_address.argtypes, _bytes_address.restype = [ctypes.py_object], ctypes.c_void_p
 
 
+# ----- calling C through a function address (an int64 argument) -------------------------------
+# ctypes function objects as kernel arguments cost ~0.2 ms each in numba's dispatch (typeof in
+# Python); addresses are plain integers, and compiled in as arguments they keep the on-disk
+# cache valid across processes (ASLR). Every argument is passed as a 64-bit integer and the
+# result read as a C int: right for the pointer/int/unsigned parameters of the functions used
+# here on the LP64 ABIs (x86-64 SysV, AArch64); a void or ssize_t result is ignored.
+def _ccall_codegen(nargs: int):
+    i64, i32 = ir.IntType(64), ir.IntType(32)
+
+    def codegen(context, builder, sig, args):
+        fnty = ir.FunctionType(i32, [i64] * nargs)
+        fptr = builder.inttoptr(args[0], fnty.as_pointer())
+        return builder.sext(builder.call(fptr, list(args[1:])), i64)
+
+    return codegen
+
+
+@intrinsic
+def _ccall1(typingctx, fn, a):
+    return types.int64(types.int64, types.int64), _ccall_codegen(1)
+
+
+@intrinsic
+def _ccall2(typingctx, fn, a, b):
+    return types.int64(types.int64, types.int64, types.int64), _ccall_codegen(2)
+
+
+@intrinsic
+def _ccall3(typingctx, fn, a, b, c):
+    return types.int64(types.int64, types.int64, types.int64, types.int64), _ccall_codegen(3)
+
+
+def _address(f) -> int:
+    """A ctypes function's address (0 for ``None``: a function the kernel will not call)."""
+    return 0 if f is None else int(ctypes.cast(f, ctypes.c_void_p).value)
+
+
 @njit(cache=True, nogil=True)
 def _inflate_scan(src, out, total, fsize, kind, sep, num, runs, start, length, prog, mode, strm, strm32, zreset, zsetdict, zinflate,
                   ireset, isetdict, iinflate, wake, fd, tick, u0, u1, u2, u3, f0, f1, f2, f3, d0, d1, d2, d3, d4, d5, d6, d7):  # pragma: no cover - compiled
     """Inflate every MSZIP chunk of ``src`` into ``out[16:total]`` (``total`` > 16) and tokenise
     as it arrives; returns ``(ok, tokens, list rows)``. ``prog[:2]``: tokens and list rows
-    published, each publication followed by ``wake(fd, tick, 8)`` (an eventfd write: the parser
+    published, each publication followed by ``write(fd, tick, 8)`` (an eventfd write: the parser
     sleeps in a read of it). The tokens of one chunk are published after the next chunk's
     inflate call: an opaque call, so every store of the scan is done by then. ``mode`` 1: ISA-L
-    (``strm``/``strm32``: its ``inflate_state`` as int64/uint32 words; ``i*`` its functions), 0:
-    zlib (``strm``: a ``z_stream``; ``z*``). Each chunk inflates into a scratch buffer with one
+    (``strm``/``strm32``: its ``inflate_state`` as int64/uint32 words; ``i*`` its functions'
+    addresses), 0: zlib (``strm``: a ``z_stream``; ``z*``); ``wake``: the address of ``write``. Each chunk inflates into a scratch buffer with one
     byte more room than declared (a chunk too long is caught), then goes to ``out``."""
     ns = src.shape[0]
     src_p = src.ctypes.data
@@ -194,24 +221,24 @@ def _inflate_scan(src, out, total, fsize, kind, sep, num, runs, start, length, p
         h = w - 16 if w - 16 < 32768 else 32768  # the dictionary: the last 32 KiB of output
         room = usize + 1
         if mode == 1:
-            ireset(strm_p)
-            if h > 0 and isetdict(strm_p, out_p + (w - h), h) != 0:
+            _ccall1(ireset, strm_p)
+            if h > 0 and _ccall3(isetdict, strm_p, out_p + (w - h), h) != 0:
                 return False, nt, nr
             strm[0] = scratch_p  # next_out
             strm32[2] = room  # avail_out
             strm[2] = src_p + pos + 6  # next_in
             strm32[8] = csize - 2  # avail_in
-            ok = iinflate(strm_p) == 0 and room - strm32[2] == usize  # ISAL_DECOMP_OK, the declared size
+            ok = _ccall1(iinflate, strm_p) == 0 and room - strm32[2] == usize  # ISAL_DECOMP_OK, the declared size
         else:
-            if zreset(strm_p) != 0:
+            if _ccall1(zreset, strm_p) != 0:
                 return False, nt, nr
-            if h > 0 and zsetdict(strm_p, out_p + (w - h), h) != 0:
+            if h > 0 and _ccall3(zsetdict, strm_p, out_p + (w - h), h) != 0:
                 return False, nt, nr
             strm[0] = src_p + pos + 6  # next_in
             strm[1] = csize - 2  # avail_in
             strm[3] = scratch_p  # next_out
             strm[4] = room  # avail_out
-            ret = zinflate(strm_p, 4)  # Z_FINISH
+            ret = _ccall2(zinflate, strm_p, 4)  # Z_FINISH
             ok = ret == 1 and room - (strm[4] & 0xFFFFFFFF) == usize  # Z_STREAM_END, the declared size
         if not ok:
             return False, nt, nr
@@ -219,7 +246,7 @@ def _inflate_scan(src, out, total, fsize, kind, sep, num, runs, start, length, p
         if pub_nt > prog[0]:
             prog[0] = pub_nt  # the previous scan's tokens (stored before the calls above)
             prog[1] = pub_nr
-            wake(fd, tick_p, 8)
+            _ccall3(wake, fd, tick_p, 8)
         w += usize
         pos += 4 + csize
         nt, nr, resume, err, _ = _scan(out, resume, w, total, fsize, kind, sep, num, runs, start, length, nt, nr, lst,
@@ -238,7 +265,7 @@ def _produce(src, out, total, fsize, kind, sep, num, runs, start, length, prog, 
     ok, nt, nr = _inflate_scan(src, out, total, fsize, kind, sep, num, runs, start, length, prog, mode, strm, strm32, zreset, zsetdict, zinflate,
                                ireset, isetdict, iinflate, wake, fd, tick, u0, u1, u2, u3, f0, f1, f2, f3, d0, d1, d2, d3, d4, d5, d6, d7)
     prog[2] = 1 if ok else 2
-    wake(fd, tick.ctypes.data, 8)
+    _ccall3(wake, fd, tick.ctypes.data, 8)
     return nt, nr
 
 
@@ -271,12 +298,12 @@ class Stream:
             isal[0](self._strm.ctypes.data)
             ifns = isal[1:]
             self._end = lambda p: None
-        else:  # zlib; _DUMMY_ISAL: functions of ISA-L's signatures, never called in this mode
+        else:  # zlib (ISA-L's addresses: never called in this mode)
             self.mode = 0
             self._strm = np.zeros(_ZSTREAM_WORDS, np.int64)
             if zinit(self._strm.ctypes.data, -15, version, 8 * _ZSTREAM_WORDS) != 0:
                 raise StreamFailed("inflateInit2 failed")
-            ifns = _DUMMY_ISAL
+            ifns = (None, None, None)
             self._end = zend
         views = [_view(self.buf, k, "<u4") for k in range(4)] + [_view(self.buf, k, "<f4") for k in range(4)] + [_view(self.buf, k, "<f8") for k in range(8)]
         src = np.frombuffer(data, np.uint8)
@@ -284,7 +311,8 @@ class Stream:
         self._fd = os.eventfd(0, os.EFD_CLOEXEC)
         self._tick = np.ones(1, np.uint64)  # what each wake-up adds to the eventfd's counter
         args = (src, out, total, 4 if float_size == 32 else 8, self.kind, self.sep, self.num, self.runs, self.start, self.length,
-                self.prog, self.mode, self._strm, self._strm.view(np.uint32), reset, setdict, inflate, *ifns, _WRITE, self._fd, self._tick, *views)
+                self.prog, self.mode, self._strm, self._strm.view(np.uint32), *[_address(f) for f in (reset, setdict, inflate, *ifns, _WRITE)],
+                self._fd, self._tick, *views)
         self._thread = threading.Thread(target=lambda: self._result.append(_produce(*args)), name="kinema-x-inflate", daemon=True)
         self._thread.start()
         self.tokens = Tokens(self.kind[:0], self.sep[:0], self.start[:0], self.length[:0], self.num[:0], self.buf, True, path, True, runs=self.runs[:0])
