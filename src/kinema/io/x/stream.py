@@ -3,10 +3,14 @@ while the parser consumes the tokens already made.
 
 MSZIP chunks chain their 32 KiB deflate dictionaries, so inflating is one serial stream; what
 can run beside it is everything after it. :func:`start` launches one compiled, GIL-free
-producer (:func:`_produce`: zlib's ``inflate`` through ctypes, chunk by chunk straight into the
-output buffer, then :func:`.binary._scan` over the bytes that arrived) and returns a
-:class:`Stream`: the parser (``reader._Parser`` with ``stream=``) reads the token arrays as they
-grow and waits (:meth:`Stream.wait`) only where it needs a token not made yet.
+producer (:func:`_produce`: each chunk inflated by the ISA-L inside python-isal -- zlib when
+that is missing or fails its layout self-test -- called from numba through the functions'
+addresses, then :func:`.binary._scan` over the bytes that arrived, resuming inside a list when
+one is still arriving) and returns a :class:`Stream`: the parser (``reader._Parser`` with
+``stream=``) reads the token arrays as they grow and sleeps on an eventfd (:meth:`Stream.wait`)
+only where it needs a token not made yet. The output goes straight into the ``bytes`` object
+that becomes ``XFile.data``. Used for MSZIP binary files of at least :data:`MIN_COMPRESSED`
+bytes on Linux-like systems (``os.eventfd``, libz); elsewhere the one-core path runs.
 
 Published tokens are final: a token's separator can still change while the next bytes are
 scanned, so the producer publishes all tokens but the last until the end. The producer checks
