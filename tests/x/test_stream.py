@@ -173,3 +173,12 @@ def test_damaged_file_same_error(bzip, monkeypatch, damage, inflater):
     assert isinstance(ref, XFileError), damage  # the damage is an error for the one-core reader ...
     assert isinstance(got, XFileError) and str(got) == str(ref)  # ... and the same one when streamed
     assert len(used) == 1 and used[0] is not None and used[0].failed  # (the producer stopped and said so)
+
+
+def test_env_switch_reads_on_one_core(bzip, monkeypatch):
+    monkeypatch.setattr(stream, "MIN_COMPRESSED", 0)
+    monkeypatch.setenv("KINEMA_X_STREAM", "0")
+    assert stream.start(bzip, 32) is None
+    monkeypatch.setenv("KINEMA_X_STREAM", "1")
+    st = stream.start(bzip, 32)
+    assert st is not None and st.wait(1 << 62) == (len(tokenize_binary(mszip.decompress(bzip), 32)), st.final[1])

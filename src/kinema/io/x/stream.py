@@ -365,8 +365,8 @@ class Stream:
 
 def start(data: bytes, float_size: int, path=None) -> Stream | None:
     """A :class:`Stream` over a compressed binary file, or ``None`` (too small, no zlib, a
-    header the one-core path should judge)."""
-    if _ZLIB is None or _WRITE is None or len(data) < max(MIN_COMPRESSED, 20):
+    header the one-core path should judge, or ``KINEMA_X_STREAM=0`` in the environment: one core)."""
+    if _ZLIB is None or _WRITE is None or len(data) < max(MIN_COMPRESSED, 20) or os.environ.get("KINEMA_X_STREAM", "1") == "0":
         return None
     (total,) = struct.unpack_from("<I", data, 16)
     if total <= 16 or total > min(mszip.MAX_DECOMPRESSED, 16 + mszip.MAX_RATIO * max(len(data) - 20, 1)):
