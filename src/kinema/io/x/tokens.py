@@ -148,7 +148,7 @@ class Tokens:
 
     def raw(self, t: int) -> bytes:
         s = self.token_start(t)
-        return bytes(self.data[s : s + self.token_length(t)])  # (data is a bytearray while streaming)
+        return self.data[s : s + self.token_length(t)]
 
     def word(self, t: int) -> str | None:
         """The word a NAME or KEYWORD token spells (keywords of binary files included)."""
