@@ -6,6 +6,8 @@ The parser is driven by templates: each member is read as its type says, arrays 
 :mod:`.tokens`). Bounds: every count is checked against the tokens left before anything is
 allocated from it, nesting is limited to :data:`MAX_DEPTH`, MSZIP output is bounded by the
 header's declared size. Every problem is an :class:`~kinema.errors.XFileError` with a location.
+Compressed binary files are inflated and tokenised on a second thread while this parser runs
+(:mod:`.stream`); the parser then waits (:meth:`_Parser.need`) before any token not made yet.
 """
 
 from __future__ import annotations
