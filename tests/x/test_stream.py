@@ -182,3 +182,15 @@ def test_env_switch_reads_on_one_core(bzip, monkeypatch):
     monkeypatch.setenv("KINEMA_X_STREAM", "1")
     st = stream.start(bzip, 32)
     assert st is not None and st.wait(1 << 62) == (len(tokenize_binary(mszip.decompress(bzip), 32)), st.final[1])
+
+
+def test_streamed_64bit_floats(monkeypatch):
+    """A bzip file with 64-bit floats (the scan's 8-byte list elements, at every alignment)."""
+    data = x.write(x.read(_mesh_text(3000, seed=3)), format="bzip", float_size=64)
+    ref = _one_core(monkeypatch, data)
+    got, used = _streamed(monkeypatch, data)
+    assert used[0] is not None and used[0].final is not None and not used[0].failed
+    assert got.float_size == 64 and got.data == ref.data
+    for a, b in zip(got.objects, ref.objects):
+        _same_objects(a, b)
+    assert got.objects[0].objects("Mesh")[0]["vertices"].numeric().dtype == np.float64

@@ -34,49 +34,31 @@ def _u32(buf, i):  # pragma: no cover - compiled
     return np.int64(buf[i]) | (np.int64(buf[i + 1]) << 8) | (np.int64(buf[i + 2]) << 16) | (np.int64(buf[i + 3]) << 24)
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _pick4(r, a0, a1, a2, a3):  # pragma: no cover - compiled
+    return a0 if r == 0 else (a1 if r == 1 else (a2 if r == 2 else a3))
+
+
 @njit(cache=True, nogil=True)
 def _expand(code, es, i, m, nt, kind, sep, num, u0, u1, u2, u3, f0, f1, f2, f3, d0, d1, d2, d3, d4, d5, d6, d7):  # pragma: no cover - compiled
     """``m`` elements of an integer (``code`` 6) or float list from byte ``i`` as tokens ``nt..nt+m``."""
     # views indexed from 0 (no negative-index wraparound: the loops below vectorise)
     kv, sv, nv = kind[nt : nt + m], sep[nt : nt + m], num[nt : nt + m]
     if code == 6:
-        r = i % 4
-        a = u0 if r == 0 else (u1 if r == 1 else (u2 if r == 2 else u3))
-        k0 = i // 4
-        av = a[k0 : k0 + m]
+        av = _pick4(i % 4, u0, u1, u2, u3)[i // 4 : i // 4 + m]
         for e in range(m):
             nv[e] = float(av[e])
             kv[e] = INT
             sv[e] = 2  # virtual comma
     elif es == 4:
-        r = i % 4
-        fa = f0 if r == 0 else (f1 if r == 1 else (f2 if r == 2 else f3))
-        k0 = i // 4
-        fv = fa[k0 : k0 + m]
+        fv = _pick4(i % 4, f0, f1, f2, f3)[i // 4 : i // 4 + m]
         for e in range(m):
             nv[e] = fv[e]
             kv[e] = FLOAT
             sv[e] = 2
     else:
         r = i % 8
-        if r == 0:
-            da = d0
-        elif r == 1:
-            da = d1
-        elif r == 2:
-            da = d2
-        elif r == 3:
-            da = d3
-        elif r == 4:
-            da = d4
-        elif r == 5:
-            da = d5
-        elif r == 6:
-            da = d6
-        else:
-            da = d7
-        k0 = i // 8
-        dv = da[k0 : k0 + m]
+        dv = (_pick4(r, d0, d1, d2, d3) if r < 4 else _pick4(r - 4, d4, d5, d6, d7))[i // 8 : i // 8 + m]
         for e in range(m):
             nv[e] = dv[e]
             kv[e] = FLOAT
