@@ -64,6 +64,7 @@ def _streamed(monkeypatch, data: bytes):
 
     with monkeypatch.context() as m:
         m.setattr(stream, "MIN_COMPRESSED", 0)
+        m.setattr(stream.os, "sched_getaffinity", lambda pid: {0, 1}, raising=False)  # (also where the run is pinned to one CPU)
         m.setattr(stream, "start", spy)
         try:
             out = x.read(data)
@@ -175,8 +176,12 @@ def test_damaged_file_same_error(bzip, monkeypatch, damage, inflater):
     assert len(used) == 1 and used[0] is not None and used[0].failed  # (the producer stopped and said so)
 
 
-def test_env_switch_reads_on_one_core(bzip, monkeypatch):
+def test_one_core_switches(bzip, monkeypatch):
+    """KINEMA_X_STREAM=0, or a process allowed one CPU: no thread; else one."""
     monkeypatch.setattr(stream, "MIN_COMPRESSED", 0)
+    monkeypatch.setattr(stream.os, "sched_getaffinity", lambda pid: {0}, raising=False)
+    assert stream.start(bzip, 32) is None
+    monkeypatch.setattr(stream.os, "sched_getaffinity", lambda pid: {0, 1}, raising=False)
     monkeypatch.setenv("KINEMA_X_STREAM", "0")
     assert stream.start(bzip, 32) is None
     monkeypatch.setenv("KINEMA_X_STREAM", "1")

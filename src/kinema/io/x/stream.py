@@ -365,9 +365,12 @@ class Stream:
 
 def start(data: bytes, float_size: int, path=None) -> Stream | None:
     """A :class:`Stream` over a compressed binary file, or ``None`` (too small, no zlib, a
-    header the one-core path should judge, or ``KINEMA_X_STREAM=0`` in the environment: one core)."""
+    header the one-core path should judge, a process allowed one CPU only, or
+    ``KINEMA_X_STREAM=0`` in the environment: one core)."""
     if _ZLIB is None or _WRITE is None or len(data) < max(MIN_COMPRESSED, 20) or os.environ.get("KINEMA_X_STREAM", "1") == "0":
         return None
+    if hasattr(os, "sched_getaffinity") and len(os.sched_getaffinity(0)) < 2:
+        return None  # pinned to one CPU: a second thread would only take turns with the parser
     (total,) = struct.unpack_from("<I", data, 16)
     if total <= 16 or total > min(mszip.MAX_DECOMPRESSED, 16 + mszip.MAX_RATIO * max(len(data) - 20, 1)):
         return None
