@@ -188,16 +188,18 @@ def _address(f) -> int:
 
 
 @njit(cache=True, nogil=True)
-def _inflate_scan(src, out, total, fsize, kind, sep, num, runs, start, length, prog, mode, strm, strm32, zreset, zsetdict, zinflate,
+def _inflate_scan(src, out, outr, total, fsize, kind, sep, num, runs, start, length, prog, mode, strm, strm32, zreset, zsetdict, zinflate,
                   ireset, isetdict, iinflate, wake, fd, tick, u0, u1, u2, u3, f0, f1, f2, f3, d0, d1, d2, d3, d4, d5, d6, d7):  # pragma: no cover - compiled
     """Inflate every MSZIP chunk of ``src`` into ``out[16:total]`` (``total`` > 16) and tokenise
-    as it arrives; returns ``(ok, tokens, list rows)``. ``prog[:2]``: tokens and list rows
-    published, each publication followed by ``write(fd, tick, 8)`` (an eventfd write: the parser
-    sleeps in a read of it). The tokens of one chunk are published after the next chunk's
-    inflate call: an opaque call, so every store of the scan is done by then. ``mode`` 1: ISA-L
-    (``strm``/``strm32``: its ``inflate_state`` as int64/uint32 words; ``i*`` its functions'
-    addresses), 0: zlib (``strm``: a ``z_stream``; ``z*``); ``wake``: the address of ``write``. Each chunk inflates into a scratch buffer with one
-    byte more room than declared (a chunk too long is caught), then goes to ``out``."""
+    it as it arrives (``outr``: a read-only view of ``out``, the type
+    :func:`.binary.tokenize_binary` scans: one compiled ``_scan``); returns ``(ok, tokens, list
+    rows)``. ``prog[:2]``: tokens and list rows published, each publication followed by
+    ``write(fd, tick, 8)`` (an eventfd write: the parser sleeps in a read of it). The tokens of
+    one chunk are published after the next chunk's inflate call: an opaque call, so every store
+    of the scan is done by then. ``mode`` 1: ISA-L (``strm``/``strm32``: its ``inflate_state``
+    as int64/uint32 words; ``i*`` its functions' addresses), 0: zlib (``strm``: a ``z_stream``;
+    ``z*``); ``wake``: the address of ``write``. Each chunk inflates into a scratch buffer with
+    one byte more room than declared (a chunk too long is caught), then goes to ``out``."""
     ns = src.shape[0]
     src_p = src.ctypes.data
     out_p = out.ctypes.data
@@ -207,9 +209,9 @@ def _inflate_scan(src, out, total, fsize, kind, sep, num, runs, start, length, p
     scratch_p = scratch.ctypes.data
     pos = 20
     w = 16
-    resume = 16
-    nt = 0
-    nr = 0
+    resume = np.int64(16)  # (np.int64, not literals: _scan keeps the one signature tokenize_binary compiled)
+    nt = np.int64(0)
+    nr = np.int64(0)
     pub_nt = 0
     pub_nr = 0
     lst = np.zeros(2, np.int64)  # a list still arriving (binary._scan)
@@ -253,7 +255,7 @@ def _inflate_scan(src, out, total, fsize, kind, sep, num, runs, start, length, p
             _ccall3(wake, fd, tick_p, 8)
         w += usize
         pos += 4 + csize
-        nt, nr, resume, err, _ = _scan(out, resume, w, total, fsize, kind, sep, num, runs, start, length, nt, nr, lst,
+        nt, nr, resume, err, _ = _scan(outr, resume, w, total, fsize, kind, sep, num, runs, start, length, nt, nr, lst,
                                        u0, u1, u2, u3, f0, f1, f2, f3, d0, d1, d2, d3, d4, d5, d6, d7)
         if err:
             return False, nt, nr
@@ -263,10 +265,10 @@ def _inflate_scan(src, out, total, fsize, kind, sep, num, runs, start, length, p
 
 
 @njit(cache=True, nogil=True)
-def _produce(src, out, total, fsize, kind, sep, num, runs, start, length, prog, mode, strm, strm32, zreset, zsetdict, zinflate,
+def _produce(src, out, outr, total, fsize, kind, sep, num, runs, start, length, prog, mode, strm, strm32, zreset, zsetdict, zinflate,
              ireset, isetdict, iinflate, wake, fd, tick, u0, u1, u2, u3, f0, f1, f2, f3, d0, d1, d2, d3, d4, d5, d6, d7):  # pragma: no cover - compiled
     """:func:`_inflate_scan`, then ``prog[2]`` = 1 (done) or 2 (failed) and a last wake-up."""
-    ok, nt, nr = _inflate_scan(src, out, total, fsize, kind, sep, num, runs, start, length, prog, mode, strm, strm32, zreset, zsetdict, zinflate,
+    ok, nt, nr = _inflate_scan(src, out, outr, total, fsize, kind, sep, num, runs, start, length, prog, mode, strm, strm32, zreset, zsetdict, zinflate,
                                ireset, isetdict, iinflate, wake, fd, tick, u0, u1, u2, u3, f0, f1, f2, f3, d0, d1, d2, d3, d4, d5, d6, d7)
     prog[2] = 1 if ok else 2
     _ccall3(wake, fd, tick.ctypes.data, 8)
@@ -314,7 +316,7 @@ class Stream:
         self._result: list = []
         self._fd = os.eventfd(0, os.EFD_CLOEXEC)
         self._tick = np.ones(1, np.uint64)  # what each wake-up adds to the eventfd's counter
-        args = (src, out, total, 4 if float_size == 32 else 8, self.kind, self.sep, self.num, self.runs, self.start, self.length,
+        args = (src, out, np.frombuffer(self.buf, np.uint8), total, 4 if float_size == 32 else 8, self.kind, self.sep, self.num, self.runs, self.start, self.length,
                 self.prog, self.mode, self._strm, self._strm.view(np.uint32), *[_address(f) for f in (reset, setdict, inflate, *ifns, _WRITE)],
                 self._fd, self._tick, *views)
         self._thread = threading.Thread(target=lambda: self._result.append(_produce(*args)), name="kinema-x-inflate", daemon=True)
