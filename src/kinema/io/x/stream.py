@@ -42,7 +42,6 @@ __all__ = ["Stream", "start", "MIN_COMPRESSED", "StreamFailed"]
 #: compressed files smaller than this are read on one core (a thread costs ~0.1 ms)
 MIN_COMPRESSED = 64 << 10
 
-_Z_FINISH, _Z_STREAM_END = 4, 1
 _ZSTREAM_WORDS = 14  # sizeof(z_stream) on LP64 is 112 bytes
 
 
@@ -123,7 +122,7 @@ _ISAL = None  # loaded (and self-tested) on first use: _inflater()
 _ISAL_TRIED = False
 
 
-def _inflater():  # -> (mode, state words, ctypes functions ...) for _produce: ISA-L when it passes its self-test, else zlib
+def _inflater():  # -> ISA-L's (init, reset, set_dict, inflate) when it passes its self-test, else None (zlib is used)
     global _ISAL, _ISAL_TRIED
     if not _ISAL_TRIED:
         _ISAL_TRIED = True
