@@ -321,13 +321,14 @@ def _shuffle(builder, a, b, lanes):  # type: ignore[no-untyped-def]
     return builder.shuffle_vector(a, b, ir.Constant(ir.VectorType(_I32, len(lanes)), list(lanes)))
 
 
-def _normalize8(builder, base, off):  # type: ignore[no-untyped-def]
+def _normalize8(builder, base, off, dst=None, doff=None, nontemporal=False):  # type: ignore[no-untyped-def]
     """Scale the 8 interleaved float32 3-vectors at ``base[off:off+24]`` to unit length, in place.
 
     Per-vertex normalisation is a long dependency chain of shuffles (the squared length summed
     across lanes), most of the normal pass; here 8 vertices share it: three 8-float loads,
     de-interleave into x/y/z vectors, ``rsqrt`` + one Newton step on 8 lanes, the factor spread
-    back to the interleaved lanes, three multiplies and stores. Zero vectors stay zero."""
+    back to the interleaved lanes, three multiplies and stores (to ``dst[doff:]`` when given,
+    ``nontemporal``: cache-bypassing, ``dst`` 32-byte aligned there). Zero vectors stay zero."""
     v8 = ir.VectorType(base.type.pointee, 8)
     ptrs = [builder.bitcast(builder.gep(base, [builder.add(off, _c64(8 * i))]), v8.as_pointer()) for i in range(3)]
     a, b, c = (builder.load(q, align=4) for q in ptrs)
@@ -345,9 +346,34 @@ def _normalize8(builder, base, off):  # type: ignore[no-untyped-def]
     hdr2 = builder.fmul(builder.fmul(d, ir.Constant(v8, [0.5] * 8), flags=_FAST), builder.fmul(r, r, flags=_FAST), flags=_FAST)
     inv = builder.fmul(r, builder.fsub(ir.Constant(v8, [1.5] * 8), hdr2, flags=_FAST), flags=_FAST)
     u8 = ir.Constant(v8, ir.Undefined)
+    if dst is not None:
+        ptrs = [builder.bitcast(builder.gep(dst, [builder.add(doff, _c64(8 * i))]), v8.as_pointer()) for i in range(3)]
     for i, (q, v) in enumerate(zip(ptrs, (a, b, c))):
         spread = _shuffle(builder, inv, u8, [(8 * i + j) // 3 for j in range(8)])
-        builder.store(builder.fmul(v, spread, flags=_FAST), q, align=4)
+        st = builder.store(builder.fmul(v, spread, flags=_FAST), q, align=32 if nontemporal else 4)
+        if nontemporal:
+            st.set_metadata("nontemporal", builder.module.add_metadata([ir.Constant(_I32, 1)]))
+
+
+def _stream_out(builder, sp, sn, dp, dn, off, n):  # type: ignore[no-untyped-def]
+    """Write a scratch block of ``n`` floats (a multiple of 24) to ``dp``/``dn`` at ``off``: the
+    positions ``sp`` copied, the normals ``sn`` normalised on the way (:func:`_normalize8`), with
+    non-temporal 8-float stores when both targets are 32-byte aligned there, plain stores if not."""
+    ft = sp.type.pointee
+    v8 = ir.VectorType(ft, 8)
+    tp, tn = builder.gep(dp, [off]), builder.gep(dn, [off])
+    mis = builder.and_(builder.or_(builder.ptrtoint(tp, _I64), builder.ptrtoint(tn, _I64)), _c64(31))
+    md = builder.module.add_metadata([ir.Constant(_I32, 1)])
+    with builder.if_else(builder.icmp_unsigned("==", mis, _c64(0))) as (aligned, unaligned):
+        for nt in (True, False):
+            with aligned if nt else unaligned:
+                for i in range(0, n, 8):
+                    val = builder.load(builder.bitcast(builder.gep(sp, [_c64(i)]), v8.as_pointer()), align=32)
+                    st = builder.store(val, builder.bitcast(builder.gep(tp, [_c64(i)]), v8.as_pointer()), align=32 if nt else 4)
+                    if nt:
+                        st.set_metadata("nontemporal", md)
+                for i in range(0, n, 24):
+                    _normalize8(builder, sn, _c64(i), tn, _c64(i), nt)
 
 
 def _host_has_avx() -> bool:
@@ -375,19 +401,24 @@ def _make_loop(K: int, normals: bool, with_g: bool):  # type: ignore[no-untyped-
     """A whole vertex loop for ``K`` influences as one intrinsic (no per-vertex call, dispatch or
     argument reloads)::
 
-        loop(P, p_off, idx, w, src_p, src_n, G, g_off, dst_p, dst_n, v0, v1, d_off)
+        loop(P, p_off, idx, w, src_p, src_n, G, g_off, dst_p, dst_n, v0, v1, d_off, stream)
 
     skins vertices ``[v0, v1)`` (sources at ``3v``, influences at ``K·v``) into ``dst[d_off + 3v]``
     through one blended matrix ``M`` per vertex: ``[p 1]·M`` and, with ``normals``,
     ``normalize((n·G)·M₃)`` (``with_g``; else ``normalize(n·M₃)``: ``src_n`` already holds ``n·G``,
     see :func:`_skin_one_shared`). Every vertex but the last uses 4-float stores. float32 normals on
-    x86 are normalised in blocks of :data:`NORM_BLOCK` vertices (:func:`_normalize8`)."""
+    x86 are normalised in blocks of :data:`NORM_BLOCK` vertices (:func:`_normalize8`). With
+    ``stream`` (a run-time bool) such a block is skinned into a scratch block in L1 and copied out with non-temporal
+    (cache-bypassing) 8-float stores where ``dst`` is 32-byte aligned there: a normal store first
+    reads the line it writes (twice the memory traffic), which bounds a large crowd on two cores."""
 
     @intrinsic
-    def loop(typingctx, P, p_off, idx, w, src_p, src_n, G, g_off, dst_p, dst_n, v0, v1, d_off):  # type: ignore[no-untyped-def]
+    def loop(typingctx, P, p_off, idx, w, src_p, src_n, G, g_off, dst_p, dst_n, v0, v1, d_off, stream):  # type: ignore[no-untyped-def]
         if not _typecheck(P, idx, w, src_p, dst_p) or not (src_n == src_p and dst_n == dst_p and G.dtype == P.dtype):
             return None
-        sig = types.void(P, p_off, idx, w, src_p, src_n, G, g_off, dst_p, dst_n, v0, v1, d_off)
+        if not isinstance(stream, types.Boolean):
+            return None
+        sig = types.void(P, p_off, idx, w, src_p, src_n, G, g_off, dst_p, dst_n, v0, v1, d_off, stream)
         return sig, _loop_codegen(K, normals, with_g, idx.dtype.signed)
 
     return loop
@@ -397,6 +428,7 @@ def _loop_codegen(K: int, normals: bool, with_g: bool, signed: bool):  # type: i
     def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
         (Pd, idd, wd, spd, snd, Gd, dpd, dnd), (poff, goff, v0, v1, doff) = _unpack(
             context, builder, signature, args, (0, 2, 3, 4, 5, 6, 8, 9), (1, 7, 10, 11, 12))
+        stream = args[13]
         ft = Pd.type.pointee
         v16 = ir.VectorType(ft, 16)
         v4 = ir.VectorType(ft, 4)
@@ -407,10 +439,14 @@ def _loop_codegen(K: int, normals: bool, with_g: bool, signed: bool):  # type: i
         if normals and with_g:
             g = [builder.load(builder.bitcast(builder.gep(Gd, [builder.add(goff, _c64(4 * r))]), v4.as_pointer()), align=align) for r in range(3)]
 
-        def vertex(v: ir.Value, wide: bool, normalize: bool) -> None:
+        def vertex(v: ir.Value, wide: bool, normalize: bool, to: tuple | None = None) -> None:
+            # ``to``: (positions, normals, offset) of a scratch block instead of dst
             io = builder.mul(v, _c64(K))
             so = builder.mul(v, _c64(3))
             do = builder.add(doff, so)
+            dp, dn = dpd, dnd
+            if to is not None:
+                dp, dn, do = to
             terms = []
             for k in range(K):
                 j = builder.add(io, _c64(k))
@@ -428,14 +464,14 @@ def _loop_codegen(K: int, normals: bool, with_g: bool, signed: bool):  # type: i
                 parts = [builder.fmul(_splat(builder, vals[c], 4), m[c], flags=_FAST) for c in range(3)]
                 return _tree_sum(builder, parts + [m[3]] if t else parts)
 
-            _store3(builder, xform([comp(spd, c) for c in range(3)], rows, True), dpd, do, wide, ft, align)
+            _store3(builder, xform([comp(spd, c) for c in range(3)], rows, True), dp, do, wide, ft, align)
             if normals:
                 nv = [comp(snd, c) for c in range(3)]
                 if with_g:
                     m = xform(nv, g, False)
                     nv = [builder.extract_element(m, ir.Constant(_I32, c)) for c in range(3)]
                 n = xform(nv, rows, False)
-                _store3(builder, _normalize4(builder, n, ft) if normalize else n, dnd, do, wide, ft, align)
+                _store3(builder, _normalize4(builder, n, ft) if normalize else n, dn, do, wide, ft, align)
 
         count = builder.sub(v1, v0)
         with builder.if_then(builder.icmp_signed(">", count, _c64(0))):
@@ -443,13 +479,29 @@ def _loop_codegen(K: int, normals: bool, with_g: bool, signed: bool):  # type: i
             if batched:
                 # full blocks, never the last vertex (its stores must stay inside dst)
                 nblk = builder.sdiv(builder.sub(count, _c64(1)), _c64(NORM_BLOCK))
-                with cgutils.for_range(builder, nblk) as blk:
-                    b0 = builder.add(v0, builder.mul(blk.index, _c64(NORM_BLOCK)))
-                    with cgutils.for_range(builder, _c64(NORM_BLOCK)) as it:
-                        vertex(builder.add(b0, it.index), True, False)
-                    nbase = builder.add(doff, builder.mul(b0, _c64(3)))
-                    with cgutils.for_range(builder, _c64(NORM_BLOCK // 8)) as q:
-                        _normalize8(builder, dnd, builder.add(nbase, builder.mul(q.index, _c64(24))))
+                # streaming: scratch blocks (+8: the last vertex's wide store), one fence at the end
+                scratch = []
+                for _ in range(2):
+                    a = cgutils.alloca_once(builder, ir.ArrayType(ft, 3 * NORM_BLOCK + 8))
+                    a.align = 64  # whole cache lines: the 8-float reloads never split one
+                    scratch.append(builder.bitcast(a, ft.as_pointer()))
+                sp, sn = scratch
+                with builder.if_else(stream) as (streamed, plain):
+                    for st in (True, False):
+                        with streamed if st else plain:
+                            with cgutils.for_range(builder, nblk) as blk:
+                                b0 = builder.add(v0, builder.mul(blk.index, _c64(NORM_BLOCK)))
+                                nbase = builder.add(doff, builder.mul(b0, _c64(3)))
+                                with cgutils.for_range(builder, _c64(NORM_BLOCK)) as it:
+                                    vertex(builder.add(b0, it.index), True, False, (sp, sn, builder.mul(it.index, _c64(3))) if st else None)
+                                if st:
+                                    _stream_out(builder, sp, sn, dpd, dnd, nbase, 3 * NORM_BLOCK)
+                                else:
+                                    with cgutils.for_range(builder, _c64(NORM_BLOCK // 8)) as q:
+                                        _normalize8(builder, dnd, builder.add(nbase, builder.mul(q.index, _c64(24))))
+                            if st:
+                                fence = builder.module.declare_intrinsic("llvm.x86.sse.sfence", fnty=ir.FunctionType(ir.VoidType(), []))
+                                builder.call(fence, [])
                 start = builder.add(v0, builder.mul(nblk, _c64(NORM_BLOCK)))
             last = builder.sub(v1, _c64(1))
             with cgutils.for_range(builder, builder.sub(last, start)) as it:
@@ -494,35 +546,36 @@ def _g_close(G, go, R, ro):  # type: ignore[no-untyped-def]
 
 
 @_njit
-def _skin_one_shared(P, po, G, go, R, ro, idx, w, K, src_p, src_n, src_ng, dst_p, dst_n, do, n_verts):  # type: ignore[no-untyped-def]
+def _skin_one_shared(P, po, G, go, R, ro, idx, w, K, src_p, src_n, src_ng, dst_p, dst_n, do, n_verts, stream):  # type: ignore[no-untyped-def]
     """:func:`_skin_one` with normals from the same blend (``G``: the shared normal correction at ``go``).
 
     When ``G`` equals the reference ``R[ro:]`` (:func:`_g_close`), ``src_ng`` holds the normals
     already multiplied by it (``n·R``, computed once per mesh) and the loop skips that product.
-    K = 1..4 run the whole-loop intrinsics (:func:`_make_loop`); other counts two vertices per call
+    K = 1..4 run the whole-loop intrinsics (:func:`_make_loop`; ``stream``: with non-temporal
+    output stores); other counts two vertices per call
     (interleaved dependency chains), the last one alone."""
     if K >= 1 and K <= 4:
         pre = _g_close(G, go, R, ro)
+        sn = src_ng if pre else src_n
         if K == 1:
             if pre:
-                _pn1(P, po, idx, w, src_p, src_ng, G, go, dst_p, dst_n, 0, n_verts, do)
+                _pn1(P, po, idx, w, src_p, sn, G, go, dst_p, dst_n, 0, n_verts, do, stream)
             else:
-                _png1(P, po, idx, w, src_p, src_n, G, go, dst_p, dst_n, 0, n_verts, do)
+                _png1(P, po, idx, w, src_p, sn, G, go, dst_p, dst_n, 0, n_verts, do, stream)
         elif K == 2:
             if pre:
-                _pn2(P, po, idx, w, src_p, src_ng, G, go, dst_p, dst_n, 0, n_verts, do)
+                _pn2(P, po, idx, w, src_p, sn, G, go, dst_p, dst_n, 0, n_verts, do, stream)
             else:
-                _png2(P, po, idx, w, src_p, src_n, G, go, dst_p, dst_n, 0, n_verts, do)
+                _png2(P, po, idx, w, src_p, sn, G, go, dst_p, dst_n, 0, n_verts, do, stream)
         elif K == 3:
             if pre:
-                _pn3(P, po, idx, w, src_p, src_ng, G, go, dst_p, dst_n, 0, n_verts, do)
+                _pn3(P, po, idx, w, src_p, sn, G, go, dst_p, dst_n, 0, n_verts, do, stream)
             else:
-                _png3(P, po, idx, w, src_p, src_n, G, go, dst_p, dst_n, 0, n_verts, do)
+                _png3(P, po, idx, w, src_p, sn, G, go, dst_p, dst_n, 0, n_verts, do, stream)
+        elif pre:
+            _pn4(P, po, idx, w, src_p, sn, G, go, dst_p, dst_n, 0, n_verts, do, stream)
         else:
-            if pre:
-                _pn4(P, po, idx, w, src_p, src_ng, G, go, dst_p, dst_n, 0, n_verts, do)
-            else:
-                _png4(P, po, idx, w, src_p, src_n, G, go, dst_p, dst_n, 0, n_verts, do)
+            _png4(P, po, idx, w, src_p, sn, G, go, dst_p, dst_n, 0, n_verts, do, stream)
         return
     last = n_verts - 1
     pairs = last // 2  # vertices 0 .. 2·pairs - 1, each followed by another one (wide stores)
@@ -619,13 +672,13 @@ def _skin_one(P, NP, po, idx, w, K, src_p, src_n, dst_p, dst_n, do, n_verts, do_
             blend_transform_normal(NP, po, idx, w, last * K, K, src_n, 3 * last, dst_n, do + 3 * last)
     else:  # positions only: the whole-loop intrinsics for K = 1..4 (src_n/dst_n/G are not read)
         if K == 1:
-            _pos1(P, po, idx, w, src_p, src_p, P, 0, dst_p, dst_p, 0, n_verts, do)
+            _pos1(P, po, idx, w, src_p, src_p, P, 0, dst_p, dst_p, 0, n_verts, do, False)
         elif K == 2:
-            _pos2(P, po, idx, w, src_p, src_p, P, 0, dst_p, dst_p, 0, n_verts, do)
+            _pos2(P, po, idx, w, src_p, src_p, P, 0, dst_p, dst_p, 0, n_verts, do, False)
         elif K == 3:
-            _pos3(P, po, idx, w, src_p, src_p, P, 0, dst_p, dst_p, 0, n_verts, do)
+            _pos3(P, po, idx, w, src_p, src_p, P, 0, dst_p, dst_p, 0, n_verts, do, False)
         elif K == 4:
-            _pos4(P, po, idx, w, src_p, src_p, P, 0, dst_p, dst_p, 0, n_verts, do)
+            _pos4(P, po, idx, w, src_p, src_p, P, 0, dst_p, dst_p, 0, n_verts, do, False)
         else:
             for v in range(last):
                 blend_transform_point_w(P, po, idx, w, v * K, K, src_p, 3 * v, dst_p, do + 3 * v)
@@ -645,7 +698,7 @@ def lbs_kernel(P, NP, G, shared, idx, w, K, src_p, src_n, dst_p, dst_n, n_chars,
     R = G_IDENTITY.astype(G.dtype)
     for c in range(n_chars):
         if do_normals and shared[c]:
-            _skin_one_shared(P, c * n_pal * 16, G, 12 * c, R, 0, idx, w, K, src_p, src_n, src_n, dst_p, dst_n, c * n_verts * 3, n_verts)
+            _skin_one_shared(P, c * n_pal * 16, G, 12 * c, R, 0, idx, w, K, src_p, src_n, src_n, dst_p, dst_n, c * n_verts * 3, n_verts, False)
         else:
             _skin_one(P, NP, c * n_pal * 16, idx, w, K, src_p, src_n, dst_p, dst_n, c * n_verts * 3, n_verts, do_normals)
 
@@ -749,6 +802,32 @@ def _matmul4(a, b, out):  # type: ignore[no-untyped-def]
     for i in range(4):
         for j in range(4):
             out[i, j] = a[i, 0] * b[0, j] + a[i, 1] * b[1, j] + a[i, 2] * b[2, j] + a[i, 3] * b[3, j]
+
+@intrinsic
+def _mm4(typingctx, a, b, out):  # type: ignore[no-untyped-def]
+    """``out = a @ b`` for C-contiguous float64 4x4 arrays, one ``<4 x double>`` row at a time.
+
+    Bit-identical to :func:`_matmul4` (the same products summed in the same order, no fused
+    multiply-add); all inputs are loaded before ``out`` is written, so ``out`` may be ``a`` or
+    ``b``. The scalar form was ~100 cycles a product, a third of the crowd's pose stage."""
+    ok = all(isinstance(x, types.Array) and x.ndim == 2 and x.layout == "C" and x.dtype == types.float64 for x in (a, b, out))
+    if not ok:
+        return None
+
+    def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
+        pa, pb, po = _unpack(context, builder, signature, args, (0, 1, 2), ())[0]
+        v4 = ir.VectorType(ir.DoubleType(), 4)
+        rows = [builder.load(builder.bitcast(builder.gep(pb, [_c64(4 * k)]), v4.as_pointer()), align=8) for k in range(4)]
+        av = [[builder.load(builder.gep(pa, [_c64(4 * i + k)])) for k in range(4)] for i in range(4)]
+        for i in range(4):
+            r = builder.fmul(_splat(builder, av[i][0], 4), rows[0])
+            for k in range(1, 4):
+                r = builder.fadd(r, builder.fmul(_splat(builder, av[i][k], 4), rows[k]))
+            builder.store(r, builder.bitcast(builder.gep(po, [_c64(4 * i)]), v4.as_pointer()), align=8)
+        return context.get_dummy_value()
+
+    return types.void(a, b, out), codegen
+
 
 @_njit
 def _decompose(m, s, q, t):  # type: ignore[no-untyped-def]
@@ -857,7 +936,7 @@ def _sample_track(tr, T, has, off, times_s, val_s, times_r, val_r, times_p, val_
         _lerp3(mt, k1, k2, s, t3)
         if mixed:
             _compose(s3, qm, t3, m2)
-            _matmul4(m1, m2, m3)
+            _mm4(m1, m2, m3)
             _decompose(m3, s3, q4, t3)
             return
         for i in range(4):
@@ -1020,7 +1099,7 @@ def _pose_range(  # type: ignore[no-untyped-def]
                     for b in range(4):
                         model[n, j, a, b] = local[n, j, a, b]
             else:
-                _matmul4(local[n, j], model[n, p], model[n, j])
+                _mm4(local[n, j], model[n, p], model[n, j])
         # palettes of every mesh: 16 floats per entry, the mesh-frame entry after the bones
         for mi in range(M):
             b0 = pal_start[mi] - mi  # first bone of this mesh in bone_frames / offsets
@@ -1030,7 +1109,7 @@ def _pose_range(  # type: ignore[no-untyped-def]
                 if b < nb:
                     f = bone_frames[b0 + b]
                     if f >= 0:
-                        _matmul4(offsets[b0 + b], model[n, f], pal)
+                        _mm4(offsets[b0 + b], model[n, f], pal)
                     else:
                         for a in range(4):
                             for c2 in range(4):
@@ -1078,12 +1157,13 @@ def _pose_range(  # type: ignore[no-untyped-def]
 @_njit
 def crowd_skin_kernel(  # type: ignore[no-untyped-def]
     N, pal_start, vert_start, infl_start, Ks, pos, nrm, idx, wts, P, NP, G, shared, out_p, out_n, do_normals, n0, n1,
-    G_ref, nrm_g,
+    G_ref, nrm_g, stream,
 ):
     """Skin every mesh of the characters ``[n0, n1)``; mesh ``m`` of character ``n`` goes to
     ``out[(N·vert_start[m] + n·V_m)·3 :]`` (each mesh's characters contiguous, ``(N, V_m, 3)``).
     ``G_ref[12m:]`` is mesh ``m``'s usual normal correction (its rest pose's) and ``nrm_g`` its
-    normals times it: a character whose ``G`` matches skips that product per vertex."""
+    normals times it: a character whose ``G`` matches skips that product per vertex. ``stream``:
+    non-temporal output stores (see :func:`_make_loop`)."""
     M = Ks.shape[0]
     Ptot = pal_start[M]
     for n in range(n0, n1):
@@ -1100,6 +1180,6 @@ def crowd_skin_kernel(  # type: ignore[no-untyped-def]
             ii = idx[ia:ia + K * V]
             ww = wts[ia:ia + K * V]
             if do_normals and shared[i]:
-                _skin_one_shared(P, po, G, 12 * i, G_ref, 12 * m, ii, ww, K, src_p, src_n, nrm_g[vs:vs + 3 * V], out_p, out_n, do, V)
+                _skin_one_shared(P, po, G, 12 * i, G_ref, 12 * m, ii, ww, K, src_p, src_n, nrm_g[vs:vs + 3 * V], out_p, out_n, do, V, stream)
             else:
                 _skin_one(P, NP, po, ii, ww, K, src_p, src_n, out_p, out_n, do, V, do_normals)
