@@ -65,6 +65,7 @@ def _streamed(monkeypatch, data: bytes):
     with monkeypatch.context() as m:
         m.setattr(stream, "MIN_COMPRESSED", 0)
         m.setattr(stream.os, "sched_getaffinity", lambda pid: {0, 1}, raising=False)  # (also where the run is pinned to one CPU)
+        m.setenv("KINEMA_X_STREAM", "1")  # (also when the machine is busy)
         m.setattr(stream, "start", spy)
         try:
             out = x.read(data)
@@ -177,14 +178,17 @@ def test_damaged_file_same_error(bzip, monkeypatch, damage, inflater):
 
 
 def test_one_core_switches(bzip, monkeypatch):
-    """KINEMA_X_STREAM=0, or a process allowed one CPU: no thread; else one."""
+    """KINEMA_X_STREAM=0, a process allowed one CPU, or no idle CPU: no thread; forced: one."""
     monkeypatch.setattr(stream, "MIN_COMPRESSED", 0)
     monkeypatch.setattr(stream.os, "sched_getaffinity", lambda pid: {0}, raising=False)
     assert stream.start(bzip, 32) is None
     monkeypatch.setattr(stream.os, "sched_getaffinity", lambda pid: {0, 1}, raising=False)
     monkeypatch.setenv("KINEMA_X_STREAM", "0")
     assert stream.start(bzip, 32) is None
-    monkeypatch.setenv("KINEMA_X_STREAM", "1")
+    monkeypatch.delenv("KINEMA_X_STREAM")
+    monkeypatch.setattr(stream, "_cpu_idle", lambda ncpu: False)  # auto, every CPU busy: one core
+    assert stream.start(bzip, 32) is None
+    monkeypatch.setenv("KINEMA_X_STREAM", "1")  # forced
     st = stream.start(bzip, 32)
     assert st is not None and st.wait(1 << 62) == (len(tokenize_binary(mszip.decompress(bzip), 32)), st.final[1])
 
@@ -199,3 +203,14 @@ def test_streamed_64bit_floats(monkeypatch):
     for a, b in zip(got.objects, ref.objects):
         _same_objects(a, b)
     assert got.objects[0].objects("Mesh")[0]["vertices"].numeric().dtype == np.float64
+
+
+def test_cpu_idle_reads_the_running_count(monkeypatch):
+    """/proc/loadavg's fourth field: runnable tasks (this one included) / all tasks."""
+    import io
+
+    for text, ncpu, idle in ((b"3.1 2.0 1.0 1/151 999\n", 2, True), (b"0.1 0.1 0.1 2/151 999\n", 2, False), (b"0 0 0 3/90 1\n", 4, True)):
+        monkeypatch.setattr(stream, "open", lambda *a, _t=text, **k: io.BytesIO(_t), raising=False)
+        assert stream._cpu_idle(ncpu) is idle
+    monkeypatch.setattr(stream, "open", lambda *a, **k: io.BytesIO(b"garbage"), raising=False)
+    assert stream._cpu_idle(2) is True  # unreadable: assume idle

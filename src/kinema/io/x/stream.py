@@ -364,14 +364,31 @@ class Stream:
         return self.buf
 
 
+def _cpu_idle(ncpu: int) -> bool:
+    """Whether a CPU is free right now: fewer runnable tasks (this thread included) than CPUs,
+    from ``/proc/loadavg``'s running count (instantaneous, unlike the load averages); ``True``
+    where that file is missing."""
+    try:
+        with open("/proc/loadavg", "rb") as f:
+            running = int(f.read().split()[3].split(b"/")[0])
+    except (OSError, ValueError, IndexError):
+        return True
+    return running < ncpu
+
+
 def start(data: bytes, float_size: int, path=None) -> Stream | None:
-    """A :class:`Stream` over a compressed binary file, or ``None`` (too small, no zlib, a
-    header the one-core path should judge, a process allowed one CPU only, or
-    ``KINEMA_X_STREAM=0`` in the environment: one core)."""
-    if _ZLIB is None or _WRITE is None or len(data) < max(MIN_COMPRESSED, 20) or os.environ.get("KINEMA_X_STREAM", "1") == "0":
+    """A :class:`Stream` over a compressed binary file, or ``None`` -- read on one core -- when
+    the file is small, zlib is missing, the header is for the one-core path to judge, the process
+    may use one CPU only, or no CPU is idle right now (:func:`_cpu_idle`). ``KINEMA_X_STREAM``
+    in the environment: ``0`` never streams, ``1`` streams whether a CPU is idle or not."""
+    mode = os.environ.get("KINEMA_X_STREAM", "auto")
+    if _ZLIB is None or _WRITE is None or len(data) < max(MIN_COMPRESSED, 20) or mode == "0":
         return None
-    if hasattr(os, "sched_getaffinity") and len(os.sched_getaffinity(0)) < 2:
+    ncpu = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    if ncpu < 2:
         return None  # pinned to one CPU: a second thread would only take turns with the parser
+    if mode != "1" and not _cpu_idle(ncpu):
+        return None  # every CPU busy: the producer would take turns with the parser (measured: slower)
     (total,) = struct.unpack_from("<I", data, 16)
     if total <= 16 or total > min(mszip.MAX_DECOMPRESSED, 16 + mszip.MAX_RATIO * max(len(data) - 20, 1)):
         return None
