@@ -25,7 +25,10 @@ def _start_render(out: Path, *extra: str) -> subprocess.Popen:
     env = dict(os.environ, PYTHONPATH=str(REPO / "src") + os.pathsep + os.environ.get("PYTHONPATH", ""))
     cmd = [sys.executable, "-m", "kinema", "render", "builtin:character", "-o", str(out), "--duration", "120",
            "--size", "160x120", *extra]
-    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env, cwd=out.parent)
+    # Ctrl-C reaches the child as a terminal would send it, even where this run was started in the
+    # background (a non-interactive shell's `cmd &` makes SIGINT ignored, and children inherit that).
+    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env, cwd=out.parent,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
 
 
 def _wait_for_frames(proc: subprocess.Popen, folder: Path, timeout: float = 120.0) -> Path:
