@@ -125,7 +125,7 @@ def _words(text: str) -> list[str]:
 #: Word search limits: at most 3000 active HMMs and 5 word exits per frame (pocketsphinx's defaults:
 #: 30000, unlimited). The tightest of 3000/2000/1500/1000 that left the frame agreement of the tuning
 #: sets unchanged (the CD's speech1-2 and 12 espeak-ng sentences; speech3-5, which the tests and the
-#: benchmark use, were not looked at): 1.7x faster than the defaults.
+#: benchmark use, were not looked at): 1.2x faster than the defaults in one process (bench/RESULTS.md).
 WORDS_SEARCH = {"maxhmmpf": 3000, "maxwpf": 5}
 
 _DECODERS: dict[str, object] = {}
@@ -199,12 +199,12 @@ def _align(dec, x16: ArrayLike, words: list[str], text: str) -> Phones:  # type:
     return Phones(names, np.array(s, np.float64), np.array(e, np.float64))
 
 
-def _decode(kind: str, x16: ArrayLike):  # type: ignore[no-untyped-def]
-    """One utterance through the ``kind`` decoder; returns it (held under the lock by the caller)."""
+def _decode(kind: str, pcm: bytes):  # type: ignore[no-untyped-def]
+    """One utterance of 16 kHz 16-bit PCM through the ``kind`` decoder; returns it (held under the lock by the caller)."""
     dec = _decoder(kind)
     dec.reinit_feat()  # live CMN would otherwise carry over from the previous utterance (order-dependent results)
     dec.start_utt()
-    dec.process_raw(_pcm16(np.asarray(x16, dtype=np.float64)), full_utt=True)
+    dec.process_raw(pcm, full_utt=True)
     dec.end_utt()
     return dec
 
@@ -212,7 +212,7 @@ def _decode(kind: str, x16: ArrayLike):  # type: ignore[no-untyped-def]
 def recognize_phones(x16: ArrayLike) -> Phones:
     """Phone recognition without a transcript (pocketsphinx ``allphone``)."""
     with _DECODER_LOCK:
-        segs = list(_decode("phones", x16).seg())
+        segs = list(_decode("phones", _pcm16(np.asarray(x16, dtype=np.float64))).seg())
     names, s, e = [], [], []
     for seg in segs:
         names.append(seg.word)
@@ -271,12 +271,7 @@ def recognize_visemes(x16: ArrayLike, phone_weight: float = HYBRID_PHONE_WEIGHT,
 def _decode_words_pcm(pcm: bytes) -> list[tuple[str, int, int]]:
     """Recognised words ``(word, first frame, last frame)`` of 16 kHz 16-bit PCM (fillers included)."""
     with _DECODER_LOCK:
-        dec = _decoder("words")
-        dec.reinit_feat()
-        dec.start_utt()
-        dec.process_raw(pcm, full_utt=True)
-        dec.end_utt()
-        return [(s.word, s.start_frame, s.end_frame) for s in dec.seg()]
+        return [(s.word, s.start_frame, s.end_frame) for s in _decode("words", pcm).seg()]
 
 
 def recognize_words(x16: ArrayLike) -> str:
