@@ -10,7 +10,8 @@ one is still arriving) and returns a :class:`Stream`: the parser (``reader._Pars
 ``stream=``) reads the token arrays as they grow and sleeps on an eventfd (:meth:`Stream.wait`)
 only where it needs a token not made yet. The output goes straight into the ``bytes`` object
 that becomes ``XFile.data``. Used for MSZIP binary files of at least :data:`MIN_COMPRESSED`
-bytes on Linux-like systems (``os.eventfd``, libz); elsewhere the one-core path runs.
+bytes on x86-64 Linux-like systems (``os.eventfd``, libz, x86's store order); elsewhere the
+one-core path runs.
 
 Published tokens are final: a token's separator can still change while the next bytes are
 scanned, so the producer publishes all tokens but the last until the end. The producer checks
@@ -25,6 +26,7 @@ from __future__ import annotations
 import ctypes
 import ctypes.util
 import os
+import platform
 import struct
 import threading
 
@@ -384,6 +386,8 @@ def start(data: bytes, float_size: int, path=None) -> Stream | None:
     mode = os.environ.get("KINEMA_X_STREAM", "auto")
     if _ZLIB is None or _WRITE is None or len(data) < max(MIN_COMPRESSED, 20) or mode == "0":
         return None
+    if platform.machine().lower() not in ("x86_64", "amd64"):
+        return None  # the producer publishes tokens without fences: x86's store order (TSO) is what keeps them in order
     ncpu = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
     if ncpu < 2:
         return None  # pinned to one CPU: a second thread would only take turns with the parser
