@@ -13,7 +13,7 @@ fused with the viseme-class model), phones alone, words.
 Accuracy (the acceptance figures, not timings): frame agreement (30 fps, Rhubarb classes) with the
 CD's LWV phonemes for speech3-5, and on espeak-ng speech the median boundary error and frame
 agreement against espeak's own phoneme events -- with the transcript, and without it by the
-hybrid and by phones alone; the hybrid also on voices its model never heard in training.
+hybrid, by phones alone and by words; the hybrid also on voices its model never heard in training.
 """
 
 from __future__ import annotations
@@ -122,7 +122,7 @@ def run(quick: bool = False) -> list[Result]:
                               notes="no transcript: phone recognition + viseme-class model (the default); goal >= 5"))
         results.append(Result("lipsync_realtime_factor_audio_only", audio_only, "x real time", notes="phone recognition, no transcript"))
         results.append(Result("lipsync_realtime_factor_words", words, "x real time",
-                              notes="no transcript: word recognition (two halves on 2 processes) + alignment; goal >= 5"))
+                              notes="no transcript: word recognition (20,000-word vocabulary, two halves on 2 processes), each hypothesis aligned; goal >= 5"))
         results.append(Result("lipsync_realtime_factor_words_1core", words_1, "x real time", notes="the same in one process (KINEMA_LIPSYNC_WORKERS=0)"))
         results += _accuracy(ls)
     return results
@@ -145,14 +145,21 @@ def _accuracy(ls) -> list[Result]:  # type: ignore[no-untyped-def]
                               notes="speech3/4/5: " + " ".join(f"{100 * a:.1f}" for a in agree) + "; goal >= 60"))
     from kinema.face.espeak import synthesize
 
-    for tag, voice in (("text", "en-us"), ("hybrid", "en-us"), ("hybrid_held_out_voices", None), ("audio_only", "en-us")):
+    for tag, voice in (("text", "en-us"), ("hybrid", "en-us"), ("hybrid_held_out_voices", None), ("audio_only", "en-us"), ("words", "en-us")):
         errs, agree = [], []
         for k, text in enumerate(SENTENCES):
             sp = synthesize(text, voice=voice or HELD_OUT_VOICES[k % len(HELD_OUT_VOICES)])
             names, s, e = sp.arpabet()
             ref = ls.phones_to_sequence(ls.Phones(names, s, e), sp.duration_ms)
             x16 = ls.resample(sp.samples / 32768.0, sp.rate)
-            ph = ls.align_phones(x16, text) if tag == "text" else ls.recognize_phones(x16) if tag == "audio_only" else ls.recognize_visemes(x16)
+            if tag == "text":
+                ph = ls.align_phones(x16, text)
+            elif tag == "audio_only":
+                ph = ls.recognize_phones(x16)
+            elif tag == "words":  # why words is not the default: the language model misreads synthetic voices
+                ph = ls.recognize_word_phones(x16) or ls.recognize_phones(x16)
+            else:
+                ph = ls.recognize_visemes(x16)
             seq = ls.phones_to_sequence(ph, sp.duration_ms)
             errs.append(ls.boundary_errors(ref.start[1:], seq.start[1:]))
             agree.append(ls.viseme_agreement(ref, seq))

@@ -1,4 +1,5 @@
 """Outputs that are never left half-written: write to a temporary file beside the target, then rename.
+Derived files kinema keeps between runs go to :func:`cache_folder`.
 
 Every file kinema writes for a user (videos, images, sheets, converted models, poses) goes through
 :func:`atomic_output`: the data lands in a hidden ``.NAME.PID.part.EXT`` file in the same folder
@@ -11,19 +12,34 @@ file under that name stays intact until the new one replaces it.
 from __future__ import annotations
 
 import os
+import tempfile
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Iterator
 
 from .errors import InputError
 
-__all__ = ["atomic_output", "check_writable", "temporary_name"]
+__all__ = ["atomic_output", "cache_folder", "check_writable", "temporary_name"]
 
 
 def temporary_name(path: Path) -> Path:
     """The hidden file beside ``path`` that :func:`atomic_output` writes first (keeps the suffix,
     so encoders that pick a format by extension still do)."""
     return path.with_name(f".{path.stem}.{os.getpid()}.part{path.suffix}")
+
+
+def cache_folder(name: str) -> Path:
+    """kinema's folder ``name`` for derived files kept between runs (never beside a user's data):
+    ``$XDG_CACHE_HOME/kinema/NAME`` (``~/.cache``), or under the temporary folder where that
+    cannot be created. Files in it are named by what they derive from and written whole
+    (:func:`atomic_output`)."""
+    base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "kinema" / name
+    try:
+        base.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        base = Path(tempfile.gettempdir()) / f"kinema-{name}"
+        base.mkdir(parents=True, exist_ok=True)
+    return base
 
 
 def check_writable(path: str | os.PathLike[str], *, force: bool = False) -> Path:

@@ -25,8 +25,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--text", help="the transcript (aligns to it instead of recognising phones)")
     p.add_argument("--text-file", type=Path, help="read the transcript from this file")
     p.add_argument("--method", choices=("hybrid", "phones", "words"), default="hybrid",
-                   help="without a transcript: phone recognition fused with the viseme-class model (default), "
-                        "phone recognition alone, or words then their alignment (the most accurate on natural recordings)")
+                   help="without a transcript: phone recognition fused with the viseme-class model (default; the best on "
+                        "synthesised voices), phone recognition alone, or words recognised and aligned (the best on natural recordings)")
     p.add_argument("--json", type=Path, help="also write Rhubarb-style JSON mouth cues")
     p.add_argument("--tsv", type=Path, help="also write Rhubarb-style TSV mouth cues")
     p.add_argument("--name", default="PSEQ", help="name of the PhonemeSequence object (default PSEQ)")

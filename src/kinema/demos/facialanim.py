@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import hashlib
 import os
-import tempfile
 import wave
 from dataclasses import dataclass
 from pathlib import Path
@@ -31,6 +30,7 @@ from ..face import ExpressionLayer, Expression, FaceRig, HeadMotion, PhonemeTrac
 from ..face.tables import ARPABET_TO_CODE
 from ..io.phonemes import PhonemeSequence
 from ..math import mat4
+from ..outputs import cache_folder
 from ..scene import Camera, Drawable, Material, Mesh, Snapshot
 from . import Demo, book_file, register
 
@@ -78,12 +78,7 @@ def concat_wavs(clips: list[Clip], folder: Path | None = None) -> Path:
     parts = [c.samples if c.rate == rate else np.clip(np.round(resample(c.samples, c.rate, rate)), -32768, 32767) for c in clips]
     data = np.concatenate(parts).astype("<i2").tobytes()
     key = hashlib.sha1(data).hexdigest()[:16]
-    base = folder or Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "kinema" / "facialanim"
-    try:
-        base.mkdir(parents=True, exist_ok=True)
-    except OSError:
-        base = Path(tempfile.gettempdir()) / "kinema-facialanim"
-        base.mkdir(parents=True, exist_ok=True)
+    base = folder or cache_folder("facialanim")
     out = base / f"soccer-report-{key}.wav"
     if not out.exists():
         tmp = out.with_name(f".{out.name}.{os.getpid()}.part")

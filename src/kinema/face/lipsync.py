@@ -11,8 +11,8 @@ bundled US-English acoustic model -- nothing is downloaded:
   Viterbi pass over the classes (a switch penalty as minimum-duration prior); the key keeps the
   recognised phone where it shows the chosen class, else the class's representative phone;
 - ``method="phones"``: the phone recognition alone; ``method="words"``: word recognition with the
-  bundled language model (long audio in two overlapping halves on two processes,
-  :mod:`kinema.face.wordsplit`), then alignment of that -- the most accurate on natural speech.
+  bundled language model, each hypothesis aligned phone by phone (long audio in two overlapping halves
+  on two processes, :mod:`kinema.face.wordsplit`) -- the most accurate on natural speech.
 
 Phones (ARPAbet) become the book demo's codes 0..37 (diphthongs AY/AW/OY split in two halves),
 times in ms, in a :class:`~kinema.io.phonemes.PhonemeSequence` whose IPA comments give Table 11.2's
@@ -36,7 +36,7 @@ from ..io.phonemes import PhonemeSequence
 from .tables import ARPABET_TO_CODE, DEMO_CODES, IPA_BY_NAME, RHUBARB_OF_CODE, arpabet_codes
 
 __all__ = [
-    "load_audio", "resample", "align_phones", "recognize_phones", "recognize_words", "recognize_visemes", "phones_to_sequence", "lipsync", "Phones",
+    "load_audio", "resample", "align_phones", "recognize_phones", "recognize_words", "recognize_word_phones", "recognize_visemes", "phones_to_sequence", "lipsync", "Phones",
     "class_timeline", "viseme_agreement", "boundary_errors", "code_ipa",
 ]
 
@@ -128,6 +128,38 @@ def _words(text: str) -> list[str]:
 #: benchmark use, were not looked at): 1.2x faster than the defaults in one process (bench/RESULTS.md).
 WORDS_SEARCH = {"maxhmmpf": 3000, "maxwpf": 5}
 
+#: The word recogniser's vocabulary: the bundled language model's most probable words (it has 72,544
+#: that CMUdict spells; the dictionary has 126,052). Lip sync needs a word's phones, not its spelling:
+#: a rarer word comes out as a common one that sounds like it. The smallest of 40,000 / 20,000 /
+#: 10,000 / 5,000 that left the tuning sets' agreement unchanged; 1.3x faster than the whole
+#: dictionary in one process (bench/RESULTS.md).
+WORDS_VOCABULARY = 20000
+_VARIANT = re.compile(r"\(\d+\)$")
+
+
+def _word_dict(dic: str, lm: str) -> str:
+    """CMUdict cut to the :data:`WORDS_VOCABULARY` words the language model gives the highest
+    unigram probability (ties by spelling), every pronunciation kept: made once, then read from
+    kinema's cache (:func:`kinema.outputs.cache_folder`), named by the model files it comes from."""
+    import hashlib
+
+    from ..outputs import atomic_output, cache_folder
+
+    stamp = [(str(Path(q).resolve()), Path(q).stat().st_size, Path(q).stat().st_mtime_ns) for q in (dic, lm)]
+    key = hashlib.sha1(repr((stamp, WORDS_VOCABULARY)).encode()).hexdigest()[:16]
+    out = cache_folder("lipsync") / f"words-{WORDS_VOCABULARY}-{key}.dict"
+    if not out.exists():
+        from pocketsphinx import NGramModel
+
+        model = NGramModel.readfile(lm)
+        lines = Path(dic).read_text(encoding="utf-8").splitlines(keepends=True)
+        spelled = [_VARIANT.sub("", line.split(" ", 1)[0]) for line in lines]
+        prob = {w: model.prob([w]) for w in set(spelled)}
+        keep = set(sorted(prob, key=lambda w: (-prob[w], w))[:WORDS_VOCABULARY])
+        with atomic_output(out, force=True) as tmp:
+            tmp.write_text("".join(line for line, w in zip(lines, spelled) if w in keep), encoding="utf-8")
+    return str(out)
+
 _DECODERS: dict[str, object] = {}
 _DECODER_LOCK = threading.Lock()
 
@@ -143,7 +175,8 @@ def _decoder(kind: str):  # type: ignore[no-untyped-def]
         if kind == "align":
             dec = Decoder(hmm=hmm, dict=dic, lm=None, bestpath=False, loglevel="FATAL")
         elif kind == "words":
-            dec = Decoder(hmm=hmm, dict=dic, lm=str(Path(phone_lm).with_name("en-us.lm.bin")), loglevel="FATAL", **WORDS_SEARCH)
+            lm = str(Path(phone_lm).with_name("en-us.lm.bin"))
+            dec = Decoder(hmm=hmm, dict=_word_dict(dic, lm), lm=lm, loglevel="FATAL", **WORDS_SEARCH)
         else:
             # beams 1e-8: as accurate as 1e-20 on the tuning sets, about twice as fast
             dec = Decoder(hmm=hmm, allphone=phone_lm, lm=None, loglevel="FATAL", backtrace=True, beam=1e-8, pbeam=1e-8, lw=1.0)
@@ -268,18 +301,64 @@ def recognize_visemes(x16: ArrayLike, phone_weight: float = HYBRID_PHONE_WEIGHT,
     return Phones(names, starts[keep] * float(FRAME_MS), ends[keep] * float(FRAME_MS))
 
 
-def _decode_words_pcm(pcm: bytes) -> list[tuple[str, int, int]]:
-    """Recognised words ``(word, first frame, last frame)`` of 16 kHz 16-bit PCM (fillers included)."""
+def _decode_words_pcm(pcm: bytes):  # type: ignore[no-untyped-def]
+    """Recognised words of 16 kHz 16-bit PCM (fillers included) with their phones: the hypothesis
+    aligned phone by phone in a second pass over the same utterance (its cepstral mean kept), as a
+    :data:`kinema.face.wordsplit.Words` list; the phones are empty where it cannot be aligned."""
     with _DECODER_LOCK:
-        return [(s.word, s.start_frame, s.end_frame) for s in _decode("words", pcm).seg()]
+        dec = _decode("words", pcm)
+        words = [(s.word, s.start_frame, s.end_frame, []) for s in dec.seg()]
+        try:
+            dec.set_alignment()
+        except RuntimeError:
+            return words
+        try:
+            dec.start_utt()
+            dec.process_raw(pcm, full_utt=True)
+            dec.end_utt()
+            al = dec.get_alignment()
+            if al is None:
+                return words
+            return [(e.name, e.start, e.start + e.duration - 1, [(ph.name, ph.start, ph.duration) for ph in e]) for e in al]
+        except RuntimeError:
+            return words
+        finally:
+            dec.activate_search()  # back to the language model
+
+
+def _recognized_words(x16: ArrayLike):  # type: ignore[no-untyped-def]
+    from .wordsplit import recognize
+
+    return recognize(_pcm16(np.asarray(x16, dtype=np.float64)), _decode_words_pcm)
 
 
 def recognize_words(x16: ArrayLike) -> str:
     """Word recognition with the bundled US-English language model (the hypothesis text); audio over
     a few seconds in two overlapping halves on two cores (:mod:`kinema.face.wordsplit`)."""
-    from .wordsplit import recognize
+    from .wordsplit import text_of
 
-    return recognize(_pcm16(np.asarray(x16, dtype=np.float64)), _decode_words_pcm)
+    return text_of(_recognized_words(x16))
+
+
+def recognize_word_phones(x16: ArrayLike) -> Phones | None:
+    """Audio-only lip sync by words: the recognised words' phones (each half aligned where it was
+    recognised); the recognised text aligned again as a whole where a half could not be aligned;
+    None when no word was recognised."""
+    from .wordsplit import is_filler, text_of
+
+    words = _recognized_words(x16)
+    text = text_of(words)
+    if not _words(text):
+        return None
+    if any(not ph and not is_filler(w) for w, _, _, ph in words):
+        return align_phones(x16, text)
+    names, s, e = [], [], []
+    for _, _, _, ph in words:
+        for name, a, n in ph:
+            names.append(name)
+            s.append(a * FRAME_MS)
+            e.append((a + n) * FRAME_MS)
+    return Phones(names, np.array(s, np.float64), np.array(e, np.float64))
 
 
 def code_ipa(codes: ArrayLike) -> NDArray[np.uint32]:
@@ -354,13 +433,12 @@ def lipsync(audio: str | PathLike[str], text: str | None = None, name: str = "PS
     if len(x) == 0:
         raise FormatError("the audio is empty", path=Path(audio))
     x16 = resample(x, rate)
-    if not (text and text.strip()) and method == "words":
-        text = recognize_words(x16)
-        if not _words(text):
-            text = None  # nothing recognised: fall back to phones
+    ph: Phones | None = None
     if text and text.strip():
         ph = align_phones(x16, text)
-    else:
+    elif method == "words":
+        ph = recognize_word_phones(x16)  # None: nothing recognised, phones below
+    if ph is None:
         ph = recognize_visemes(x16) if method == "hybrid" else recognize_phones(x16)
     return phones_to_sequence(ph, 1000.0 * len(x) / rate, name), ph
 

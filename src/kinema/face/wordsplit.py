@@ -2,10 +2,11 @@
 
 pocketsphinx holds the GIL while it decodes, so a thread cannot help; one long-lived worker
 process (:mod:`kinema.face.wordworker`, started on first use, with its own warm decoder)
-recognises the second half while the caller recognises the first. The halves meet at the quietest 150 ms in the middle fifth of the
-audio and overlap by :data:`OVERLAP_S` on each side, so each half's language model has context at
-the seam; a word belongs to the half that holds its midpoint. Audio under :data:`SPLIT_MIN_S`, a
-one-core machine, ``KINEMA_LIPSYNC_WORKERS=0`` or a failed worker: all in the caller's process.
+recognises and aligns the second half while the caller does the first. The halves meet at the
+quietest 150 ms in the middle fifth of the audio and overlap by :data:`OVERLAP_S` on each side, so
+each half's language model has context at the seam; a word (with its phones) belongs to the half
+that holds its midpoint. Audio under :data:`SPLIT_MIN_S`, a one-core machine,
+``KINEMA_LIPSYNC_WORKERS=0`` or a failed worker: all in the caller's process.
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ from numpy.typing import NDArray
 
 from .wordworker import read_exact
 
-__all__ = ["recognize", "split_frame", "stitch", "worker", "Worker", "Words", "SPLIT_MIN_S", "OVERLAP_S"]
+__all__ = ["recognize", "split_frame", "stitch", "text_of", "worker", "Worker", "Words", "SPLIT_MIN_S", "OVERLAP_S"]
 
 #: Shorter audio is recognised in one pass.
 SPLIT_MIN_S = 3.0
@@ -34,8 +35,9 @@ SPLIT_MIN_S = 3.0
 OVERLAP_S = 1.0
 FRAME = 160  # samples per 10 ms frame at 16 kHz
 
-#: (word, first frame, last frame) of a recognised word.
-Words = list[tuple[str, int, int]]
+#: Recognised words: (word, first frame, last frame, phones), each phone (name, first frame, frames);
+#: the phones are empty where the hypothesis could not be aligned.
+Words = list[tuple[str, int, int, list[tuple[str, int, int]]]]
 
 _FILLER = re.compile(r"^(<.*>|\[.*\]|\+\+.*\+\+|\(NULL\))$")
 _ALT = re.compile(r"\(\d+\)$")
@@ -50,13 +52,23 @@ def split_frame(x16: NDArray[np.generic]) -> int:
     return lo + int(np.argmin(smooth[lo:hi]))
 
 
-def stitch(first: Words, second: Words, seam: int, offset: int) -> str:
-    """The words of ``first`` centred before ``seam`` and of ``second`` (frames from ``offset``)
-    centred at or after it, fillers and pronunciation variants removed."""
-    def words(seg: Words, base: int, keep) -> list[str]:  # type: ignore[no-untyped-def]
-        return [_ALT.sub("", w) for w, a, b in seg if not _FILLER.match(w) and keep((a + b) / 2 + base)]
+def stitch(first: Words, second: Words, seam: int, offset: int) -> Words:
+    """The words of ``first`` centred before ``seam`` and of ``second`` (frames from ``offset``,
+    made absolute) centred at or after it."""
+    def shifted(w: tuple[str, int, int, list[tuple[str, int, int]]]):  # type: ignore[no-untyped-def]
+        return (w[0], w[1] + offset, w[2] + offset, [(p, a + offset, n) for p, a, n in w[3]])
 
-    return " ".join(words(first, 0, lambda m: m < seam) + words(second, offset, lambda m: m >= seam))
+    return [w for w in first if (w[1] + w[2]) / 2 < seam] + [shifted(w) for w in second if (w[1] + w[2]) / 2 + offset >= seam]
+
+
+def is_filler(word: str) -> bool:
+    """Sentence marks, silence and noise "words" (``<s>``, ``<sil>``, ``[NOISE]``, ``++UH++``)."""
+    return bool(_FILLER.match(word))
+
+
+def text_of(words: Words) -> str:
+    """The words as text: fillers and pronunciation variants (``the(2)``) removed."""
+    return " ".join(_ALT.sub("", w[0]) for w in words if not is_filler(w[0]))
 
 
 class Worker:
@@ -79,7 +91,7 @@ class Worker:
             pass
 
     def send(self, pcm: bytes) -> None:
-        """Ask for the words of ``pcm`` (returns once the worker has the request; it decodes on)."""
+        """Ask for the aligned words of ``pcm`` (returns once the worker has the request; it decodes on)."""
         assert self.proc.stdin is not None
         self.proc.stdin.write(struct.pack("<I", len(pcm)) + pcm)
         self.proc.stdin.flush()
@@ -91,7 +103,7 @@ class Worker:
         body = read_exact(self.proc.stdout, struct.unpack("<I", head)[0]) if head is not None else None
         if body is None:
             raise RuntimeError(f"the word recogniser's worker ended (exit status {self.proc.poll()})")
-        return [(str(w), int(a), int(b)) for w, a, b in json.loads(body)]
+        return [(str(w), int(a), int(b), [(str(p), int(s), int(n)) for p, s, n in ph]) for w, a, b, ph in json.loads(body)]
 
     def close(self) -> None:
         try:
@@ -100,6 +112,9 @@ class Worker:
             self.proc.wait(timeout=5)
         except (OSError, subprocess.TimeoutExpired):
             self.proc.kill()
+            self.proc.wait()
+        if self.proc.stdout is not None:
+            self.proc.stdout.close()
 
 
 _WORKER: Worker | None = None
@@ -150,14 +165,14 @@ def _warn(e: Exception) -> None:
         warnings.warn(f"lip sync: the second core's word recogniser failed ({e}); recognising on one core", RuntimeWarning, stacklevel=3)
 
 
-def recognize(pcm: bytes, decode) -> str:  # type: ignore[no-untyped-def]
-    """The recognised words of 16 kHz 16-bit mono ``pcm``: ``decode(pcm) -> Words`` in this process
+def recognize(pcm: bytes, decode) -> Words:  # type: ignore[no-untyped-def]
+    """The recognised, aligned words of 16 kHz 16-bit mono ``pcm``: ``decode(pcm) -> Words`` in this process
     for the first half (or all of it), the worker for the second half when the audio is long enough."""
     x = np.frombuffer(pcm, dtype="<i2")
     n = len(x) // FRAME
     w = worker() if n >= SPLIT_MIN_S * 100 else None
     if w is None:
-        return stitch(decode(pcm), [], n + 1, 0)
+        return decode(pcm)
     seam = split_frame(x)
     ov = int(OVERLAP_S * 100)
     head, tail = pcm[: min(n, seam + ov) * FRAME * 2], pcm[max(0, seam - ov) * FRAME * 2:]

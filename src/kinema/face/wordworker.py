@@ -3,7 +3,8 @@
 A plain subprocess rather than :mod:`multiprocessing`, which would import the caller's ``__main__``
 script in the worker (and run it again, where it lacks a ``__main__`` guard). Protocol on
 stdin/stdout: a request is a little-endian uint32 byte count and that much 16 kHz 16-bit mono PCM;
-the answer is a uint32 byte count and a JSON list of ``[word, first frame, last frame]``. The
+the answer is a uint32 byte count and a JSON list of ``[word, first frame, last frame, phones]``,
+each phone ``[name, first frame, frames]``. The
 process ends at the end of its input.
 """
 
