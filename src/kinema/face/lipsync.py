@@ -131,8 +131,8 @@ WORDS_SEARCH = {"maxhmmpf": 3000, "maxwpf": 5}
 #: The word recogniser's vocabulary: the bundled language model's most probable words (it has 72,544
 #: that CMUdict spells; the dictionary has 126,052). Lip sync needs a word's phones, not its spelling:
 #: a rarer word comes out as a common one that sounds like it. The smallest of 40,000 / 20,000 /
-#: 10,000 / 5,000 that left the tuning sets' agreement unchanged; 1.3x faster than the whole
-#: dictionary in one process (bench/RESULTS.md).
+#: 10,000 / 5,000 that left the agreement on the tuning set (the CD's speech1-2) unchanged; 1.3x
+#: faster than the whole dictionary in one process (CPU time, three interleaved runs).
 WORDS_VOCABULARY = 20000
 _VARIANT = re.compile(r"\(\d+\)$")
 
