@@ -8,6 +8,7 @@ each result prints as ``name: value unit (ratio R vs PEER)``. Copy the output in
 from __future__ import annotations
 
 import argparse
+import gc
 import importlib
 import json
 import pkgutil
@@ -50,6 +51,7 @@ def main(argv: list[str] | None = None) -> int:
     for name, mod in mods.items():
         if args.only and name not in args.only:
             continue
+        gc.collect()  # each benchmark starts without the earlier ones' garbage (no full collection inherited into its timings)
         t0 = time.perf_counter()
         try:
             results = mod.run(quick=args.quick)

@@ -116,3 +116,24 @@ def test_cache_folder_falls_back_to_the_temporary_folder(tmp_path, monkeypatch):
     monkeypatch.setattr("tempfile.tempdir", str(tmp_path / "tmp"))
     (tmp_path / "tmp").mkdir()
     assert cache_folder("x") == tmp_path / "tmp" / "kinema-x"
+
+
+def test_words_without_phones_are_aligned_again_as_text(monkeypatch):
+    """A half whose hypothesis could not be aligned (its words have no phones): the recognised text
+    is aligned as a whole instead; nothing recognised: None (lipsync then recognises phones)."""
+    from kinema.face import lipsync
+
+    text = "The goalkeeper blocked every shot in the second half."
+    sp = espeak.synthesize(text)
+    x16 = resample(sp.samples / 32768.0, sp.rate)
+    words = [("<s>", 0, 9, [("SIL", 0, 10)]), ("the", 10, 20, []), ("goalkeeper", 21, 80, []), ("</s>", 81, 90, [("SIL", 81, 10)])]
+    monkeypatch.setattr(lipsync, "_recognized_words", lambda x: words)
+    got = lipsync.recognize_word_phones(x16)
+    want = lipsync.align_phones(x16, "the goalkeeper")
+    assert got.names == want.names and np.array_equal(got.start, want.start) and np.array_equal(got.end, want.end)
+    monkeypatch.setattr(lipsync, "_recognized_words", lambda x: [("<s>", 0, 9, [("SIL", 0, 10)]), ("<sil>", 10, 90, [("SIL", 10, 81)])])
+    assert lipsync.recognize_word_phones(x16) is None
+    # all words aligned: their own phones, frames in ms
+    monkeypatch.setattr(lipsync, "_recognized_words", lambda x: [("<s>", 0, 9, [("SIL", 0, 10)]), ("he", 10, 20, [("HH", 10, 5), ("IY", 15, 6)])])
+    ph = lipsync.recognize_word_phones(x16)
+    assert ph.names == ["SIL", "HH", "IY"] and ph.start.tolist() == [0, 100, 150] and ph.end.tolist() == [100, 150, 210]
