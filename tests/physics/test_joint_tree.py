@@ -145,3 +145,27 @@ def test_thread_choice_keeps_the_faster_count_and_rechecks():
         t = c2.pick()
         c2.record(t, 1, t_cost)
     assert c2.best == 2
+
+
+def test_thread_choice_checks_less_often_while_the_choice_holds():
+    """Each check the chosen count wins clearly doubles the wait for the next (up to RECHECK_MAX);
+    a sudden slowdown of the chosen count brings the check forward to the next piece."""
+    c = ThreadChoice(2)
+    seq = []
+
+    def piece(cost):
+        t = c.pick()
+        seq.append(t)
+        c.record(t, ThreadChoice.PIECE, cost[t] * ThreadChoice.PIECE)
+
+    quiet = {1: 0.010, 2: 0.006}
+    for _ in range(4 + 16 + 32 + 64 + 64 + 64):
+        piece(quiet)
+    checks = [i + 1 for i, t in enumerate(seq) if t == 1 and i >= 4]  # piece numbers run on one thread
+    assert checks == [20, 52, 116, 180, 244]  # waits 16, 32, 64, 64, 64
+    piece({1: 0.010, 2: 0.009})  # 1.5x dearer than the piece before: the other core got busy?
+    piece({1: 0.010, 2: 0.009})  # checked at once: two threads still win by the margin, and stay
+    assert seq[-1] == 1 and c.best == 2 and c.due == c.pieces + ThreadChoice.RECHECK_MAX
+    piece({1: 0.010, 2: 0.020})  # now it did
+    piece({1: 0.010, 2: 0.020})  # checked at once: one thread wins; checks every RECHECK again
+    assert seq[-2:] == [2, 1] and c.best == 1 and c.due == c.pieces + ThreadChoice.RECHECK

@@ -96,38 +96,52 @@ class ThreadChoice:
     in the results; it only avoids losing time to the second thread when its core is busy with
     other work (each step ends at a barrier). Steps run in pieces of ``PIECE``: the first four
     alternate between the two counts (the first of each may include compiling or starting the
-    threads), then every ``RECHECK``-th piece runs on the other count and is compared with the
-    piece just before it (neighbouring pieces cost about the same, while a falling scene's steps
-    get dearer as it comes to rest)."""
+    threads), then a piece on the other count is compared with the piece just before it
+    (neighbouring pieces cost about the same, while a falling scene's steps get dearer as it
+    comes to rest). That check comes ``RECHECK`` pieces later, and each check that the chosen
+    count wins clearly doubles the wait, up to ``RECHECK_MAX`` (a check costs a piece at the
+    slower count); a piece on the chosen count ``SLOWDOWN`` times dearer than the one before it
+    (the other core just got busy) brings the check forward to the next piece."""
 
     PIECE = 16
     RECHECK = 16
+    RECHECK_MAX = 64
     MARGIN = 0.95
+    SLOWDOWN = 1.25
 
     def __init__(self, threads: int) -> None:
         self.threads = threads
         self.best = threads
         self.pieces = 0
         self.last = {1: 0.0, threads: 0.0}
-        self._trying = 0
+        self.wait = self.RECHECK
+        self.due = 4 + self.RECHECK  # the piece that runs on the other count
 
     def pick(self) -> int:
         self.pieces += 1
         if self.pieces <= 4:
             return self.threads if self.pieces % 2 else 1
-        if self.pieces % self.RECHECK == 0:
+        if self.pieces >= self.due:
             return 1 if self.best != 1 else self.threads
         return self.best
 
     def record(self, threads: int, steps: int, seconds: float) -> None:
+        before = self.last[threads]
         self.last[threads] = seconds / steps
         other = 1 if threads != 1 else self.threads
-        if self.pieces == 4 or (self.pieces > 4 and self.pieces % self.RECHECK == 0):
+        if self.pieces < 4:
+            return
+        if self.pieces == 4 or threads != self.best:
             # the piece just measured against the one before it on the other count
             if self.last[threads] < self.MARGIN * self.last[other]:
-                self.best = threads
-            elif self.last[other] < self.MARGIN * self.last[threads]:
-                self.best = other
+                self.best, self.wait = threads, self.RECHECK
+            elif self.last[other] < self.MARGIN * self.last[threads] and self.pieces > 4:
+                self.wait = min(2 * self.wait, self.RECHECK_MAX)  # the chosen count confirmed
+            else:
+                self.wait = self.RECHECK
+            self.due = self.pieces + self.wait
+        elif before > 0.0 and self.last[threads] > self.SLOWDOWN * before:
+            self.due = self.pieces + 1
 
 
 class World:
