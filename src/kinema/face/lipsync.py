@@ -310,20 +310,17 @@ def _decode_words_pcm(pcm: bytes):  # type: ignore[no-untyped-def]
         words = [(s.word, s.start_frame, s.end_frame, []) for s in dec.seg()]
         try:
             dec.set_alignment()
-        except RuntimeError:
-            return words
-        try:
             dec.start_utt()
             dec.process_raw(pcm, full_utt=True)
             dec.end_utt()
             al = dec.get_alignment()
-            if al is None:
-                return words
-            return [(e.name, e.start, e.start + e.duration - 1, [(ph.name, ph.start, ph.duration) for ph in e]) for e in al]
+            if al is not None:
+                return [(e.name, e.start, e.start + e.duration - 1, [(ph.name, ph.start, ph.duration) for ph in e]) for e in al]
         except RuntimeError:
-            return words
+            pass
         finally:
-            dec.activate_search()  # back to the language model
+            dec.activate_search()  # back to the language model, whatever failed
+        return words
 
 
 def _recognized_words(x16: ArrayLike):  # type: ignore[no-untyped-def]
