@@ -134,7 +134,6 @@ WORDS_SEARCH = {"maxhmmpf": 3000, "maxwpf": 5}
 #: 10,000 / 5,000 that left the agreement on the tuning set (the CD's speech1-2) unchanged; 1.3x
 #: faster than the whole dictionary in one process (CPU time, three interleaved runs).
 WORDS_VOCABULARY = 20000
-_VARIANT = re.compile(r"\(\d+\)$")
 
 
 def _word_dict(dic: str, lm: str) -> str:
@@ -144,6 +143,7 @@ def _word_dict(dic: str, lm: str) -> str:
     import hashlib
 
     from ..outputs import atomic_output, cache_folder
+    from .wordsplit import spelling
 
     stamp = [(str(Path(q).resolve()), Path(q).stat().st_size, Path(q).stat().st_mtime_ns) for q in (dic, lm)]
     key = hashlib.sha1(repr((stamp, WORDS_VOCABULARY)).encode()).hexdigest()[:16]
@@ -153,7 +153,7 @@ def _word_dict(dic: str, lm: str) -> str:
 
         model = NGramModel.readfile(lm)
         lines = Path(dic).read_text(encoding="utf-8").splitlines(keepends=True)
-        spelled = [_VARIANT.sub("", line.split(" ", 1)[0]) for line in lines]
+        spelled = [spelling(line.split(" ", 1)[0]) for line in lines]
         prob = {w: model.prob([w]) for w in set(spelled)}
         keep = set(sorted(prob, key=lambda w: (-prob[w], w))[:WORDS_VOCABULARY])
         with atomic_output(out, force=True) as tmp:

@@ -27,7 +27,7 @@ from numpy.typing import NDArray
 
 from .wordworker import read_exact
 
-__all__ = ["recognize", "split_frame", "stitch", "text_of", "worker", "Worker", "Words", "SPLIT_MIN_S", "OVERLAP_S"]
+__all__ = ["recognize", "split_frame", "stitch", "text_of", "spelling", "is_filler", "worker", "Worker", "Words", "SPLIT_MIN_S", "OVERLAP_S"]
 
 #: Shorter audio is recognised in one pass.
 SPLIT_MIN_S = 3.0
@@ -66,9 +66,14 @@ def is_filler(word: str) -> bool:
     return bool(_FILLER.match(word))
 
 
+def spelling(word: str) -> str:
+    """A dictionary entry's word without its pronunciation-variant mark (``the(2)`` -> ``the``)."""
+    return _ALT.sub("", word)
+
+
 def text_of(words: Words) -> str:
     """The words as text: fillers and pronunciation variants (``the(2)``) removed."""
-    return " ".join(_ALT.sub("", w[0]) for w in words if not is_filler(w[0]))
+    return " ".join(spelling(w[0]) for w in words if not is_filler(w[0]))
 
 
 class Worker:
