@@ -131,15 +131,6 @@ def build_islands(inv_m, ji, pairs, npairs, nodes, tree_start, per_body, per_pai
         load[best] += cost[s]
     # each worker's islands in that order too (largest first): with one list, the order in which
     # threads sharing it take islands one at a time (``xpbd._step_islands``)
-    wstart = np.zeros(n_workers + 1, np.int64)
-    for s in range(m):
-        wstart[owner[s] + 1] += 1
-    for wk in range(n_workers):
-        wstart[wk + 1] += wstart[wk]
-    fill = wstart[:-1].copy()
-    wlist = np.empty(m, np.int64)
-    for t in range(m):
-        s = order[t]
-        wlist[fill[owner[s]]] = s
-        fill[owner[s]] += 1
+    wstart, rank = _csr(owner[order], n_workers)
+    wlist = order[rank]
     return bstart, bodies, pstart, ipairs, jstart, joints, tstart, trees, cstart, wstart, wlist
