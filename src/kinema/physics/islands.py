@@ -4,8 +4,8 @@ Two dynamic bodies are in one island when a joint links them or the broad phase 
 candidate pair for this step (static bodies belong to none). Islands share no body, contact or
 joint, so the solver runs them on different threads and gets the same numbers as one after the
 other. Each island's lists are contiguous slices of CSR arrays (``start`` has one entry more
-than there are islands); the ``worker`` lists spread the islands over the threads by their size
-(longest first onto the least loaded thread), each list largest first.
+than there are islands); ``order`` lists the islands largest first, the order in which the
+threads take them.
 """
 
 from __future__ import annotations
@@ -57,12 +57,12 @@ def _csr(keys, n_keys):
 
 
 @njit(**_J)
-def build_islands(inv_m, ji, pairs, npairs, nodes, tree_start, per_body, per_pair, n_workers):
+def build_islands(inv_m, ji, pairs, npairs, nodes, tree_start, per_body, per_pair):
     """Islands of this step. Returns ``(bstart, bodies, pstart, pairs (P, 2), jstart, joints,
-    tstart, trees, cstart, wstart, wlist)``: per island its bodies (ascending), candidate pairs
+    tstart, trees, cstart, order)``: per island its bodies (ascending), candidate pairs
     (in broad-phase order), joints, joint trees, the first row of its part of the contact
-    buffers (bounded by ``per_body`` contacts per body and ``per_pair`` per pair), and per worker
-    thread its islands."""
+    buffers (bounded by ``per_body`` contacts per body and ``per_pair`` per pair); ``order``: the
+    islands by estimated cost, largest first."""
     n = inv_m.shape[0]
     parent = np.arange(n)
     for j in range(ji.shape[0]):
@@ -117,20 +117,7 @@ def build_islands(inv_m, ji, pairs, npairs, nodes, tree_start, per_body, per_pai
         npr = pstart[s + 1] - pstart[s]
         cstart[s + 1] = cstart[s] + per_body * nb + per_pair * npr
         cost[s] = nb + 3.0 * npr
-    # longest processing time first onto the least loaded worker
+    # the islands largest first: threads take them in this order from a shared counter
+    # (``xpbd._step_islands``), so the long ones start first and the short ones fill the gaps
     order = np.argsort(-cost, kind="mergesort")
-    load = np.zeros(n_workers)
-    owner = np.empty(m, np.int64)
-    for t in range(m):
-        s = order[t]
-        best = 0
-        for wk in range(1, n_workers):
-            if load[wk] < load[best]:
-                best = wk
-        owner[s] = best
-        load[best] += cost[s]
-    # each worker's islands in that order too (largest first): with one list, the order in which
-    # threads sharing it take islands one at a time (``xpbd._step_islands``)
-    wstart, rank = _csr(owner[order], n_workers)
-    wlist = order[rank]
-    return bstart, bodies, pstart, ipairs, jstart, joints, tstart, trees, cstart, wstart, wlist
+    return bstart, bodies, pstart, ipairs, jstart, joints, tstart, trees, cstart, order

@@ -876,7 +876,7 @@ def _island(st, isl, s):
      boxes, box_mat, ji, jf, gravity, dt, substeps, iterations, vel_iterations, lin_damp, ang_damp, margin,
      depenetration_speed, contact_passes, ci, cf, scratch, jl, isl_stats, jdirect, nodes, tree_start, tw,
      mscale, ground_scale, local) = st
-    bstart, bodies, pstart, ipairs, jstart, joints, tstart, trees, cstart, wstart, wlist = isl
+    bstart, bodies, pstart, ipairs, jstart, joints, tstart, trees, cstart, order = isl
     bl = bodies[bstart[s]:bstart[s + 1]]
     for ii in range(bl.shape[0]):
         local[bl[ii]] = ii
@@ -891,27 +891,27 @@ def _island(st, isl, s):
 
 @njit(cache=True, nogil=True, error_model="numpy", parallel=True)
 def _step_islands(st, isl, n_workers):
-    """Every island of the one worker list (largest first), on ``n_workers`` threads that take
+    """Every island (largest first, ``isl[9]``), on ``n_workers`` threads that take
     the next island from a shared counter as they finish one: no thread waits for a fixed share
     while the other is slow or descheduled (the order of the islands cannot change the result)."""
-    wlist = isl[10]
-    m = wlist.shape[0]
+    order = isl[9]
+    m = order.shape[0]
     counter = np.zeros(1, np.int64)
     for wk in prange(n_workers):
         while True:
             t = fetch_add(counter, 0, 1)
             if t >= m:
                 break
-            _island(st, isl, wlist[t])
+            _island(st, isl, order[t])
     return 0
 
 
 @njit(**_J)
 def _step_islands_serial(st, isl):
     """Every island, one after another (no thread pool)."""
-    wlist = isl[10]
-    for t in range(wlist.shape[0]):
-        _island(st, isl, wlist[t])
+    order = isl[9]
+    for t in range(order.shape[0]):
+        _island(st, isl, order[t])
     return 0
 
 
@@ -939,15 +939,15 @@ def run(nsteps, x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, force, torque
             stats[2] = npairs
             stats[3] = need
             return it
-        bstart, bodies, pstart, ipairs, jstart, joints, tstart, trees, cstart, wstart, wlist = build_islands(
-            inv_m, ji, pairs, npairs, nodes, tree_start, per_body, MAX_PAIR_CONTACTS, 1)
+        bstart, bodies, pstart, ipairs, jstart, joints, tstart, trees, cstart, order = build_islands(
+            inv_m, ji, pairs, npairs, nodes, tree_start, per_body, MAX_PAIR_CONTACTS)
         m = bstart.shape[0] - 1
         isl_stats = np.zeros((m, 2), np.int64)
         st = (x, q, v, w, inv_m, inv_i, shape, dims, bound, mat, force, torque, planes, plane_mat, spheres, sphere_mat,
               boxes, box_mat, ji, jf, gravity, dt, substeps, iterations, vel_iterations, lin_damp, ang_damp, margin,
               depenetration_speed, contact_passes, ci, cf, scratch, jl, isl_stats, jdirect, nodes, tree_start, tw,
               mscale, ground_scale, local)
-        isl = (bstart, bodies, pstart, ipairs, jstart, joints, tstart, trees, cstart, wstart, wlist)
+        isl = (bstart, bodies, pstart, ipairs, jstart, joints, tstart, trees, cstart, order)
         if n_workers > 1 and m > 1:
             _step_islands(st, isl, n_workers)
         else:
