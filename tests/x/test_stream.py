@@ -8,7 +8,7 @@ import pytest
 
 from kinema.errors import XFileError
 from kinema.io import x
-from kinema.io.x import binary, mszip, stream
+from kinema.io.x import binary, inflate, mszip, stream
 from kinema.io.x.binary import tokenize_binary
 from kinema.io.x.values import values_equal
 
@@ -92,9 +92,9 @@ def _same_objects(a, b) -> None:
 
 @pytest.mark.parametrize("inflater", ["isal", "zlib"])
 def test_streamed_read_equals_one_core(bzip, monkeypatch, inflater):
-    assert stream._inflater() is not None  # python-isal is a dependency: its ISA-L passes the layout self-test
+    assert inflate._inflater() is not None  # python-isal is a dependency: its ISA-L passes the layout self-test
     if inflater == "zlib":
-        monkeypatch.setattr(stream, "_inflater", lambda: None)
+        monkeypatch.setattr(inflate, "_inflater", lambda: None)
     ref = _one_core(monkeypatch, bzip)
     got, used = _streamed(monkeypatch, bzip)
     assert len(used) == 1 and used[0] is not None and used[0].final is not None and not used[0].failed  # really streamed
@@ -129,9 +129,39 @@ def test_incremental_scan_equals_one_shot(bzip):
         nt, nr, i, err, _ = binary._scan(buf, i, limit, len(data), 4, kind, sep, num, runs, start, length, nt, nr, lst, *views)
         assert err == 0
     assert nt == len(ref) and nr == len(ref.runs) and lst[0] == 0
-    for a, b in ((kind, ref.kind), (sep, ref.sep), (num, ref.num), (start, ref.start), (length, ref.length)):
+    for a, b in ((kind, ref.kind), (sep, ref.sep), (num, ref.num)):
         assert np.array_equal(a[:nt], b)
     assert np.array_equal(runs[:nr], ref.runs)
+    placed = ~_list_elements(ref)  # (a list element's start/length is never written: runs place it)
+    assert placed.sum() > 20 and (~placed).sum() > 10000
+    assert np.array_equal(start[:nt][placed], ref.start[placed]) and np.array_equal(length[:nt][placed], ref.length[placed])
+
+
+def _list_elements(tk) -> np.ndarray:
+    """Which tokens are elements of a binary integer/float list (from ``runs``)."""
+    inside = np.zeros(len(tk) + 1, np.int64)
+    np.add.at(inside, tk.runs[:, 0], 1)
+    np.add.at(inside, tk.runs[:, 0] + tk.runs[:, 1], -1)
+    return np.cumsum(inside[:-1]) > 0
+
+
+def test_list_elements_located_through_runs(bzip):
+    """Every token's place, text and error location come from ``runs`` for list elements: the same
+    with their (unwritten) start/length overwritten by garbage as with the true offsets there."""
+    data = mszip.decompress(bzip)
+    tk = tokenize_binary(data, 32)
+    inside = _list_elements(tk)
+    ts = np.flatnonzero(inside)[:: max(1, int(inside.sum()) // 3000)]
+    truth = np.empty(len(tk), np.int64)
+    for first, n, off, size in tk.runs.tolist():
+        truth[first : first + n] = off + np.arange(n) * size
+    tk.start[inside] = -(1 << 40)
+    tk.length[inside] = -7
+    for t in ts.tolist():
+        assert tk.token_start(t) == truth[t] and tk.token_length(t) == tk.runs[np.searchsorted(tk.runs[:, 0], t, "right") - 1, 3]
+        assert tk.offset(t) == truth[t] and tk.raw(t) == data[truth[t] : truth[t] + tk.token_length(t)]
+        assert str(tk.error("x", t)) == str(tk.error("x", offset=int(truth[t]), found=tk.show(t)))
+    assert x.read(bzip).objects[0].name == "Root"  # (and a read of the file is unchanged: below)
 
 
 def _chunks(data: bytes) -> list[int]:
@@ -168,7 +198,7 @@ def _damaged(bzip: bytes) -> dict[str, bytes]:
 @pytest.mark.parametrize("damage", ["truncated mid-file", "corrupt deflate data", "bad chunk signature", "unknown token code", "declared size too large"])
 def test_damaged_file_same_error(bzip, monkeypatch, damage, inflater):
     if inflater == "zlib":
-        monkeypatch.setattr(stream, "_inflater", lambda: None)
+        monkeypatch.setattr(inflate, "_inflater", lambda: None)
     bad = _damaged(bzip)[damage]
     ref = _one_core(monkeypatch, bad)
     got, used = _streamed(monkeypatch, bad)

@@ -244,13 +244,14 @@ def tokenize_binary(data: bytes, float_size: int, path: str | PathLike[str] | No
     views = [_view(data, k, "<u4") for k in range(4)] + [_view(data, k, "<f4") for k in range(4)] + [_view(data, k, "<f8") for k in range(8)]
     cap = max(len(data) - start, 0) // 2 + 2  # at most one token per 2 bytes
     # allocated here, not in the compiled scan: NumPy asks for huge pages for big arrays (far
-    # fewer page faults), and calloc leaves start/length pages unmapped under long lists
+    # fewer page faults). start/length stay unwritten under lists (Tokens.runs locates those
+    # tokens): np.empty, since zeroing them costs ~1.5 ms a 3 MB file where the heap is reused
     kind = np.empty(cap, np.uint8)
     sep = np.empty(cap, np.uint8)
     num = np.empty(cap, np.float64)
     runs = np.empty((max(len(data) - start, 0) // 6 + 1, 4), np.int64)
-    st = np.zeros(cap, np.int64)
-    ln = np.zeros(cap, np.int32)
+    st = np.empty(cap, np.int64)
+    ln = np.empty(cap, np.int32)
     nt, nr, _, err, err_pos = _scan(buf, start, len(buf), len(buf), 4 if float_size == 32 else 8, kind, sep, num, runs, st, ln, 0, 0, np.zeros(2, np.int64), *views)
     if err:
         msg = "truncated token (its count runs past the end of the data)" if err == _E_TRUNC else "unknown binary token code"

@@ -4,7 +4,9 @@ Layout after the 16-byte header: a DWORD with the decompressed size of the whole
 included), then chunks of ``WORD uncompressed size, WORD compressed size, b"CK", raw deflate``.
 The compressed size counts the ``CK``. Each chunk inflates to at most 32 KiB and may refer back
 into the previous chunk's output (the 32 KiB deflate dictionary is carried over), so each chunk
-is inflated with the previous output as ``zdict``.
+is inflated with the previous output as ``zdict``. The chunks are inflated in one compiled pass
+(:mod:`.inflate`); a file that pass refuses is inflated again here, chunk by chunk, to say where
+it is bad.
 
 Decompression is bounded: every chunk must inflate to exactly its declared size, the total to
 exactly the header's declared size, and that size may not exceed ``max_size`` -- a zip bomb or a
@@ -24,6 +26,7 @@ except ImportError:  # pragma: no cover - isal is a dependency; zlib is the fall
 _ERRORS = (zlib.error, _inflate_lib.error)  # isal's IsalError is not a zlib.error
 
 from ...errors import XFileError
+from . import inflate as _compiled
 
 __all__ = ["decompress", "compress", "CHUNK", "MAX_DECOMPRESSED", "MAX_RATIO"]
 
@@ -51,6 +54,10 @@ def decompress(data: bytes, path: str | PathLike[str] | None = None, max_size: i
     limit = min(max_size, 16 + MAX_RATIO * max(len(data) - 20, 1))
     if total > limit:
         raise fail("declared decompressed size is too large for the file", 16, f"at most {limit} bytes", f"{total} bytes")
+    fast = _compiled.decompress(data, total)  # every chunk in one compiled pass (inflate.py)
+    if fast is not None:
+        return fast
+    # a bad chunk (or no compiled inflater): chunk by chunk, to say which and why
     want = total - 16
     parts = [data[:16]]
     got = 0

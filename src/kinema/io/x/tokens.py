@@ -97,9 +97,10 @@ class Tokens:
     of binary ``KEYWORD`` tokens).
 
     Binary integer/float lists (most of a binary file's tokens) leave ``start``/``length`` of
-    their elements at 0 -- writing them cost more than the rest of the scan -- and record each
-    list in ``runs`` instead (rows ``first token, count, byte offset, element size``):
-    :meth:`token_start`/:meth:`token_length` (and everything built on them) see through that.
+    their elements unwritten (undefined: writing them cost more than the rest of the scan) and
+    record each list in ``runs`` instead (rows ``first token, count, byte offset, element
+    size``): :meth:`token_start`/:meth:`token_length` (and everything built on them) read a
+    list element's place from there, never from ``start``/``length``.
     """
 
     kind: np.ndarray
