@@ -23,7 +23,9 @@ D3D: Panda would otherwise add the file's specular colour at power 0, white ever
 ``..._unlit`` draws kinema unlit (``Renderer(lighting=False)``: colour = diffuse x texture) against
 Panda unlit. The same on both sides: scene, camera, frame count, 640x480 RGBA8 colour, no
 multisampling, no anisotropic filtering, no vsync, every frame read back to RAM, the environment
-(Panda's process inherits kinema's: LP_NUM_THREADS, GALLIUM_* alike). What still differs: kinema
+(Panda's process inherits kinema's: LP_NUM_THREADS, GALLIUM_* alike). What still differs: with CPU
+skinning kinema drops the back faces and the triangles that cover no pixel centre before llvmpipe
+sees them (``kinema.render.cull``, the same picture; about half of Tiny's triangles here); kinema
 filters the texture trilinearly with mipmaps where Panda's default is bilinear without mipmaps
 (kinema's look is kept; ``..._vs_lit_trilinear_panda`` gives Panda kinema's filter too); kinema's
 depth buffer is 24-bit, Panda's 32; kinema returns the picture top row first as an (H, W, 3)

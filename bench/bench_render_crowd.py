@@ -8,7 +8,11 @@ view; a new pose for every character every frame, every frame read back to RAM.
   (one call, ``skin=False``); the renderer skins in the vertex shader, one palette upload and one
   draw per character and material, all characters sharing the mesh's buffers.
 * kinema ``cpu``: the same Crowd also skins positions and normals (all cores); the renderer
-  uploads each character's vertices.
+  uploads each character's vertices and, on a software rasteriser (``Renderer(cull=None)``, the
+  default), gives llvmpipe only the triangles that can make a pixel: back faces and triangles
+  whose box holds no pixel centre are dropped first, all 100 characters in one compiled call over
+  the cores (``kinema.render.cull``; about 1 triangle in 8 of this wall stays). The picture is
+  the same, bit for bit (``tests/render/test_cull.py``); Panda gives llvmpipe every triangle.
 * Panda3D: 100 ``Actor``s of the same file (its own DirectX loader), ``pose()`` per actor per
   frame, CPU skinning (its GPU skinning is unavailable on llvmpipe), unlit textured, p3headlessgl
   (the same llvmpipe). Its repetitions alternate with kinema's so both see the same load.

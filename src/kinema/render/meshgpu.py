@@ -117,6 +117,8 @@ class MeshGPU:
     palette_ubo: moderngl.Buffer | None = None
     active: "weakref.ref[object] | None" = None  # the frame item whose posed data the buffers hold now
     triangles: NDArray[np.int32] | None = None
+    draw_triangles: NDArray[np.int32] | None = None  # what ibo holds: (T, 3), subsets' order
+    culled_ibo: moderngl.Buffer | None = None  # this draw's triangles that can make a pixel (render/cull.py)
     vaos: dict = field(default_factory=dict)
     morph: object | None = None  # render/morph.py: the mesh's morph deltas on the GPU, made on first use
 
@@ -151,7 +153,8 @@ class MeshGPU:
                 sorted_tris[s:e] = sub[reuse_order(sub, n)]
         static = ctx.buffer(np.ascontiguousarray(np.concatenate([pos, nrm], axis=1)).tobytes() if n else b"\0" * 24)
         ibo = ctx.buffer(np.ascontiguousarray(sorted_tris).tobytes() if len(sorted_tris) else b"\0" * 12)
-        g = cls(weakref.ref(mesh), n, ra.source.astype(np.int32), normal_source(mesh), pos, nrm, static, ibo, subsets, triangles=tris)
+        g = cls(weakref.ref(mesh), n, ra.source.astype(np.int32), normal_source(mesh), pos, nrm, static, ibo, subsets, triangles=tris,
+                draw_triangles=sorted_tris)
         g.identity_source = n == mesh.n_vertices and bool(np.array_equal(ra.source, np.arange(n)))
         if ra.uvs is not None:
             g.uv_vbo = ctx.buffer(ra.uvs.astype(np.float32).tobytes())
@@ -255,10 +258,19 @@ class MeshGPU:
             assert self.palette_tex is not None
             self.palette_tex.use(1)
 
+    def upload_culled(self, ctx: moderngl.Context, tris: NDArray[np.int32]) -> None:
+        """Write one draw's culled triangles (render/cull.py) into :attr:`culled_ibo`, made once
+        as large as the whole index buffer."""
+        if self.culled_ibo is None:
+            self.culled_ibo = ctx.buffer(reserve=max(self.ibo.size, 12), dynamic=True)
+        if len(tris):
+            self.culled_ibo.write(np.ascontiguousarray(tris))
+
     def vao(self, ctx: moderngl.Context, program: moderngl.Program, key: str, *, dynamic: bool, skinned: bool,
-            extra: list | None = None) -> moderngl.VertexArray:
-        """The vertex array for ``program`` (cached by ``key``); ``extra`` are more (buffer, format, names) streams."""
-        k = (key, dynamic, skinned)
+            extra: list | None = None, culled: bool = False) -> moderngl.VertexArray:
+        """The vertex array for ``program`` (cached by ``key``); ``extra`` are more (buffer, format, names) streams;
+        ``culled``: indexed by :attr:`culled_ibo` (made here if needed) instead of the mesh's own."""
+        k = (key, dynamic, skinned) + (("culled",) if culled else ())
         if k not in self.vaos:
             if dynamic:
                 content = [(self.dynamic_vbo, "3f", "in_position"), (self.dynamic_nbo, "3f", "in_normal")]
@@ -271,7 +283,9 @@ class MeshGPU:
             if skinned and self.skin_vbo is not None:
                 content.append((self.skin_vbo, "4i 4i 4f 4f", "in_bones0", "in_bones1", "in_weights0", "in_weights1"))
             content += extra or []  # e.g. morph target streams (render/morph.py)
-            index = None if key.startswith("feedback") else self.ibo
+            if culled and self.culled_ibo is None:
+                self.upload_culled(ctx, np.zeros((0, 3), np.int32))
+            index = None if key.startswith("feedback") else (self.culled_ibo if culled else self.ibo)
             self.vaos[k] = ctx.vertex_array(program, content, index_buffer=index, index_element_size=4, skip_errors=True)
         return self.vaos[k]
 
@@ -281,6 +295,9 @@ class MeshGPU:
         for v in self.vaos.values():
             v.release()
         self.vaos.clear()
+        if self.culled_ibo is not None:
+            self.culled_ibo.release()
+            self.culled_ibo = None
         for b in (self.static_vbo, self.ibo, self.uv_vbo, self.color_vbo, self.skin_vbo, self.dynamic_vbo, self.dynamic_nbo,
                   self.palette_tex, self.palette_ubo):
             if b is not None:

@@ -31,7 +31,8 @@ from .context import headless_context
 from .meshgpu import MeshGPU, palette_texels, world_normal_matrix
 from .readback import rgba_rows_to_rgb_top_first
 from .glsl import build_program
-from .textures import TextureCache, default_anisotropy
+from .cull import visible_triangles, visible_triangles_many
+from .textures import SOFTWARE_RENDERERS, TextureCache, default_anisotropy
 from .animtex import AnimatedTextures
 
 __all__ = ["Renderer", "Overlays", "LIGHT_COLOR", "SHADING"]
@@ -63,6 +64,9 @@ class Overlays:
         return bool(getattr(self, name))
 
 
+_NOT_YET = np.zeros((0, 3), np.int32)  # _Item.culled until Renderer._cull has chosen the triangles
+
+
 @dataclass(eq=False)
 class _Item:
     """One drawable ready to draw: ``mode`` is "static", "cpu" (``data`` = posed render vertices)
@@ -75,6 +79,9 @@ class _Item:
     mode: str
     data: object
     morph: object | None = None  # render/morph.py's MorphFrame: bound with the item
+    culled: "NDArray[np.int32] | None" = None  # mode "cpu" with Renderer.cull: this draw's triangles (render/cull.py) ...
+    subsets: "list[tuple[int, int, int]] | None" = None  # ... and the subsets over them (None: the mesh's own)
+    full_vao: "moderngl.VertexArray | None" = None  # the vertex array over every triangle (wireframe), when vao is culled
 
 
 @dataclass
@@ -83,6 +90,7 @@ class FrameStats:
     triangles: int = 0
     gpu_skinned: int = 0
     cpu_skinned: int = 0
+    culled: int = 0  # triangles of CPU-posed meshes dropped before drawing (Renderer.cull)
     warnings: list[str] = field(default_factory=list)
 
 
@@ -96,6 +104,9 @@ class Renderer:
     (D3D's ``SPECULARENABLE``: off by default, and the book never turns it on). Textures are trilinear
     mipmapped; ``anisotropy`` > 1 adds anisotropic filtering (sharper ground planes, slower on llvmpipe);
     ``None`` picks :func:`~kinema.render.textures.default_anisotropy` (8 on a GPU, off on llvmpipe).
+    ``cull``: CPU-posed meshes (CPU skinning, cloth) lose their back faces and the triangles that
+    cover no pixel centre before they are drawn (:mod:`~kinema.render.cull`: the same picture, for
+    less of a software rasteriser's per-triangle work); ``None``: on a software rasteriser only.
     """
 
     def __init__(
@@ -110,6 +121,7 @@ class Renderer:
         anisotropy: float | None = 1.0,
         shading: str = "vertex",
         specular: bool = False,
+        cull: bool | None = None,
     ) -> None:
         self.ctx = ctx if ctx is not None else headless_context()
         self.samples = int(samples)
@@ -120,6 +132,10 @@ class Renderer:
         self.specular = specular
         if anisotropy is None:  # issue #10: auto, safe on software rasterisers
             anisotropy = default_anisotropy(self.ctx)
+        if cull is None:
+            name = str(self.ctx.info.get("GL_RENDERER", "")).lower()
+            cull = any(k in name for k in SOFTWARE_RENDERERS)
+        self.cull = bool(cull)
         self.morph_method = "auto"  # GPU morph targets: "auto", "streams" or "texture" (render/morph.py)
         self.textures = TextureCache(self.ctx, texture_dirs, anisotropy)
         self.animated = AnimatedTextures(self.ctx, self.textures)  # video textures, texture matrices (animtex)
@@ -312,7 +328,8 @@ class Renderer:
         eye = tuple(float(v) for v in cam.eye)
         light = np.asarray(snapshot.light_direction, dtype=np.float64)
         light = tuple(float(v) for v in light / max(np.linalg.norm(light), 1e-12))
-        prepared = [self._prepare(d, stats) for d in snapshot.drawables]  # compiles variants first
+        prepared = [self._prepare(d, stats, view_proj) for d in snapshot.drawables]  # compiles variants first
+        self._cull([it for it in prepared if it is not None and it.culled is _NOT_YET], view_proj, stats)
         for p in self._mesh_programs():
             p["u_view_proj"].write(vp_bytes)
             _set(p, "u_eye", eye)
@@ -335,7 +352,9 @@ class Renderer:
                 continue
             d, g = item.d, item.g
             mats = d.mesh.material_list()
-            for mi, first, count in g.subsets:
+            for mi, first, count in (item.subsets if item.subsets is not None else g.subsets):
+                if count == 0:  # (every triangle of this subset culled)
+                    continue
                 mat = mats[mi] if mi < len(mats) else mats[-1]
                 if blended(mat):
                     depth = float((mat4.transform_points(g.bind_positions.mean(0, keepdims=True).astype(np.float64), d.world) @ view[:3, 2] + view[3, 2])[0])
@@ -368,7 +387,7 @@ class Renderer:
                 _set(prog, "u_flat_color", tuple(float(c) for c in ov.wire_color))
                 _set(prog, "u_depth_bias", 2e-4)
                 self._set_world(prog, it.d.world)
-                it.vao.render(moderngl.TRIANGLES)
+                (it.full_vao if it.full_vao is not None else it.vao).render(moderngl.TRIANGLES)
                 stats.draw_calls += 1
                 _set(prog, "u_flat", False)
                 _set(prog, "u_depth_bias", 0.0)
@@ -432,9 +451,10 @@ class Renderer:
             self._camera_cache = (key, mats)
         return mats
 
-    def _prepare(self, d: Drawable, stats: FrameStats) -> "_Item | None":
+    def _prepare(self, d: Drawable, stats: FrameStats, view_proj: np.ndarray | None = None) -> "_Item | None":
         """What drawing ``d`` needs: its program, vertex array and this frame's posed data (not
-        uploaded yet: several drawables may share one mesh's buffers, see :meth:`_activate`)."""
+        uploaded yet: several drawables may share one mesh's buffers, see :meth:`_activate`);
+        with :attr:`cull` and ``view_proj``, a CPU-posed mesh's triangles that can make a pixel."""
         mesh = d.mesh
         if mesh.n_vertices == 0 or mesh.n_triangles == 0:
             return None
@@ -447,6 +467,9 @@ class Renderer:
             prog = self.program()
             vao = g.vao(self.ctx, prog, f"mesh-{self._shading_key()}", dynamic=True, skinned=False)
             stats.cpu_skinned += 1
+            if self.cull and view_proj is not None and g.draw_triangles is not None:  # triangles chosen in _cull
+                cvao = g.vao(self.ctx, prog, f"mesh-{self._shading_key()}", dynamic=True, skinned=False, culled=True)
+                return _Item(d, g, prog, cvao, "cpu", (rp, rn), culled=_NOT_YET, full_vao=vao)
             return _Item(d, g, prog, vao, "cpu", (rp, rn))
         if d.morph_weights is not None and mesh.n_morph_targets:  # GPU morph, then skinning (render/morph.py)
             from .morph import prepare_morph
@@ -463,6 +486,30 @@ class Renderer:
         vao = g.vao(self.ctx, prog, f"mesh-{self._shading_key()}", dynamic=False, skinned=False)
         return _Item(d, g, prog, vao, "static", None)
 
+    def _cull(self, items: list["_Item"], view_proj: np.ndarray, stats: FrameStats) -> None:
+        """The triangles of CPU-posed ``items`` that can make a pixel (:mod:`.cull`); the draws of
+        one mesh (a crowd) in one call, over every core."""
+        groups: dict[int, list[_Item]] = {}
+        for it in items:
+            groups.setdefault(id(it.g), []).append(it)
+        size, centres = self.size, self.samples == 0
+        for group in groups.values():
+            g = group[0].g
+            assert g.draw_triangles is not None
+            if len(group) == 1:
+                it = group[0]
+                it.culled, it.subsets = visible_triangles(it.data[0], np.asarray(it.d.world, np.float64) @ view_proj,  # type: ignore[index]
+                                                          g.draw_triangles, g.subsets, size, pixel_centres=centres)
+            else:
+                pos = np.stack([it.data[0] for it in group])  # type: ignore[index]
+                mats = np.stack([np.asarray(it.d.world, np.float64) for it in group]) @ view_proj
+                tris, subs = visible_triangles_many(pos, mats, g.draw_triangles, g.subsets, size, pixel_centres=centres)
+                for k, it in enumerate(group):
+                    it.subsets = subs[k]
+                    last = subs[k][-1] if subs[k] else (0, 0, 0)
+                    it.culled = tris[k, : (last[1] + last[2]) // 3]
+            stats.culled += sum(len(g.draw_triangles) - len(it.culled) for it in group)  # type: ignore[arg-type]
+
     def _activate(self, item: "_Item") -> None:
         """Put ``item``'s posed data in its mesh's buffers (unless they hold it already) and bind it."""
         g = item.g
@@ -473,6 +520,8 @@ class Renderer:
         if g.active is None or g.active() is not item:
             if item.mode == "cpu":
                 g.upload_posed(self.ctx, *item.data)
+                if item.culled is not None:
+                    g.upload_culled(self.ctx, item.culled)
             else:
                 g.upload_palette(self.ctx, item.data, item.mode)
             g.active = weakref.ref(item)  # weak: the cached buffers must not keep the frame's mesh alive

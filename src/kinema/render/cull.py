@@ -1,0 +1,145 @@
+"""Triangles that cannot make a pixel, dropped on the CPU before a software rasteriser sees them.
+
+Mesa's llvmpipe sets up every triangle it is given on the calling thread (primitive assembly,
+clipping, culling, edge equations) before it finds that a triangle faces away or covers no pixel
+centre. A CPU-posed mesh (CPU skinning, cloth) already has its vertices here, so one compiled pass
+can drop those triangles first: a back face (GL culls it anyway) or a triangle whose bounding box,
+inside the viewport, holds no pixel centre (no fragment: a pixel is drawn only where its centre is
+covered). The picture stays the same, bit for bit: the tests keep every triangle within a margin
+of either boundary (1/64 pixel, four times llvmpipe's 1/256 snapping; an area margin that bounds
+what that snapping can change), every triangle with a vertex at or behind the eye plane (GL clips
+those), and with multisampling only the back-face and off-screen tests run (samples are not at
+pixel centres). The distant crowd of ``bench/bench_render_crowd.py`` keeps about one triangle in
+nine; a close Tiny about half.
+
+The renderer uses this on software rasterisers only (:class:`~kinema.render.renderer.Renderer`'s
+``cull``): a GPU sets triangles up in hardware, faster than this pass.
+"""
+
+from __future__ import annotations
+
+import numba as nb
+from numba import prange
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["visible_triangles", "visible_triangles_many", "MARGIN_PX"]
+
+#: how far inside a boundary a vertex may be moved by the rasteriser's snapping and the GPU's
+#: float32 transform and still be treated as exact (pixels)
+MARGIN_PX = 1.0 / 64.0
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _visible(p, m, tris, sub_first, sub_count, width, height, centres, w, keep, out, out_first, out_count):  # pragma: no cover - compiled
+    e = MARGIN_PX
+    n = p.shape[0] // 3
+    X, Y, LX, HX, LY, HY, CL = w[0], w[1], w[2], w[3], w[4], w[5], w[6]
+    m00, m10, m20, m30 = m[0, 0], m[1, 0], m[2, 0], m[3, 0]
+    m01, m11, m21, m31 = m[0, 1], m[1, 1], m[2, 1], m[3, 1]
+    m03, m13, m23, m33 = m[0, 3], m[1, 3], m[2, 3], m[3, 3]
+    lo_e, hi_e = (0.5 + e, 0.5 - e) if centres else (e, -e)
+    for i in range(n):  # window x, y, and the pixel-centre columns/rows around them (vectorises)
+        a, b, c = np.float64(p[3 * i]), np.float64(p[3 * i + 1]), np.float64(p[3 * i + 2])
+        cx = a * m00 + b * m10 + c * m20 + m30
+        cy = a * m01 + b * m11 + c * m21 + m31
+        cw = a * m03 + b * m13 + c * m23 + m33
+        good = cw > 1e-6 * (abs(cx) + abs(cy) + 1.0)  # else at or behind the eye plane: GL clips
+        r = 0.5 / (cw if good else 1.0)
+        x = (cx * r + 0.5) * width
+        y = (cy * r + 0.5) * height
+        X[i] = x
+        Y[i] = y
+        CL[i] = 0.0 if good else 1.0
+        # the first pixel centre at or after x (less the margin), the last at or before it; with
+        # multisampling the box itself, widened by the margin
+        LX[i] = np.ceil(x - lo_e) if centres else x - lo_e
+        HX[i] = np.floor(x - hi_e) if centres else x - hi_e
+        LY[i] = np.ceil(y - lo_e) if centres else y - lo_e
+        HY[i] = np.floor(y - hi_e) if centres else y - hi_e
+    # the viewport: pixel centres 0 .. size - 1, or (multisampling) the area 0 .. size
+    wx, wy = (width - 1.0, height - 1.0) if centres else (width, height)
+    for t in range(tris.shape[0]):  # which triangles stay (nothing carried from one to the next)
+        a, b, c = tris[t, 0], tris[t, 1], tris[t, 2]
+        ux, uy, vx, vy = X[b] - X[a], Y[b] - Y[a], X[c] - X[a], Y[c] - Y[a]
+        # > 0: counter-clockwise in window space, a back face (front faces are clockwise)
+        back = ux * vy - vx * uy > 4.0 * e * (abs(ux) + abs(uy) + abs(vx) + abs(vy)) + 16.0 * e * e
+        x_lo = max(min(LX[a], min(LX[b], LX[c])), 0.0)
+        x_hi = min(max(HX[a], max(HX[b], HX[c])), wx)
+        y_lo = max(min(LY[a], min(LY[b], LY[c])), 0.0)
+        y_hi = min(max(HY[a], max(HY[b], HY[c])), wy)
+        keep[t] = (not back and x_lo <= x_hi and y_lo <= y_hi) or CL[a] + CL[b] + CL[c] != 0.0
+    k = 0
+    for s in range(sub_first.shape[0]):
+        out_first[s] = k
+        for t in range(sub_first[s], sub_first[s] + sub_count[s]):
+            out[k, 0] = tris[t, 0]
+            out[k, 1] = tris[t, 1]
+            out[k, 2] = tris[t, 2]
+            k += np.int64(keep[t])
+        out_count[s] = k - out_first[s]
+    return k
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy", parallel=True)
+def _visible_many(p, m, tris, sub_first, sub_count, width, height, centres, w, keep, out, out_first, out_count, kept):  # pragma: no cover - compiled
+    for d in prange(p.shape[0]):  # one mesh drawn many times (a crowd): the draws over the cores
+        kept[d] = _visible(p[d], m[d], tris, sub_first, sub_count, width, height, centres, w[d], keep[d], out[d], out_first[d], out_count[d])
+
+
+def _subset_arrays(subsets: list[tuple[int, int, int]]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    n = len(subsets)
+    return (np.fromiter((f // 3 for _, f, _ in subsets), np.int64, n), np.fromiter((c // 3 for _, _, c in subsets), np.int64, n))
+
+
+def visible_triangles(
+    positions: NDArray[np.float32],
+    world_view_proj: NDArray[np.float64],
+    triangles: NDArray[np.int32],
+    subsets: list[tuple[int, int, int]],
+    size: tuple[int, int],
+    *,
+    pixel_centres: bool = True,
+) -> tuple[NDArray[np.int32], list[tuple[int, int, int]]]:
+    """The triangles of ``triangles (T, 3)`` (indices into ``positions (N, 3)``, the mesh's render
+    vertices) that can make a pixel, and ``subsets`` ``(material, first index, index count)``
+    renumbered for them. ``world_view_proj``: the row-vector ``world @ view @ GL projection``;
+    ``size``: the viewport ``(width, height)``; ``pixel_centres`` ``False`` under multisampling."""
+    n_sub = len(subsets)
+    first, count = _subset_arrays(subsets)
+    w = np.empty((7, len(positions)), np.float64)  # per vertex: window x, y, box, clipped (SoA: vectorises)
+    keep = np.empty(len(triangles), np.bool_)
+    out = np.empty((len(triangles), 3), np.int32)
+    out_first = np.empty(n_sub, np.int64)
+    out_count = np.empty(n_sub, np.int64)
+    m = np.ascontiguousarray(world_view_proj, dtype=np.float64)
+    k = _visible(np.ascontiguousarray(positions, np.float32).reshape(-1), m, triangles, first, count, float(size[0]), float(size[1]), pixel_centres, w, keep, out, out_first, out_count)
+    subs = [(mi, int(out_first[s]) * 3, int(out_count[s]) * 3) for s, (mi, _, _) in enumerate(subsets)]
+    return out[:k], subs
+
+
+def visible_triangles_many(
+    positions: NDArray[np.float32],
+    world_view_proj: NDArray[np.float64],
+    triangles: NDArray[np.int32],
+    subsets: list[tuple[int, int, int]],
+    size: tuple[int, int],
+    *,
+    pixel_centres: bool = True,
+) -> tuple[NDArray[np.int32], list[list[tuple[int, int, int]]]]:
+    """:func:`visible_triangles` for ``D`` draws of one mesh at once, on every core:
+    ``positions (D, N, 3)``, ``world_view_proj (D, 4, 4)``; returns ``triangles (D, T, 3)``, of
+    which draw ``d`` uses the first ``subsets[d][-1]`` first + count, and each draw's subsets."""
+    d, n_sub, t = len(positions), len(subsets), len(triangles)
+    first, count = _subset_arrays(subsets)
+    p = np.ascontiguousarray(positions, np.float32).reshape(d, -1)
+    w = np.empty((d, 7, p.shape[1] // 3), np.float64)
+    keep = np.empty((d, t), np.bool_)
+    out = np.empty((d, t, 3), np.int32)
+    out_first = np.empty((d, n_sub), np.int64)
+    out_count = np.empty((d, n_sub), np.int64)
+    kept = np.empty(d, np.int64)
+    m = np.ascontiguousarray(world_view_proj, dtype=np.float64)
+    _visible_many(p, m, triangles, first, count, float(size[0]), float(size[1]), pixel_centres, w, keep, out, out_first, out_count, kept)
+    subs = [[(mi, int(out_first[k, s]) * 3, int(out_count[k, s]) * 3) for s, (mi, _, _) in enumerate(subsets)] for k in range(d)]
+    return out, subs
