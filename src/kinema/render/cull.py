@@ -92,30 +92,17 @@ def _subset_arrays(subsets: list[tuple[int, int, int]]) -> tuple[NDArray[np.int6
     return (np.fromiter((f // 3 for _, f, _ in subsets), np.int64, n), np.fromiter((c // 3 for _, _, c in subsets), np.int64, n))
 
 
-def visible_triangles(
-    positions: NDArray[np.float32],
-    world_view_proj: NDArray[np.float64],
-    triangles: NDArray[np.int32],
-    subsets: list[tuple[int, int, int]],
-    size: tuple[int, int],
-    *,
-    pixel_centres: bool = True,
-) -> tuple[NDArray[np.int32], list[tuple[int, int, int]]]:
+def visible_triangles(positions: NDArray[np.float32], world_view_proj: NDArray[np.float64], triangles: NDArray[np.int32],
+                      subsets: list[tuple[int, int, int]], size: tuple[int, int], *, pixel_centres: bool = True,
+                      ) -> tuple[NDArray[np.int32], list[tuple[int, int, int]]]:
     """The triangles of ``triangles (T, 3)`` (indices into ``positions (N, 3)``, the mesh's render
     vertices) that can make a pixel, and ``subsets`` ``(material, first index, index count)``
     renumbered for them. ``world_view_proj``: the row-vector ``world @ view @ GL projection``;
     ``size``: the viewport ``(width, height)``; ``pixel_centres`` ``False`` under multisampling."""
-    n_sub = len(subsets)
-    first, count = _subset_arrays(subsets)
-    w = np.empty((7, len(positions)), np.float64)  # per vertex: window x, y, box, clipped (SoA: vectorises)
-    keep = np.empty(len(triangles), np.bool_)
-    out = np.empty((len(triangles), 3), np.int32)
-    out_first = np.empty(n_sub, np.int64)
-    out_count = np.empty(n_sub, np.int64)
-    m = np.ascontiguousarray(world_view_proj, dtype=np.float64)
-    k = _visible(np.ascontiguousarray(positions, np.float32).reshape(-1), m, triangles, first, count, float(size[0]), float(size[1]), pixel_centres, w, keep, out, out_first, out_count)
-    subs = [(mi, int(out_first[s]) * 3, int(out_count[s]) * 3) for s, (mi, _, _) in enumerate(subsets)]
-    return out[:k], subs
+    out, subs = visible_triangles_many(np.asarray(positions)[None], np.asarray(world_view_proj)[None], triangles, subsets, size,
+                                       pixel_centres=pixel_centres)
+    last = subs[0][-1] if subs[0] else (0, 0, 0)
+    return out[0, : (last[1] + last[2]) // 3], subs[0]
 
 
 def visible_triangles_many(
@@ -127,9 +114,9 @@ def visible_triangles_many(
     *,
     pixel_centres: bool = True,
 ) -> tuple[NDArray[np.int32], list[list[tuple[int, int, int]]]]:
-    """:func:`visible_triangles` for ``D`` draws of one mesh at once, on every core:
+    """:func:`visible_triangles` for ``D`` draws of one mesh at once, over every core:
     ``positions (D, N, 3)``, ``world_view_proj (D, 4, 4)``; returns ``triangles (D, T, 3)``, of
-    which draw ``d`` uses the first ``subsets[d][-1]`` first + count, and each draw's subsets."""
+    which draw ``d`` uses the first ``first + count`` of its last subset, and each draw's subsets."""
     d, n_sub, t = len(positions), len(subsets), len(triangles)
     first, count = _subset_arrays(subsets)
     p = np.ascontiguousarray(positions, np.float32).reshape(d, -1)
@@ -140,6 +127,10 @@ def visible_triangles_many(
     out_count = np.empty((d, n_sub), np.int64)
     kept = np.empty(d, np.int64)
     m = np.ascontiguousarray(world_view_proj, dtype=np.float64)
-    _visible_many(p, m, triangles, first, count, float(size[0]), float(size[1]), pixel_centres, w, keep, out, out_first, out_count, kept)
+    args = (triangles, first, count, float(size[0]), float(size[1]), pixel_centres)
+    if d == 1:  # (one draw: no threads to start)
+        kept[0] = _visible(p[0], m[0], *args, w[0], keep[0], out[0], out_first[0], out_count[0])
+    else:
+        _visible_many(p, m, *args, w, keep, out, out_first, out_count, kept)
     subs = [[(mi, int(out_first[k, s]) * 3, int(out_count[k, s]) * 3) for s, (mi, _, _) in enumerate(subsets)] for k in range(d)]
     return out, subs

@@ -31,7 +31,7 @@ from .context import headless_context
 from .meshgpu import MeshGPU, palette_texels, world_normal_matrix
 from .readback import rgba_rows_to_rgb_top_first
 from .glsl import build_program
-from .cull import visible_triangles, visible_triangles_many
+from .cull import visible_triangles_many
 from .textures import SOFTWARE_RENDERERS, TextureCache, default_anisotropy
 from .animtex import AnimatedTextures
 
@@ -496,18 +496,13 @@ class Renderer:
         for group in groups.values():
             g = group[0].g
             assert g.draw_triangles is not None
-            if len(group) == 1:
-                it = group[0]
-                it.culled, it.subsets = visible_triangles(it.data[0], np.asarray(it.d.world, np.float64) @ view_proj,  # type: ignore[index]
-                                                          g.draw_triangles, g.subsets, size, pixel_centres=centres)
-            else:
-                pos = np.stack([it.data[0] for it in group])  # type: ignore[index]
-                mats = np.stack([np.asarray(it.d.world, np.float64) for it in group]) @ view_proj
-                tris, subs = visible_triangles_many(pos, mats, g.draw_triangles, g.subsets, size, pixel_centres=centres)
-                for k, it in enumerate(group):
-                    it.subsets = subs[k]
-                    last = subs[k][-1] if subs[k] else (0, 0, 0)
-                    it.culled = tris[k, : (last[1] + last[2]) // 3]
+            pos = np.stack([it.data[0] for it in group])  # type: ignore[index]
+            mats = np.stack([np.asarray(it.d.world, np.float64) for it in group]) @ view_proj
+            tris, subs = visible_triangles_many(pos, mats, g.draw_triangles, g.subsets, size, pixel_centres=centres)
+            for k, it in enumerate(group):
+                it.subsets = subs[k]
+                last = subs[k][-1] if subs[k] else (0, 0, 0)
+                it.culled = tris[k, : (last[1] + last[2]) // 3]
             stats.culled += sum(len(g.draw_triangles) - len(it.culled) for it in group)  # type: ignore[arg-type]
 
     def _activate(self, item: "_Item") -> None:
