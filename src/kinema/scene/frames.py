@@ -11,6 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from functools import cached_property
 
+import numba as nb
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -39,11 +40,20 @@ def local_to_model(
     """Model-space matrices ``combined[i] = local[i] @ combined[parent[i]]`` (book UpdateHierarchy).
 
     ``local`` is ``(..., F, 4, 4)``: leading axes are characters, all done at once, one matrix
-    product per depth level. ``root`` (``(..., 4, 4)``) is the matrix roots are multiplied by
-    (the book's optional argument, a world transform).
+    product per depth level (one character: a compiled pass over the frames). ``root``
+    (``(..., 4, 4)``) is the matrix roots are multiplied by (the book's optional argument, a world
+    transform).
     """
     parents = np.asarray(parents)
     local = np.asarray(local, dtype=np.float64)
+    if local.ndim == 3 and (root is None or np.ndim(root) == 2):  # one character: frame by frame, compiled
+        if len(parents) != len(local) or (len(parents) and (parents >= np.arange(len(parents))).any()):
+            raise InputError(f"local_to_model: {len(parents)} parents for {len(local)} frames, each parent before its frame",
+                             expected="parent indices in depth-first order (-1 for a root)")
+        out = np.empty_like(local)
+        r = np.eye(4) if root is None else np.ascontiguousarray(root, dtype=np.float64)
+        _chain(parents.astype(np.int64, copy=False), np.ascontiguousarray(local), r, root is not None, out)
+        return out
     if levels is None:
         levels = depth_levels(parents)
     out = np.empty_like(local)
@@ -53,6 +63,24 @@ def local_to_model(
         else:
             out[..., idx, :, :] = local[..., idx, :, :] @ out[..., parents[idx], :, :]
     return out
+
+
+@nb.njit(cache=True, nogil=True)
+def _chain(parents, local, root, use_root, out):  # pragma: no cover - compiled
+    """``out[i] = local[i] @ out[parent[i]]`` in frame order (parents come first), roots ``@ root``;
+    each product summed in the order of ``k`` (NumPy's may differ in the last bits)."""
+    for i in range(parents.shape[0]):
+        p = parents[i]
+        if p < 0 and not use_root:
+            out[i] = local[i]
+            continue
+        b = root if p < 0 else out[p]
+        for r in range(4):
+            for c in range(4):
+                s = 0.0
+                for k in range(4):
+                    s += local[i, r, k] * b[k, c]
+                out[i, r, c] = s
 
 
 @dataclass(eq=False)
