@@ -83,8 +83,10 @@ def _visible(p, m, tris, sub_first, sub_count, width, height, centres, w, keep, 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy", parallel=True)
 def _visible_many(p, m, tris, sub_first, sub_count, width, height, centres, w, keep, out, out_first, out_count, kept):  # pragma: no cover - compiled
-    for d in prange(p.shape[0]):  # one mesh drawn many times (a crowd): the draws over the cores
-        kept[d] = _visible(p[d], m[d], tris, sub_first, sub_count, width, height, centres, w[d], keep[d], out[d], out_first[d], out_count[d])
+    nth = w.shape[0]
+    for th in prange(nth):  # one mesh drawn many times (a crowd): the draws over the cores, scratch per thread
+        for d in range(th, p.shape[0], nth):
+            kept[d] = _visible(p[d], m[d], tris, sub_first, sub_count, width, height, centres, w[th], keep[th], out[d], out_first[d], out_count[d])
 
 
 def _subset_arrays(subsets: list[tuple[int, int, int]]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
@@ -113,24 +115,29 @@ def visible_triangles_many(
     size: tuple[int, int],
     *,
     pixel_centres: bool = True,
+    out: NDArray[np.int32] | None = None,
 ) -> tuple[NDArray[np.int32], list[list[tuple[int, int, int]]]]:
     """:func:`visible_triangles` for ``D`` draws of one mesh at once, over every core:
     ``positions (D, N, 3)``, ``world_view_proj (D, 4, 4)``; returns ``triangles (D, T, 3)``, of
-    which draw ``d`` uses the first ``first + count`` of its last subset, and each draw's subsets."""
+    which draw ``d`` uses the first ``first + count`` of its last subset, and each draw's subsets.
+    ``out``: an int32 array of at least that shape to write them into (reused frame to frame)."""
     d, n_sub, t = len(positions), len(subsets), len(triangles)
     first, count = _subset_arrays(subsets)
     p = np.ascontiguousarray(positions, np.float32).reshape(d, -1)
-    w = np.empty((d, 7, p.shape[1] // 3), np.float64)
-    keep = np.empty((d, t), np.bool_)
-    out = np.empty((d, t, 3), np.int32)
+    nth = 1 if d == 1 else max(1, min(nb.get_num_threads(), d))
+    w = np.empty((nth, 7, p.shape[1] // 3), np.float64)  # per vertex: window x, y, box, clipped (SoA: vectorises)
+    keep = np.empty((nth, t), np.bool_)
+    if out is None or out.shape[0] < d or out.shape[1] < t or out.dtype != np.int32:
+        out = np.empty((d, t, 3), np.int32)
     out_first = np.empty((d, n_sub), np.int64)
     out_count = np.empty((d, n_sub), np.int64)
     kept = np.empty(d, np.int64)
     m = np.ascontiguousarray(world_view_proj, dtype=np.float64)
     args = (triangles, first, count, float(size[0]), float(size[1]), pixel_centres)
-    if d == 1:  # (one draw: no threads to start)
-        kept[0] = _visible(p[0], m[0], *args, w[0], keep[0], out[0], out_first[0], out_count[0])
+    if nth == 1:  # (one draw: no threads to start)
+        for k in range(d):
+            kept[k] = _visible(p[k], m[k], *args, w[0], keep[0], out[k], out_first[k], out_count[k])
     else:
         _visible_many(p, m, *args, w, keep, out, out_first, out_count, kept)
     subs = [[(mi, int(out_first[k, s]) * 3, int(out_count[k, s]) * 3) for s, (mi, _, _) in enumerate(subsets)] for k in range(d)]
-    return out, subs
+    return out[:d, :t], subs

@@ -119,6 +119,7 @@ class MeshGPU:
     triangles: NDArray[np.int32] | None = None
     draw_triangles: NDArray[np.int32] | None = None  # what ibo holds: (T, 3), subsets' order
     culled_ibo: moderngl.Buffer | None = None  # this draw's triangles that can make a pixel (render/cull.py)
+    culled_host: NDArray[np.int32] | None = None  # (D, T, 3): every draw's culled triangles this frame, reused
     vaos: dict = field(default_factory=dict)
     morph: object | None = None  # render/morph.py: the mesh's morph deltas on the GPU, made on first use
 

@@ -498,7 +498,9 @@ class Renderer:
             assert g.draw_triangles is not None
             pos = np.stack([it.data[0] for it in group])  # type: ignore[index]
             mats = np.stack([np.asarray(it.d.world, np.float64) for it in group]) @ view_proj
-            tris, subs = visible_triangles_many(pos, mats, g.draw_triangles, g.subsets, size, pixel_centres=centres)
+            if g.culled_host is None or len(g.culled_host) < len(group):  # (kept for the next frames: no new pages each frame)
+                g.culled_host = np.empty((len(group), len(g.draw_triangles), 3), np.int32)
+            tris, subs = visible_triangles_many(pos, mats, g.draw_triangles, g.subsets, size, pixel_centres=centres, out=g.culled_host)
             for k, it in enumerate(group):
                 it.subsets = subs[k]
                 last = subs[k][-1] if subs[k] else (0, 0, 0)
