@@ -10,7 +10,7 @@ of either boundary (1/64 pixel, four times llvmpipe's 1/256 snapping; an area ma
 what that snapping can change), every triangle with a vertex at or behind the eye plane (GL clips
 those), and with multisampling only the back-face and off-screen tests run (samples are not at
 pixel centres). The distant crowd of ``bench/bench_render_crowd.py`` keeps about one triangle in
-nine; a close Tiny about half.
+eight; a close Tiny about half.
 
 The renderer uses this on software rasterisers only (:class:`~kinema.render.renderer.Renderer`'s
 ``cull``): a GPU sets triangles up in hardware, faster than this pass.
@@ -19,8 +19,8 @@ The renderer uses this on software rasterisers only (:class:`~kinema.render.rend
 from __future__ import annotations
 
 import numba as nb
-from numba import prange
 import numpy as np
+from numba import prange
 from numpy.typing import NDArray
 
 __all__ = ["visible_triangles", "visible_triangles_many", "MARGIN_PX"]
