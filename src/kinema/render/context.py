@@ -14,7 +14,10 @@ import moderngl
 
 from ..errors import KinemaError
 
-__all__ = ["GLUnavailable", "headless_context", "gl_available", "describe"]
+__all__ = ["GLUnavailable", "headless_context", "gl_available", "describe", "software_rasterizer", "SOFTWARE_RENDERERS"]
+
+#: GL_RENDERER names of CPU rasterisers (Mesa's llvmpipe/softpipe/swrast, lavapipe, SwiftShader).
+SOFTWARE_RENDERERS = ("llvmpipe", "softpipe", "swrast", "lavapipe", "swiftshader")
 
 REQUIRE = 330
 
@@ -59,3 +62,10 @@ def describe(ctx: moderngl.Context) -> str:
     """``'llvmpipe (LLVM 15.0.6, 256 bits), OpenGL 4.5 (Core Profile) Mesa 22.3.6'``."""
     info = ctx.info
     return f"{info.get('GL_RENDERER', '?')}, OpenGL {info.get('GL_VERSION', '?')}"
+
+
+def software_rasterizer(ctx: moderngl.Context) -> bool:
+    """Whether ``ctx`` draws on the CPU (:data:`SOFTWARE_RENDERERS`): the renderer's defaults
+    (anisotropic filtering off, triangles culled on the CPU) follow it."""
+    name = str(ctx.info.get("GL_RENDERER", "")).lower()
+    return any(s in name for s in SOFTWARE_RENDERERS)

@@ -27,12 +27,12 @@ from numpy.typing import NDArray
 from ..conventions import FRONT_FACE, gl_matrix_bytes, gl_projection
 from ..math import mat4
 from ..scene import Camera, Drawable, Material, Mesh, Snapshot, Sprite
-from .context import headless_context
+from .context import headless_context, software_rasterizer
 from .meshgpu import MeshGPU, palette_texels, world_normal_matrix
 from .readback import rgba_rows_to_rgb_top_first
 from .glsl import build_program
 from .cull import visible_triangles_many
-from .textures import SOFTWARE_RENDERERS, TextureCache, default_anisotropy
+from .textures import TextureCache, default_anisotropy
 from .animtex import AnimatedTextures
 
 __all__ = ["Renderer", "Overlays", "LIGHT_COLOR", "SHADING"]
@@ -132,10 +132,7 @@ class Renderer:
         self.specular = specular
         if anisotropy is None:  # issue #10: auto, safe on software rasterisers
             anisotropy = default_anisotropy(self.ctx)
-        if cull is None:
-            name = str(self.ctx.info.get("GL_RENDERER", "")).lower()
-            cull = any(k in name for k in SOFTWARE_RENDERERS)
-        self.cull = bool(cull)
+        self.cull = software_rasterizer(self.ctx) if cull is None else bool(cull)
         self.morph_method = "auto"  # GPU morph targets: "auto", "streams" or "texture" (render/morph.py)
         self.textures = TextureCache(self.ctx, texture_dirs, anisotropy)
         self.animated = AnimatedTextures(self.ctx, self.textures)  # video textures, texture matrices (animtex)

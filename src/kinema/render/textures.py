@@ -18,13 +18,12 @@ from numpy.typing import NDArray
 
 from ..errors import FormatError
 from ..scene import Material
+from .context import SOFTWARE_RENDERERS, software_rasterizer
 
 __all__ = ["load_image", "find_texture", "TextureCache", "default_anisotropy", "SOFTWARE_RENDERERS", "HARDWARE_ANISOTROPY"]
 
 U8 = NDArray[np.uint8]
 
-#: GL_RENDERER names of CPU rasterisers (Mesa's llvmpipe/softpipe/swrast, lavapipe, SwiftShader).
-SOFTWARE_RENDERERS = ("llvmpipe", "softpipe", "swrast", "lavapipe", "swiftshader")
 #: Anisotropic filtering used on a GPU when none is asked for.
 HARDWARE_ANISOTROPY = 8.0
 
@@ -36,8 +35,7 @@ def default_anisotropy(ctx: moderngl.Context) -> float:
     box (Heckbert's EWA): on the CD's Tiny it costs 1.4-4x the frame time of trilinear filtering
     (docs/rendering.md), for sharper ground planes at grazing angles only.
     """
-    name = str(ctx.info.get("GL_RENDERER", "")).lower()
-    return 1.0 if any(s in name for s in SOFTWARE_RENDERERS) else HARDWARE_ANISOTROPY
+    return 1.0 if software_rasterizer(ctx) else HARDWARE_ANISOTROPY
 
 
 def load_image(path: str | os.PathLike[str]) -> U8:

@@ -149,7 +149,6 @@ def _address(f) -> int:
     return 0 if f is None else int(ctypes.cast(f, ctypes.c_void_p).value)
 
 
-
 @njit(cache=True, nogil=True)
 def inflate_chunk(src, pos, w, total, out_p, mode, strm, strm32, zreset, zsetdict, zinflate, ireset, isetdict, iinflate):  # pragma: no cover - compiled
     """The MSZIP chunk whose header is at ``src[pos]``, inflated to ``out_p + w`` (the output's
