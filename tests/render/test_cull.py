@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from kinema.render.cull import visible_triangles, visible_triangles_many
+from kinema.render.cull import BackgroundCull, visible_triangles, visible_triangles_many
 
 W, H = 10, 10  # pixel centres at 0.5 .. 9.5
 
@@ -82,10 +82,36 @@ def test_subsets_renumbered_and_many_draws_equal_one_at_a_time():
             assert np.array_equal(got, src[np.isin(src.view("V12").ravel(), got.view("V12").ravel())])
 
 
-def _pictures(gl_context, size, samples, snaps):
+def test_background_culling_equals_culling_at_once():
+    """The worker thread's draws, taken in order, out of order and again, equal the one-call result;
+    its output array is the one given (reused frame to frame)."""
+    rng = np.random.default_rng(5)
+    n_draws = 9
+    pos = rng.normal(size=(n_draws, 300, 3)).astype(np.float32) * 0.6
+    tris = rng.integers(0, 300, (700, 3)).astype(np.int32)
+    subsets = [(1, 0, 900), (0, 900, 1200)]
+    mats = np.stack([np.eye(4)] * n_draws)
+    mats[:, 2, 3] = 0.3
+    mats[:, 3, 3] = 2.0 + 0.1 * np.arange(n_draws)
+    many, many_subs = visible_triangles_many(pos, mats, tris, subsets, (80, 60))
+    out = np.full((n_draws + 2, len(tris), 3), -1, np.int32)
+    for order in (range(n_draws), reversed(range(n_draws))):
+        job = BackgroundCull(pos, mats, tris, subsets, (80, 60), out=out)
+        for d in order:
+            got, subs = job.wait(d)
+            assert subs == many_subs[d]
+            assert np.array_equal(got, many[d, : len(got)]) and len(got) == sum(c for _, _, c in subs) // 3
+            assert got.base is out or got.base is out.base
+        job.finish()
+    assert 0 < sum(len(job.wait(d)[0]) for d in range(n_draws)) < n_draws * len(tris)  # (some kept, some dropped)
+
+
+def _pictures(gl_context, size, samples, snaps, background: bool | None = None):
     from kinema.render.renderer import Renderer
 
     on = Renderer(size, ctx=gl_context, samples=samples, cull=True)
+    if background is not None:  # the crowd's culling on the worker thread (2+ cores) or all at once
+        on._cores = 2 if background else 1
     off = Renderer(size, ctx=gl_context, samples=samples, cull=False)
     try:
         for snap in snaps:
@@ -122,8 +148,14 @@ def test_culled_frames_are_bit_identical(gl_context, size, samples):
     assert total > 0  # (something was dropped: the comparison means something)
 
 
-def test_a_crowd_of_one_mesh_is_bit_identical(gl_context):
-    """Many draws of one mesh (culled in one call over the cores) against drawing every triangle."""
+@pytest.mark.parametrize("background", [True, False])
+def test_a_crowd_of_one_mesh_is_bit_identical(gl_context, background, monkeypatch):
+    """Many draws of one mesh (culled on the worker thread while drawing, or in one call over the
+    cores) against drawing every triangle."""
+    import kinema.render.renderer as renderer_module
+
+    jobs = []
+    monkeypatch.setattr(renderer_module, "BackgroundCull", lambda *a, **k: jobs.append(BackgroundCull(*a, **k)) or jobs[-1])
     from kinema.anim import SceneAnimator
     from kinema.assets import character
     from kinema.math import mat4
@@ -138,6 +170,7 @@ def test_a_crowd_of_one_mesh_is_bit_identical(gl_context):
           for i in range(24) for d in base]
     c = (lo + hi) / 2 + np.array([2.5 * step, 1.5 * step, 0.0])
     cam = Camera(eye=c + np.array([0.0, 0.0, -10 * step]), target=c, fov_y=0.8, near=0.1, far=100 * step)
-    for a, b, culled, stats in _pictures(gl_context, (200, 150), 0, [Snapshot(ds, cam)]):
+    for a, b, culled, stats in _pictures(gl_context, (200, 150), 0, [Snapshot(ds, cam)], background):
         assert np.array_equal(a, b)
         assert culled > 0.3 * stats.triangles
+    assert len(jobs) == (1 if background else 0)

@@ -14,16 +14,26 @@ eight; a close Tiny about half.
 
 The renderer uses this on software rasterisers only (:class:`~kinema.render.renderer.Renderer`'s
 ``cull``): a GPU sets triangles up in hardware, faster than this pass.
+
+Many draws of one mesh (a crowd) are culled either all at once over every core
+(:func:`visible_triangles_many`) or, while the caller draws, on a second thread in draw order
+(:class:`BackgroundCull`): llvmpipe sets up a draw's triangles on the calling thread while its
+rasteriser threads wait for the frame's end, so a second core is free for culling the next draws.
 """
 
 from __future__ import annotations
 
+import os
+import queue
+import threading
+
 import numba as nb
 import numpy as np
-from numba import prange
+from numba import prange, types
+from numba.extending import intrinsic
 from numpy.typing import NDArray
 
-__all__ = ["visible_triangles", "visible_triangles_many", "MARGIN_PX"]
+__all__ = ["visible_triangles", "visible_triangles_many", "BackgroundCull", "MARGIN_PX"]
 
 #: how far inside a boundary a vertex may be moved by the rasteriser's snapping and the GPU's
 #: float32 transform and still be treated as exact (pixels)
@@ -89,6 +99,28 @@ def _visible_many(p, m, tris, sub_first, sub_count, width, height, centres, w, k
             kept[d] = _visible(p[d], m[d], tris, sub_first, sub_count, width, height, centres, w[th], keep[th], out[d], out_first[d], out_count[d])
 
 
+@intrinsic
+def _publish(typingctx, arr, value):  # type: ignore[no-untyped-def]
+    """``arr[0] = value`` as a release store: every store before it is visible to a thread that
+    reads the new value (what the drawing thread waits on)."""
+    sig = types.void(arr, value)
+
+    def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
+        ary = context.make_array(signature.args[0])(context, builder, args[0])
+        v = context.cast(builder, args[1], signature.args[1], types.int64)
+        builder.store_atomic(v, ary.data, "release", 8)
+        return context.get_dummy_value()
+
+    return sig, codegen
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _visible_in_order(p, m, tris, sub_first, sub_count, width, height, centres, w, keep, out, out_first, out_count, kept, done):  # pragma: no cover - compiled
+    for d in range(p.shape[0]):  # one draw after another, each announced in done[0] as it is ready
+        kept[d] = _visible(p[d], m[d], tris, sub_first, sub_count, width, height, centres, w, keep, out[d], out_first[d], out_count[d])
+        _publish(done, d + 1)
+
+
 def _subset_arrays(subsets: list[tuple[int, int, int]]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
     n = len(subsets)
     return (np.fromiter((f // 3 for _, f, _ in subsets), np.int64, n), np.fromiter((c // 3 for _, _, c in subsets), np.int64, n))
@@ -141,3 +173,66 @@ def visible_triangles_many(
         _visible_many(p, m, *args, w, keep, out, out_first, out_count, kept)
     subs = [[(mi, int(out_first[k, s]) * 3, int(out_count[k, s]) * 3) for s, (mi, _, _) in enumerate(subsets)] for k in range(d)]
     return out[:d, :t], subs
+
+
+class BackgroundCull:
+    """:func:`visible_triangles_many` on a second thread, draw after draw, while the caller draws
+    the draws already culled: :meth:`wait` ``(d)`` returns draw ``d``'s triangles and subsets as
+    soon as they are ready. One worker thread serves every instance, one job at a time."""
+
+    _jobs: "queue.SimpleQueue[BackgroundCull]" = queue.SimpleQueue()
+    _thread: threading.Thread | None = None
+    _lock = threading.Lock()
+
+    def __init__(self, positions: NDArray[np.float32], world_view_proj: NDArray[np.float64], triangles: NDArray[np.int32],
+                 subsets: list[tuple[int, int, int]], size: tuple[int, int], *, pixel_centres: bool = True,
+                 out: NDArray[np.int32] | None = None) -> None:
+        d, t = len(positions), len(triangles)
+        self._subsets = subsets
+        first, count = _subset_arrays(subsets)
+        p = np.ascontiguousarray(positions, np.float32).reshape(d, -1)
+        if out is None or out.shape[0] < d or out.shape[1] < t or out.dtype != np.int32:
+            out = np.empty((d, t, 3), np.int32)
+        self.out = out
+        self._first = np.empty((d, len(subsets)), np.int64)
+        self._count = np.empty((d, len(subsets)), np.int64)
+        self._done = np.zeros(1, np.int64)
+        self._error: BaseException | None = None
+        self._started = threading.Event()
+        self._args = (p, np.ascontiguousarray(world_view_proj, np.float64), triangles, first, count, float(size[0]), float(size[1]),
+                      bool(pixel_centres), np.empty((7, p.shape[1] // 3), np.float64), np.empty(t, np.bool_), out,
+                      self._first, self._count, np.empty(d, np.int64), self._done)
+        self._n = d
+        with BackgroundCull._lock:
+            if BackgroundCull._thread is None or not BackgroundCull._thread.is_alive():
+                BackgroundCull._thread = threading.Thread(target=BackgroundCull._serve, name="kinema-cull", daemon=True)
+                BackgroundCull._thread.start()
+        BackgroundCull._jobs.put(self)
+        self._started.wait()  # (blocks, so the worker gets the interpreter lock at once; it drops it in the kernel)
+
+    @staticmethod
+    def _serve() -> None:
+        while True:
+            job = BackgroundCull._jobs.get()
+            job._started.set()
+            try:
+                _visible_in_order(*job._args)
+            except BaseException as e:  # pragma: no cover - the kernel raises nothing; kept for safety
+                job._error = e
+                job._done[0] = job._n
+
+    def wait(self, d: int) -> tuple[NDArray[np.int32], list[tuple[int, int, int]]]:
+        """Draw ``d``'s triangles (a view of ``out``) and its subsets, once culled."""
+        done = self._done
+        while done[0] <= d:  # (the worker is usually a draw ahead)
+            os.sched_yield()
+        if self._error is not None:
+            raise self._error
+        subs = [(mi, int(self._first[d, s]) * 3, int(self._count[d, s]) * 3) for s, (mi, _, _) in enumerate(self._subsets)]
+        last = subs[-1] if subs else (0, 0, 0)
+        return self.out[d, : (last[1] + last[2]) // 3], subs
+
+    def finish(self) -> None:
+        """Wait for every draw (the worker must be done with ``out`` before it is reused)."""
+        if self._n:
+            self.wait(self._n - 1)

@@ -15,6 +15,7 @@ Drawables come posed in one of three ways: static (mesh vertices times ``world``
 
 from __future__ import annotations
 
+import os
 import weakref
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -31,7 +32,7 @@ from .context import headless_context, software_rasterizer
 from .meshgpu import MeshGPU, palette_texels, world_normal_matrix
 from .readback import rgba_rows_to_rgb_top_first
 from .glsl import build_program
-from .cull import visible_triangles_many
+from .cull import BackgroundCull, visible_triangles_many
 from .textures import TextureCache, default_anisotropy
 from .animtex import AnimatedTextures
 
@@ -64,6 +65,8 @@ class Overlays:
         return bool(getattr(self, name))
 
 
+#: draws of one mesh from which its culling goes to a second thread (render/cull.py's BackgroundCull)
+BACKGROUND_CULL_DRAWS = 4
 _NOT_YET = np.zeros((0, 3), np.int32)  # _Item.culled until Renderer._cull has chosen the triangles
 
 
@@ -82,6 +85,7 @@ class _Item:
     culled: "NDArray[np.int32] | None" = None  # mode "cpu" with Renderer.cull: this draw's triangles (render/cull.py) ...
     subsets: "list[tuple[int, int, int]] | None" = None  # ... and the subsets over them (None: the mesh's own)
     full_vao: "moderngl.VertexArray | None" = None  # the vertex array over every triangle (wireframe), when vao is culled
+    pending: "tuple[BackgroundCull, int] | None" = None  # culled on the worker thread: (job, draw), until drawn
 
 
 @dataclass
@@ -133,6 +137,7 @@ class Renderer:
         if anisotropy is None:  # issue #10: auto, safe on software rasterisers
             anisotropy = default_anisotropy(self.ctx)
         self.cull = software_rasterizer(self.ctx) if cull is None else bool(cull)
+        self._cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
         self.morph_method = "auto"  # GPU morph targets: "auto", "streams" or "texture" (render/morph.py)
         self.textures = TextureCache(self.ctx, texture_dirs, anisotropy)
         self.animated = AnimatedTextures(self.ctx, self.textures)  # video textures, texture matrices (animtex)
@@ -349,6 +354,8 @@ class Renderer:
                 continue
             d, g = item.d, item.g
             mats = d.mesh.material_list()
+            if item.pending is not None:
+                self._collect(item, stats)
             for mi, first, count in (item.subsets if item.subsets is not None else g.subsets):
                 if count == 0:  # (every triangle of this subset culled)
                     continue
@@ -497,12 +504,26 @@ class Renderer:
             mats = np.stack([np.asarray(it.d.world, np.float64) for it in group]) @ view_proj
             if g.culled_host is None or len(g.culled_host) < len(group):  # (kept for the next frames: no new pages each frame)
                 g.culled_host = np.empty((len(group), len(g.draw_triangles), 3), np.int32)
+            if len(group) >= BACKGROUND_CULL_DRAWS and self._cores > 1:
+                # a crowd: culled on a second thread in draw order, while the draws already culled are drawn
+                job = BackgroundCull(pos, mats, g.draw_triangles, g.subsets, size, pixel_centres=centres, out=g.culled_host)
+                for k, it in enumerate(group):
+                    it.pending = (job, k)
+                continue
             tris, subs = visible_triangles_many(pos, mats, g.draw_triangles, g.subsets, size, pixel_centres=centres, out=g.culled_host)
             for k, it in enumerate(group):
                 it.subsets = subs[k]
                 last = subs[k][-1] if subs[k] else (0, 0, 0)
                 it.culled = tris[k, : (last[1] + last[2]) // 3]
             stats.culled += sum(len(g.draw_triangles) - len(it.culled) for it in group)  # type: ignore[arg-type]
+
+    def _collect(self, item: "_Item", stats: FrameStats) -> None:
+        """``item``'s culled triangles from the worker thread, waiting for them if need be."""
+        assert item.pending is not None and item.g.draw_triangles is not None
+        job, k = item.pending
+        item.pending = None
+        item.culled, item.subsets = job.wait(k)
+        stats.culled += len(item.g.draw_triangles) - len(item.culled)
 
     def _activate(self, item: "_Item") -> None:
         """Put ``item``'s posed data in its mesh's buffers (unless they hold it already) and bind it."""
