@@ -140,3 +140,27 @@ def test_a_camera_moved_in_place_is_seen_next_frame(make_renderer):
                                                fov_y=cam.fov_y, near=cam.near, far=cam.far)))
     assert (np.abs(moved.astype(int) - first).max(axis=2) > 30).mean() > 0.01
     np.testing.assert_array_equal(moved, fresh)
+
+
+def test_material_uniforms_follow_each_draw_and_each_frame(make_renderer):
+    """A program keeps the last material's uniforms within a frame (a crowd sets them once): draws
+    that alternate materials, a material shared by two meshes, and a material changed between
+    frames must each show their own colour."""
+    from kinema.scene import Drawable, Material, Snapshot
+
+    from .test_image import BG, front_camera, project, quad
+
+    red, blue = Material(diffuse=(1.0, 0.0, 0.0, 1.0)), Material(diffuse=(0.0, 0.0, 1.0, 1.0))
+    quads = [quad(-1.6 + 0.8 * i, -0.3, -1.0 + 0.8 * i, 0.3, material=m, uvs=False) for i, m in enumerate([red, blue, blue, red])]
+    r = make_renderer()
+    r.lighting = False
+    cam = front_camera()
+
+    def colours() -> list[tuple[int, ...]]:
+        img = r.render_image(Snapshot([Drawable(q) for q in quads], cam, background=BG))
+        centres = project(np.array([[-1.3 + 0.8 * i, 0.0, 0.0] for i in range(4)]), cam)
+        return [tuple(int(c) for c in img[int(y), int(x)]) for x, y in centres]
+
+    assert colours() == [(255, 0, 0), (0, 0, 255), (0, 0, 255), (255, 0, 0)]
+    red.diffuse = np.array([0.0, 1.0, 0.0, 1.0])  # the same Material object, changed between frames
+    assert colours() == [(0, 255, 0), (0, 0, 255), (0, 0, 255), (0, 255, 0)]  # (the frame ended and begins with it)

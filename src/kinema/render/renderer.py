@@ -166,6 +166,7 @@ class Renderer:
         self._read_buf: np.ndarray | None = None  # RGBA readback (read)
         self._world_bytes: dict[bytes, tuple[bytes, bytes]] = {}  # world matrix -> (u_world, u_world_normal) bytes
         self._camera_cache: tuple | None = None  # (camera key, matrices): _camera_matrices
+        self._material_set: dict[int, tuple[tuple, Material]] = {}  # program -> the material whose uniforms it holds this frame (_draw_subset)
         self.resize(size)
 
     # -- targets ----------------------------------------------------------------------------
@@ -316,6 +317,7 @@ class Renderer:
         ctx = self.ctx
         assert self._fbo is not None
         stats = self.stats = FrameStats()
+        self._material_set.clear()  # (uniforms are set again each frame: materials may have changed)
         self.animated.new_frame()  # video textures update once per frame (kinema.render.animtex)
         self._fbo.use()
         ctx.viewport = (0, 0, *self.size)
@@ -559,24 +561,30 @@ class Renderer:
         d, g, prog, vao = item.d, item.g, item.prog, item.vao
         self._activate(item)
         self._set_world(prog, d.world)
-        _set(prog, "u_vertex_color", g.color_vbo is not None)
         # -- animated textures (kinema.render.animtex): texture matrix, video / per-frame image --
-        _write(prog, "u_tex_matrix", self.animated.matrix_bytes(d, mi))
+        tex_matrix = self.animated.matrix_bytes(d, mi)
         tex = self.animated.texture(d, mi, mat) if g.uv_vbo is not None else None
         if tex is None:
             tex = self.textures.get(mat) if g.uv_vbo is not None or mat.image is not None else None
-        if tex is not None and g.uv_vbo is not None:
-            tex.use(0)
-            _set(prog, "u_textured", True)
-        else:
-            _set(prog, "u_textured", False)
-        diffuse = tuple(float(c) for c in mat.diffuse)
-        if not blended(mat):
-            diffuse = diffuse[:3] + (1.0,)
-        _set(prog, "u_diffuse", diffuse)
-        _set(prog, "u_specular", tuple(float(c) for c in mat.specular))
-        _set(prog, "u_power", float(mat.power))
-        _set(prog, "u_emissive", tuple(float(c) for c in mat.emissive))
+        textured = tex is not None and g.uv_vbo is not None
+        if textured:
+            tex.use(0)  # type: ignore[union-attr]
+        # The material's uniforms, unless this program has them already this frame (a crowd
+        # draws one material a hundred times: ~20 us of uniform writes a draw saved).
+        key = (id(mat), textured, tex_matrix, g.color_vbo is not None)
+        held = self._material_set.get(prog.glo)
+        if held is None or held[0] != key:
+            self._material_set[prog.glo] = (key, mat)  # (the material held: its id stays its own this frame)
+            _set(prog, "u_vertex_color", g.color_vbo is not None)
+            _write(prog, "u_tex_matrix", tex_matrix)
+            _set(prog, "u_textured", textured)
+            diffuse = tuple(float(c) for c in mat.diffuse)
+            if not blended(mat):
+                diffuse = diffuse[:3] + (1.0,)
+            _set(prog, "u_diffuse", diffuse)
+            _set(prog, "u_specular", tuple(float(c) for c in mat.specular))
+            _set(prog, "u_power", float(mat.power))
+            _set(prog, "u_emissive", tuple(float(c) for c in mat.emissive))
         vao.render(moderngl.TRIANGLES, vertices=count, first=first)
         stats.draw_calls += 1
         stats.triangles += count // 3
