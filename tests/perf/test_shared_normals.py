@@ -48,3 +48,31 @@ def test_lbs_normals_match_numpy(k, nv, kind):
     assert np.abs(p - rp).max() < 2e-5
     assert np.abs(n - rn).max() < 2e-5
     np.testing.assert_allclose(np.linalg.norm(n, axis=1), 1.0, atol=2e-6)
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_compiled_palette_preparation_equals_the_numpy_reference(dtype):
+    """``_kernels.prepare_palettes`` / ``pack_normal_palettes`` (what lbs_numba runs each call) give
+    the packed palette, the shared test, ``G`` and the normal palette of the NumPy functions, for
+    rigid, commonly scaled, sheared and singular palettes of several characters at once."""
+    from kinema.anim import _kernels
+    from kinema.anim.skinning import SHARED_NORMAL_TOL, pack_palette
+
+    rng = np.random.default_rng(7)
+    singular = _palette(rng, 4)
+    singular[2, :3, 2] = 0.0  # a zero-scale bone: no inverse
+    pals = np.stack([_palette(rng, 4), _palette(rng, 4, common=(1.0, 2.0, 0.5)), _palette(rng, 4, rigid=False), singular])
+    P = np.empty(pals.size, dtype)
+    G = np.empty(12 * len(pals), dtype)
+    shared = np.empty(len(pals), np.bool_)
+    every = _kernels.prepare_palettes(pals, SHARED_NORMAL_TOL, P, G, shared)
+    ok, G_ref = shared_normal_correction(pals)
+    assert shared.tolist() == ok.tolist() == [True, True, False, False] and not every
+    np.testing.assert_array_equal(P, pack_palette(pals, dtype))
+    np.testing.assert_allclose(G.reshape(-1, 3, 4), G_ref, rtol=1e-6 if dtype == np.float32 else 1e-12, atol=1e-7)
+    NP = np.empty(pals.size, dtype)
+    _kernels.pack_normal_palettes(pals, NP)
+    np.testing.assert_allclose(NP, pack_palette(normal_palette(pals), dtype), rtol=1e-6 if dtype == np.float32 else 1e-12, atol=1e-7)
+    assert _kernels.prepare_palettes(pals[:2], SHARED_NORMAL_TOL, P, G, shared)  # (both rigid or one scale: every one shares)
+    assert not _kernels.prepare_palettes(pals[:2], -1.0, P, G, shared) and not shared[:2].any()  # positions only: not tested
+    np.testing.assert_array_equal(G[:24].reshape(2, 3, 4), np.broadcast_to(np.eye(3, 4), (2, 3, 4)))

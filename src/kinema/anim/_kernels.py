@@ -691,6 +691,80 @@ G_IDENTITY = np.array([1.0, 0, 0, 0, 0, 1.0, 0, 0, 0, 0, 1.0, 0])
 
 
 @_njit
+def prepare_palettes(pal, tol, P, G, shared):  # type: ignore[no-untyped-def]
+    """``(N, B, 4, 4)`` float64 palettes → ``P`` (16 values per entry, in ``P``'s dtype) and, with
+    ``tol >= 0``, what :func:`kinema.anim.skinning.shared_normal_correction` finds: ``shared[c]``
+    and ``G[12c:12c + 12]`` (``D⁻¹`` as 3x4; the identity where not shared). Returns whether
+    every character shares (then no normal palette is needed). One pass instead of ~20 NumPy calls."""
+    n, nb = pal.shape[0], pal.shape[1]
+    every = True
+    for c in range(n):
+        for b in range(nb):
+            for i in range(4):
+                for j in range(4):
+                    P[((c * nb + b) * 4 + i) * 4 + j] = pal[c, b, i, j]
+        for k in range(12):
+            G[12 * c + k] = 1.0 if k % 5 == 0 else 0.0
+        shared[c] = False
+        if tol < 0.0:
+            every = False
+            continue
+        d0 = np.empty((3, 3))
+        for i in range(3):
+            for j in range(3):
+                d0[i, j] = pal[c, 0, i, 0] * pal[c, 0, j, 0] + pal[c, 0, i, 1] * pal[c, 0, j, 1] + pal[c, 0, i, 2] * pal[c, 0, j, 2]
+        scale = 0.0
+        diff = 0.0
+        for b in range(nb):  # D_b = A_b A_bᵀ: its largest entry, and how far it is from D_0
+            for i in range(3):
+                for j in range(3):
+                    x = pal[c, b, i, 0] * pal[c, b, j, 0] + pal[c, b, i, 1] * pal[c, b, j, 1] + pal[c, b, i, 2] * pal[c, b, j, 2]
+                    scale = max(scale, abs(x))
+                    diff = max(diff, abs(x - d0[i, j]))
+        c00 = d0[1, 1] * d0[2, 2] - d0[1, 2] * d0[2, 1]
+        c01 = d0[1, 2] * d0[2, 0] - d0[1, 0] * d0[2, 2]
+        c02 = d0[1, 0] * d0[2, 1] - d0[1, 1] * d0[2, 0]
+        det = d0[0, 0] * c00 + d0[0, 1] * c01 + d0[0, 2] * c02
+        ok = diff <= tol * max(scale, 1e-300) and abs(det) > 1e-12 * scale**3
+        if not ok:
+            every = False
+            continue
+        shared[c] = True
+        r = 1.0 / det  # D is symmetric: its inverse is its cofactor matrix over det
+        G[12 * c + 0], G[12 * c + 1], G[12 * c + 2] = c00 * r, c01 * r, c02 * r
+        G[12 * c + 4] = (d0[0, 2] * d0[2, 1] - d0[0, 1] * d0[2, 2]) * r
+        G[12 * c + 5] = (d0[0, 0] * d0[2, 2] - d0[0, 2] * d0[2, 0]) * r
+        G[12 * c + 6] = (d0[0, 1] * d0[2, 0] - d0[0, 0] * d0[2, 1]) * r
+        G[12 * c + 8] = (d0[0, 1] * d0[1, 2] - d0[0, 2] * d0[1, 1]) * r
+        G[12 * c + 9] = (d0[0, 2] * d0[1, 0] - d0[0, 0] * d0[1, 2]) * r
+        G[12 * c + 10] = (d0[0, 0] * d0[1, 1] - d0[0, 1] * d0[1, 0]) * r
+    return every
+
+
+@_njit
+def pack_normal_palettes(pal, NP):  # type: ignore[no-untyped-def]
+    """:func:`kinema.anim.skinning.normal_palette` of ``(N, B, 4, 4)`` packed like ``P``: each
+    entry's inverse-transpose 3x3 (its cofactor matrix over its determinant; a singular one keeps
+    its cofactors), zeros elsewhere."""
+    n, nb = pal.shape[0], pal.shape[1]
+    for c in range(n):
+        for b in range(nb):
+            o = (c * nb + b) * 16
+            for k in range(16):
+                NP[o + k] = 0.0
+            for i in range(3):  # row i: the cross product of the other two rows
+                i1, i2 = (i + 1) % 3, (i + 2) % 3
+                for j in range(3):
+                    j1, j2 = (j + 1) % 3, (j + 2) % 3
+                    NP[o + 4 * i + j] = pal[c, b, i1, j1] * pal[c, b, i2, j2] - pal[c, b, i1, j2] * pal[c, b, i2, j1]
+            det = pal[c, b, 0, 0] * NP[o] + pal[c, b, 0, 1] * NP[o + 1] + pal[c, b, 0, 2] * NP[o + 2]
+            if abs(det) > 1e-300:
+                for i in range(3):
+                    for j in range(3):
+                        NP[o + 4 * i + j] = NP[o + 4 * i + j] / det
+
+
+@_njit
 def lbs_kernel(P, NP, G, shared, idx, w, K, src_p, src_n, dst_p, dst_n, n_chars, n_verts, n_pal, do_normals):  # type: ignore[no-untyped-def]
     """Skin ``n_chars`` characters; a character with ``shared[c]`` takes its normals from the position
     blend corrected by ``G[12c:]`` (:func:`shared_normal_matrix`; skipped when it is the identity),

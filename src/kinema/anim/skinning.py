@@ -307,14 +307,19 @@ def lbs_numba(
     V, K = indices.shape
     if check and indices.size and int(indices.max()) >= n_pal:
         raise ValueError(f"lbs_numba: palette index {int(indices.max())} but only {n_pal} entries")
-    P = pack_palette(pal, dtype)
     do_n = normals is not None
-    if do_n:
-        shared, G = shared_normal_correction(pal.reshape(n_chars, n_pal, 4, 4))
-    else:  # positions only: no normal correction to find (it is a good share of a small call)
-        shared, G = np.zeros(n_chars, np.bool_), np.zeros((n_chars, 3, 4))
-    G = np.ascontiguousarray(G, dtype=dtype).reshape(-1)
-    NP = pack_palette(normal_palette(pal), dtype) if do_n and not shared.all() else P
+    from . import _kernels  # (compiled on first use)
+
+    # packed palette, and for normals the shared-blend test (shared_normal_correction), in one pass
+    pal4 = np.ascontiguousarray(pal.reshape(n_chars, n_pal, 4, 4))
+    P = aligned_empty((pal.size,), dtype)
+    G = np.empty(12 * n_chars, dtype)
+    shared = np.empty(n_chars, np.bool_)
+    every = _kernels.prepare_palettes(pal4, SHARED_NORMAL_TOL if do_n else -1.0, P, G, shared)
+    NP = P
+    if do_n and not every:
+        NP = aligned_empty((pal.size,), dtype)
+        _kernels.pack_normal_palettes(pal4, NP)
     if out is None:
         out = np.empty(lead + (V, 3), dtype)
     if do_n and out_normals is None:
