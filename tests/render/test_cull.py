@@ -106,6 +106,32 @@ def test_background_culling_equals_culling_at_once():
     assert 0 < sum(len(job.wait(d)[0]) for d in range(n_draws)) < n_draws * len(tris)  # (some kept, some dropped)
 
 
+def test_background_culling_works_in_a_forked_process():
+    """A process forked after the worker thread started (Dask, multiprocessing) starts its own."""
+    import os
+    import signal
+
+    rng = np.random.default_rng(6)
+    pos = rng.normal(size=(5, 50, 3)).astype(np.float32)
+    tris = rng.integers(0, 50, (80, 3)).astype(np.int32)
+    mats = np.stack([np.eye(4)] * 5)
+    mats[:, 3, 3] = 2.0
+    subsets = [(0, 0, 240)]
+    BackgroundCull(pos, mats, tris, subsets, (40, 30)).finish()  # the parent's worker exists now
+    ref, _ = visible_triangles_many(pos, mats, tris, subsets, (40, 30))
+    pid = os.fork()
+    if pid == 0:  # pragma: no cover - the child reports through its exit status
+        signal.alarm(30)  # a child waiting on a worker that never runs is killed, and the test fails
+        try:
+            job = BackgroundCull(pos, mats, tris, subsets, (40, 30))
+            same = all(np.array_equal(job.wait(d)[0], ref[d, : len(job.wait(d)[0])]) for d in range(5))
+            os._exit(0 if same else 3)
+        finally:
+            os._exit(4)
+    _, status = os.waitpid(pid, 0)
+    assert os.waitstatus_to_exitcode(status) == 0
+
+
 def _pictures(gl_context, size, samples, snaps, background: bool | None = None):
     from kinema.render.renderer import Renderer
 

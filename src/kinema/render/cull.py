@@ -236,3 +236,13 @@ class BackgroundCull:
         """Wait for every draw (the worker must be done with ``out`` before it is reused)."""
         if self._n:
             self.wait(self._n - 1)
+
+
+def _after_fork_in_child() -> None:  # a forked process has no worker thread: start afresh there
+    BackgroundCull._jobs = queue.SimpleQueue()
+    BackgroundCull._thread = None
+    BackgroundCull._lock = threading.Lock()
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_after_fork_in_child)

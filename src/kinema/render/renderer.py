@@ -111,6 +111,8 @@ class Renderer:
     ``cull``: CPU-posed meshes (CPU skinning, cloth) lose their back faces and the triangles that
     cover no pixel centre before they are drawn (:mod:`~kinema.render.cull`: the same picture, for
     less of a software rasteriser's per-triangle work); ``None``: on a software rasteriser only.
+    Four or more culled draws of one mesh (a crowd) are culled on a second thread while the first
+    ones are drawn (:class:`~kinema.render.cull.BackgroundCull`).
     """
 
     def __init__(
