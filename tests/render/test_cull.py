@@ -106,6 +106,22 @@ def test_background_culling_equals_culling_at_once():
     assert 0 < sum(len(job.wait(d)[0]) for d in range(n_draws)) < n_draws * len(tris)  # (some kept, some dropped)
 
 
+def test_waiting_on_a_stopped_culling_thread_is_an_error_not_a_hang():
+    import threading
+
+    rng = np.random.default_rng(8)
+    pos = rng.normal(size=(2, 30, 3)).astype(np.float32)
+    tris = rng.integers(0, 30, (40, 3)).astype(np.int32)
+    job = BackgroundCull(pos, np.stack([np.eye(4)] * 2), tris, [(0, 0, 120)], (32, 24))
+    job.finish()
+    dead = threading.Thread(target=lambda: None)
+    dead.start()
+    dead.join()
+    job._worker, job._done[0] = dead, 0  # as if the worker had stopped before announcing draw 0
+    with pytest.raises(RuntimeError, match="culling thread stopped"):
+        job.wait(0)
+
+
 def test_background_culling_works_in_a_forked_process():
     """A process forked after the worker thread started (Dask, multiprocessing) starts its own."""
     import os

@@ -207,6 +207,7 @@ class BackgroundCull:
             if BackgroundCull._thread is None or not BackgroundCull._thread.is_alive():
                 BackgroundCull._thread = threading.Thread(target=BackgroundCull._serve, name="kinema-cull", daemon=True)
                 BackgroundCull._thread.start()
+            self._worker = BackgroundCull._thread
         BackgroundCull._jobs.put(self)
         self._started.wait()  # (blocks, so the worker gets the interpreter lock at once; it drops it in the kernel)
 
@@ -225,6 +226,8 @@ class BackgroundCull:
         """Draw ``d``'s triangles (a view of ``out``) and its subsets, once culled."""
         done = self._done
         while done[0] <= d:  # (the worker is usually a draw ahead)
+            if not self._worker.is_alive() and done[0] <= d:
+                raise RuntimeError("kinema's culling thread stopped before this frame's draws were culled")
             os.sched_yield()
         if self._error is not None:
             raise self._error
