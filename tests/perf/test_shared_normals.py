@@ -65,14 +65,14 @@ def test_compiled_palette_preparation_equals_the_numpy_reference(dtype):
     P = np.empty(pals.size, dtype)
     G = np.empty(12 * len(pals), dtype)
     shared = np.empty(len(pals), np.bool_)
-    every = _kernels.prepare_palettes(pals, SHARED_NORMAL_TOL, P, G, shared)
+    every = _kernels.prepare_palettes(pals.reshape(-1), SHARED_NORMAL_TOL, P, G, shared)
     ok, G_ref = shared_normal_correction(pals)
     assert shared.tolist() == ok.tolist() == [True, True, False, False] and not every
     np.testing.assert_array_equal(P, pack_palette(pals, dtype))
     np.testing.assert_allclose(G.reshape(-1, 3, 4), G_ref, rtol=1e-6 if dtype == np.float32 else 1e-12, atol=1e-7)
     NP = np.empty(pals.size, dtype)
-    _kernels.pack_normal_palettes(pals, NP)
+    _kernels.pack_normal_palettes(pals.reshape(-1), NP)
     np.testing.assert_allclose(NP, pack_palette(normal_palette(pals), dtype), rtol=1e-6 if dtype == np.float32 else 1e-12, atol=1e-7)
-    assert _kernels.prepare_palettes(pals[:2], SHARED_NORMAL_TOL, P, G, shared)  # (both rigid or one scale: every one shares)
-    assert not _kernels.prepare_palettes(pals[:2], -1.0, P, G, shared) and not shared[:2].any()  # positions only: not tested
+    assert _kernels.prepare_palettes(pals[:2].reshape(-1), SHARED_NORMAL_TOL, P, G, shared[:2])  # (both rigid or one scale: every one shares)
+    assert not _kernels.prepare_palettes(pals[:2].reshape(-1), -1.0, P, G, shared[:2]) and not shared[:2].any()  # positions only: not tested
     np.testing.assert_array_equal(G[:24].reshape(2, 3, 4), np.broadcast_to(np.eye(3, 4), (2, 3, 4)))

@@ -638,6 +638,33 @@ def shared_normal_matrix(P, po, n_pal, G, go, tol):  # type: ignore[no-untyped-d
     return True
 
 
+@_inline
+def normal_entry(P, o, NP):  # type: ignore[no-untyped-def]
+    """``NP[o:]``'s 3x3 part = the inverse-transpose of the entry at ``P[o:]`` (its cofactor rows,
+    crosses of the other rows, over its determinant; a singular entry keeps its cofactors). The
+    other 7 values of the entry are left as they are (zero)."""
+    c00 = P[o + 5] * P[o + 10] - P[o + 6] * P[o + 9]
+    c01 = P[o + 6] * P[o + 8] - P[o + 4] * P[o + 10]
+    c02 = P[o + 4] * P[o + 9] - P[o + 5] * P[o + 8]
+    c10 = P[o + 9] * P[o + 2] - P[o + 10] * P[o + 1]
+    c11 = P[o + 10] * P[o + 0] - P[o + 8] * P[o + 2]
+    c12 = P[o + 8] * P[o + 1] - P[o + 9] * P[o + 0]
+    c20 = P[o + 1] * P[o + 6] - P[o + 2] * P[o + 5]
+    c21 = P[o + 2] * P[o + 4] - P[o + 0] * P[o + 6]
+    c22 = P[o + 0] * P[o + 5] - P[o + 1] * P[o + 4]
+    det = P[o + 0] * c00 + P[o + 1] * c01 + P[o + 2] * c02
+    inv = 1.0 / det if det != 0.0 else 1.0
+    NP[o + 0] = c00 * inv
+    NP[o + 1] = c01 * inv
+    NP[o + 2] = c02 * inv
+    NP[o + 4] = c10 * inv
+    NP[o + 5] = c11 * inv
+    NP[o + 6] = c12 * inv
+    NP[o + 8] = c20 * inv
+    NP[o + 9] = c21 * inv
+    NP[o + 10] = c22 * inv
+
+
 @_njit
 def _skin_one(P, NP, po, idx, w, K, src_p, src_n, dst_p, dst_n, do, n_verts, do_normals):  # type: ignore[no-untyped-def]
     """Skin ``n_verts`` vertices with the palette at ``P[po:]`` into ``dst[do:]`` (one fused pass).
@@ -692,76 +719,31 @@ G_IDENTITY = np.array([1.0, 0, 0, 0, 0, 1.0, 0, 0, 0, 0, 1.0, 0])
 
 @_njit
 def prepare_palettes(pal, tol, P, G, shared):  # type: ignore[no-untyped-def]
-    """``(N, B, 4, 4)`` float64 palettes → ``P`` (16 values per entry, in ``P``'s dtype) and, with
-    ``tol >= 0``, what :func:`kinema.anim.skinning.shared_normal_correction` finds: ``shared[c]``
-    and ``G[12c:12c + 12]`` (``D⁻¹`` as 3x4; the identity where not shared). Returns whether
-    every character shares (then no normal palette is needed). One pass instead of ~20 NumPy calls."""
-    n, nb = pal.shape[0], pal.shape[1]
+    """Flat float64 palettes of ``shared.shape[0]`` characters (16 values an entry) → ``P`` (in
+    ``P``'s dtype) and, with ``tol >= 0``, :func:`shared_normal_matrix` of each (computed on the
+    float64 entries): ``shared[c]`` and ``G[12c:12c + 12]`` (the identity where not shared).
+    Returns whether every character shares (then no normal palette is needed)."""
+    n = shared.shape[0]
+    per = pal.shape[0] // n
     every = True
+    for i in range(pal.shape[0]):
+        P[i] = pal[i]
     for c in range(n):
-        for b in range(nb):
-            for i in range(4):
-                for j in range(4):
-                    P[((c * nb + b) * 4 + i) * 4 + j] = pal[c, b, i, j]
         for k in range(12):
             G[12 * c + k] = 1.0 if k % 5 == 0 else 0.0
-        shared[c] = False
-        if tol < 0.0:
-            every = False
-            continue
-        d0 = np.empty((3, 3))
-        for i in range(3):
-            for j in range(3):
-                d0[i, j] = pal[c, 0, i, 0] * pal[c, 0, j, 0] + pal[c, 0, i, 1] * pal[c, 0, j, 1] + pal[c, 0, i, 2] * pal[c, 0, j, 2]
-        scale = 0.0
-        diff = 0.0
-        for b in range(nb):  # D_b = A_b A_bᵀ: its largest entry, and how far it is from D_0
-            for i in range(3):
-                for j in range(3):
-                    x = pal[c, b, i, 0] * pal[c, b, j, 0] + pal[c, b, i, 1] * pal[c, b, j, 1] + pal[c, b, i, 2] * pal[c, b, j, 2]
-                    scale = max(scale, abs(x))
-                    diff = max(diff, abs(x - d0[i, j]))
-        c00 = d0[1, 1] * d0[2, 2] - d0[1, 2] * d0[2, 1]
-        c01 = d0[1, 2] * d0[2, 0] - d0[1, 0] * d0[2, 2]
-        c02 = d0[1, 0] * d0[2, 1] - d0[1, 1] * d0[2, 0]
-        det = d0[0, 0] * c00 + d0[0, 1] * c01 + d0[0, 2] * c02
-        ok = diff <= tol * max(scale, 1e-300) and abs(det) > 1e-12 * scale**3
-        if not ok:
-            every = False
-            continue
-        shared[c] = True
-        r = 1.0 / det  # D is symmetric: its inverse is its cofactor matrix over det
-        G[12 * c + 0], G[12 * c + 1], G[12 * c + 2] = c00 * r, c01 * r, c02 * r
-        G[12 * c + 4] = (d0[0, 2] * d0[2, 1] - d0[0, 1] * d0[2, 2]) * r
-        G[12 * c + 5] = (d0[0, 0] * d0[2, 2] - d0[0, 2] * d0[2, 0]) * r
-        G[12 * c + 6] = (d0[0, 1] * d0[2, 0] - d0[0, 0] * d0[2, 1]) * r
-        G[12 * c + 8] = (d0[0, 1] * d0[1, 2] - d0[0, 2] * d0[1, 1]) * r
-        G[12 * c + 9] = (d0[0, 2] * d0[1, 0] - d0[0, 0] * d0[1, 2]) * r
-        G[12 * c + 10] = (d0[0, 0] * d0[1, 1] - d0[0, 1] * d0[1, 0]) * r
+        shared[c] = tol >= 0.0 and shared_normal_matrix(pal, c * per, per // 16, G, 12 * c, tol)
+        every = every and shared[c]
     return every
 
 
 @_njit
 def pack_normal_palettes(pal, NP):  # type: ignore[no-untyped-def]
-    """:func:`kinema.anim.skinning.normal_palette` of ``(N, B, 4, 4)`` packed like ``P``: each
-    entry's inverse-transpose 3x3 (its cofactor matrix over its determinant; a singular one keeps
-    its cofactors), zeros elsewhere."""
-    n, nb = pal.shape[0], pal.shape[1]
-    for c in range(n):
-        for b in range(nb):
-            o = (c * nb + b) * 16
-            for k in range(16):
-                NP[o + k] = 0.0
-            for i in range(3):  # row i: the cross product of the other two rows
-                i1, i2 = (i + 1) % 3, (i + 2) % 3
-                for j in range(3):
-                    j1, j2 = (j + 1) % 3, (j + 2) % 3
-                    NP[o + 4 * i + j] = pal[c, b, i1, j1] * pal[c, b, i2, j2] - pal[c, b, i1, j2] * pal[c, b, i2, j1]
-            det = pal[c, b, 0, 0] * NP[o] + pal[c, b, 0, 1] * NP[o + 1] + pal[c, b, 0, 2] * NP[o + 2]
-            if abs(det) > 1e-300:
-                for i in range(3):
-                    for j in range(3):
-                        NP[o + 4 * i + j] = NP[o + 4 * i + j] / det
+    """:func:`normal_entry` of every entry of the flat float64 palettes ``pal`` into ``NP``
+    (zeroed first: what :func:`kinema.anim.skinning.normal_palette` gives, packed)."""
+    for i in range(NP.shape[0]):
+        NP[i] = 0.0
+    for o in range(0, pal.shape[0], 16):
+        normal_entry(pal, o, NP)
 
 
 @_njit
@@ -1204,28 +1186,7 @@ def _pose_range(  # type: ignore[no-untyped-def]
             shared[gi] = do_normals and shared_normal_matrix(P, po, nb + 1, G, 12 * gi, tol)
             if do_normals and not shared[gi]:
                 for b in range(nb + 1):
-                    o = po + 16 * b
-                    # cofactor rows (crosses of the other rows) / determinant
-                    c00 = P[o + 5] * P[o + 10] - P[o + 6] * P[o + 9]
-                    c01 = P[o + 6] * P[o + 8] - P[o + 4] * P[o + 10]
-                    c02 = P[o + 4] * P[o + 9] - P[o + 5] * P[o + 8]
-                    c10 = P[o + 9] * P[o + 2] - P[o + 10] * P[o + 1]
-                    c11 = P[o + 10] * P[o + 0] - P[o + 8] * P[o + 2]
-                    c12 = P[o + 8] * P[o + 1] - P[o + 9] * P[o + 0]
-                    c20 = P[o + 1] * P[o + 6] - P[o + 2] * P[o + 5]
-                    c21 = P[o + 2] * P[o + 4] - P[o + 0] * P[o + 6]
-                    c22 = P[o + 0] * P[o + 5] - P[o + 1] * P[o + 4]
-                    det = P[o + 0] * c00 + P[o + 1] * c01 + P[o + 2] * c02
-                    inv = 1.0 / det if det != 0.0 else 1.0
-                    NP[o + 0] = c00 * inv
-                    NP[o + 1] = c01 * inv
-                    NP[o + 2] = c02 * inv
-                    NP[o + 4] = c10 * inv
-                    NP[o + 5] = c11 * inv
-                    NP[o + 6] = c12 * inv
-                    NP[o + 8] = c20 * inv
-                    NP[o + 9] = c21 * inv
-                    NP[o + 10] = c22 * inv
+                    normal_entry(P, po + 16 * b, NP)
 
 
 @_njit

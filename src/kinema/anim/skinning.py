@@ -311,15 +311,15 @@ def lbs_numba(
     from . import _kernels  # (compiled on first use)
 
     # packed palette, and for normals the shared-blend test (shared_normal_correction), in one pass
-    pal4 = np.ascontiguousarray(pal.reshape(n_chars, n_pal, 4, 4))
+    flat = np.ascontiguousarray(pal).reshape(-1)
     P = aligned_empty((pal.size,), dtype)
     G = np.empty(12 * n_chars, dtype)
     shared = np.empty(n_chars, np.bool_)
-    every = _kernels.prepare_palettes(pal4, SHARED_NORMAL_TOL if do_n else -1.0, P, G, shared)
+    every = _kernels.prepare_palettes(flat, SHARED_NORMAL_TOL if do_n else -1.0, P, G, shared)
     NP = P
     if do_n and not every:
         NP = aligned_empty((pal.size,), dtype)
-        _kernels.pack_normal_palettes(pal4, NP)
+        _kernels.pack_normal_palettes(flat, NP)
     if out is None:
         out = np.empty(lead + (V, 3), dtype)
     if do_n and out_normals is None:
