@@ -153,26 +153,40 @@ def visible_triangles_many(
     ``positions (D, N, 3)``, ``world_view_proj (D, 4, 4)``; returns ``triangles (D, T, 3)``, of
     which draw ``d`` uses the first ``first + count`` of its last subset, and each draw's subsets.
     ``out``: an int32 array of at least that shape to write them into (reused frame to frame)."""
-    d, n_sub, t = len(positions), len(subsets), len(triangles)
-    first, count = _subset_arrays(subsets)
-    p = np.ascontiguousarray(positions, np.float32).reshape(d, -1)
+    d = len(positions)
     nth = 1 if d == 1 else max(1, min(nb.get_num_threads(), d))
-    w = np.empty((nth, 7, p.shape[1] // 3), np.float64)  # per vertex: window x, y, box, clipped (SoA: vectorises)
-    keep = np.empty((nth, t), np.bool_)
-    if out is None or out.shape[0] < d or out.shape[1] < t or out.dtype != np.int32:
-        out = np.empty((d, t, 3), np.int32)
-    out_first = np.empty((d, n_sub), np.int64)
-    out_count = np.empty((d, n_sub), np.int64)
-    kept = np.empty(d, np.int64)
-    m = np.ascontiguousarray(world_view_proj, dtype=np.float64)
-    args = (triangles, first, count, float(size[0]), float(size[1]), pixel_centres)
+    a = _Draws(positions, world_view_proj, triangles, subsets, size, pixel_centres, out, nth)
+    p, m, common, w, keep, out, out_first, out_count, kept = a.p, a.m, a.common, a.w, a.keep, a.out, a.first, a.count, a.kept
     if nth == 1:  # (one draw: no threads to start)
         for k in range(d):
-            kept[k] = _visible(p[k], m[k], *args, w[0], keep[0], out[k], out_first[k], out_count[k])
+            kept[k] = _visible(p[k], m[k], *common, w[0], keep[0], out[k], out_first[k], out_count[k])
     else:
-        _visible_many(p, m, *args, w, keep, out, out_first, out_count, kept)
-    subs = [[(mi, int(out_first[k, s]) * 3, int(out_count[k, s]) * 3) for s, (mi, _, _) in enumerate(subsets)] for k in range(d)]
-    return out[:d, :t], subs
+        _visible_many(p, m, *common, w, keep, out, out_first, out_count, kept)
+    return out[:d, : len(triangles)], [a.subsets_of(k) for k in range(d)]
+
+
+class _Draws:
+    """The kernels' arrays for ``D`` draws of one mesh (``threads``: scratch for that many)."""
+
+    def __init__(self, positions, world_view_proj, triangles, subsets, size, pixel_centres, out, threads) -> None:  # type: ignore[no-untyped-def]
+        d, t = len(positions), len(triangles)
+        first, count = _subset_arrays(subsets)
+        self.subsets = subsets
+        self.p = np.ascontiguousarray(positions, np.float32).reshape(d, -1)
+        self.m = np.ascontiguousarray(world_view_proj, dtype=np.float64)
+        self.common = (triangles, first, count, float(size[0]), float(size[1]), bool(pixel_centres))
+        self.w = np.empty((threads, 7, self.p.shape[1] // 3), np.float64)  # per vertex: window x, y, box, clipped (SoA: vectorises)
+        self.keep = np.empty((threads, t), np.bool_)
+        if out is None or out.shape[0] < d or out.shape[1] < t or out.dtype != np.int32:
+            out = np.empty((d, t, 3), np.int32)
+        self.out = out
+        self.first = np.empty((d, len(subsets)), np.int64)
+        self.count = np.empty((d, len(subsets)), np.int64)
+        self.kept = np.empty(d, np.int64)
+
+    def subsets_of(self, k: int) -> list[tuple[int, int, int]]:
+        """Draw ``k``'s subsets ``(material, first index, index count)`` over its kept triangles."""
+        return [(mi, int(self.first[k, s]) * 3, int(self.count[k, s]) * 3) for s, (mi, _, _) in enumerate(self.subsets)]
 
 
 class BackgroundCull:
@@ -187,22 +201,13 @@ class BackgroundCull:
     def __init__(self, positions: NDArray[np.float32], world_view_proj: NDArray[np.float64], triangles: NDArray[np.int32],
                  subsets: list[tuple[int, int, int]], size: tuple[int, int], *, pixel_centres: bool = True,
                  out: NDArray[np.int32] | None = None) -> None:
-        d, t = len(positions), len(triangles)
-        self._subsets = subsets
-        first, count = _subset_arrays(subsets)
-        p = np.ascontiguousarray(positions, np.float32).reshape(d, -1)
-        if out is None or out.shape[0] < d or out.shape[1] < t or out.dtype != np.int32:
-            out = np.empty((d, t, 3), np.int32)
-        self.out = out
-        self._first = np.empty((d, len(subsets)), np.int64)
-        self._count = np.empty((d, len(subsets)), np.int64)
+        self._draws = a = _Draws(positions, world_view_proj, triangles, subsets, size, pixel_centres, out, 1)
+        self.out = a.out
         self._done = np.zeros(1, np.int64)
         self._error: BaseException | None = None
         self._started = threading.Event()
-        self._args = (p, np.ascontiguousarray(world_view_proj, np.float64), triangles, first, count, float(size[0]), float(size[1]),
-                      bool(pixel_centres), np.empty((7, p.shape[1] // 3), np.float64), np.empty(t, np.bool_), out,
-                      self._first, self._count, np.empty(d, np.int64), self._done)
-        self._n = d
+        self._args = (a.p, a.m, *a.common, a.w[0], a.keep[0], a.out, a.first, a.count, a.kept, self._done)
+        self._n = len(positions)
         with BackgroundCull._lock:
             if BackgroundCull._thread is None or not BackgroundCull._thread.is_alive():
                 BackgroundCull._thread = threading.Thread(target=BackgroundCull._serve, name="kinema-cull", daemon=True)
@@ -231,9 +236,7 @@ class BackgroundCull:
             os.sched_yield()
         if self._error is not None:
             raise self._error
-        subs = [(mi, int(self._first[d, s]) * 3, int(self._count[d, s]) * 3) for s, (mi, _, _) in enumerate(self._subsets)]
-        last = subs[-1] if subs else (0, 0, 0)
-        return self.out[d, : (last[1] + last[2]) // 3], subs
+        return self.out[d, : self._draws.kept[d]], self._draws.subsets_of(d)
 
     def finish(self) -> None:
         """Wait for every draw (the worker must be done with ``out`` before it is reused)."""
