@@ -21,7 +21,6 @@ followed by skinning (tests check every mode against it), at a fraction of the c
 
 from __future__ import annotations
 
-import os
 from collections.abc import Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from typing import Literal
@@ -29,6 +28,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..cpus import usable_cpus
 from ..math import quat
 from .animator import SceneAnimator
 from .sampling import CHANNELS, bound_ticks, decompose
@@ -289,10 +289,7 @@ class Crowd:
     def _threads(self) -> int:
         if self.threads is not None:
             return max(1, int(self.threads))
-        try:
-            return len(os.sched_getaffinity(0))
-        except AttributeError:  # pragma: no cover - not Linux
-            return os.cpu_count() or 1
+        return usable_cpus()
 
     def close(self) -> None:
         """Stop the worker threads (a later :meth:`update` starts them again)."""

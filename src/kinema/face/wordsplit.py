@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from ..cpus import usable_cpus
 from .wordworker import read_exact
 
 __all__ = ["recognize", "split_frame", "stitch", "text_of", "spelling", "is_filler", "worker", "Worker", "Words", "SPLIT_MIN_S", "OVERLAP_S"]
@@ -128,10 +129,7 @@ _WARNED = False
 
 
 def _cores() -> int:
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # pragma: no cover - not Linux
-        return os.cpu_count() or 1
+    return usable_cpus()
 
 
 def worker() -> Worker | None:

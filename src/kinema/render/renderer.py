@@ -15,7 +15,6 @@ Drawables come posed in one of three ways: static (mesh vertices times ``world``
 
 from __future__ import annotations
 
-import os
 import weakref
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -26,6 +25,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..conventions import FRONT_FACE, gl_matrix_bytes, gl_projection
+from ..cpus import usable_cpus
 from ..math import mat4
 from ..scene import Camera, Drawable, Material, Mesh, Snapshot, Sprite
 from .context import headless_context, software_rasterizer
@@ -139,7 +139,7 @@ class Renderer:
         if anisotropy is None:  # issue #10: auto, safe on software rasterisers
             anisotropy = default_anisotropy(self.ctx)
         self.cull = software_rasterizer(self.ctx) if cull is None else bool(cull)
-        self._cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+        self._cores = usable_cpus()
         self.morph_method = "auto"  # GPU morph targets: "auto", "streams" or "texture" (render/morph.py)
         self.textures = TextureCache(self.ctx, texture_dirs, anisotropy)
         self.animated = AnimatedTextures(self.ctx, self.textures)  # video textures, texture matrices (animtex)

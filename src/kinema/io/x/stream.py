@@ -32,6 +32,7 @@ import threading
 import numpy as np
 from numba import njit
 
+from ...cpus import usable_cpus
 from . import mszip
 from .binary import _scan, _view
 from .inflate import _ZLIB, _address, _bytes_address, _ccall3, _new_bytes, inflate_chunk, inflater_state
@@ -228,7 +229,7 @@ def start(data: bytes, float_size: int, path=None) -> Stream | None:
         return None
     if platform.machine().lower() not in ("x86_64", "amd64"):
         return None  # the producer publishes tokens without fences: x86's store order (TSO) is what keeps them in order
-    ncpu = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    ncpu = usable_cpus()
     if ncpu < 2:
         return None  # pinned to one CPU: a second thread would only take turns with the parser
     if mode != "1" and not _cpu_idle(ncpu):
