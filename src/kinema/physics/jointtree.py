@@ -31,6 +31,10 @@ from numpy.typing import NDArray
 from ._vec import qadd_rotvec, qrot
 
 _J = dict(cache=True, nogil=True, error_model="numpy")
+# Leaf kernels (they allocate nothing and return no array) compile without reference counting: each
+# array argument otherwise costs an atomic increment and decrement per call, a third of a rag-doll
+# step. What such a kernel calls is compiled the same way (numba: a callee takes its caller's flags).
+_L = dict(_J, _nrt=False)
 
 BODY, JOINT = 0, 1
 # workspace columns per node: D (then D⁻¹), L = D⁻¹ H(node, parent), the solve vector
@@ -127,13 +131,13 @@ def build_forest(joint_bodies: NDArray[np.int32], direct_ok: NDArray[np.bool_], 
     return nodes, np.array(starts, np.int64), direct
 
 
-@njit(**_J)
+@njit(**_L)
 def _lever(x, q, jf, j, body, side):
     o = 3 * side  # J_LA = 0, J_LB = 3
     return qrot((q[body, 0], q[body, 1], q[body, 2], q[body, 3]), (jf[j, o], jf[j, o + 1], jf[j, o + 2]))
 
 
-@njit(**_J)
+@njit(**_L)
 def _g_block(x, q, jf, j, body, side, g):
     """``g (3, 6)`` = the joint's Jacobian for that body: ± [I  -[r]×]."""
     r = _lever(x, q, jf, j, body, side)
@@ -150,7 +154,7 @@ def _g_block(x, q, jf, j, body, side, g):
     g[2, 4] = -s * r[0]
 
 
-@njit(**_J)
+@njit(**_L)
 def _cholesky6(tw, k):
     """Cholesky factor (lower, in place) of the SPD 6×6 block at ``tw[k, W_D:]``; the diagonal
     keeps the factor's reciprocals (the solves multiply instead of dividing)."""
@@ -167,7 +171,7 @@ def _cholesky6(tw, k):
             tw[k, W_D + r * 6 + c] = s * inv
 
 
-@njit(**_J)
+@njit(**_L)
 def _chol_solve6(tw, k, y0, y1, y2, y3, y4, y5):
     """``D⁻¹ y`` with the Cholesky factor of node ``k`` (a 6-tuple)."""
     o = W_D
@@ -187,7 +191,7 @@ def _chol_solve6(tw, k, y0, y1, y2, y3, y4, y5):
     return z0, z1, z2, z3, z4, z5
 
 
-@njit(**_J)
+@njit(**_L)
 def _invert3(tw, k):
     """Invert the symmetric 3×3 block at ``tw[k, W_D:]`` in place (adjugate)."""
     a, b, c = tw[k, W_D + 0], tw[k, W_D + 1], tw[k, W_D + 2]
@@ -207,7 +211,7 @@ def _invert3(tw, k):
     tw[k, W_D + 8] = c22 * inv
 
 
-@njit(**_J)
+@njit(**_L)
 def factor(x, q, inv_m, inv_i, jf, nodes, lo, hi, tw, mscale, scaled):
     """Factor the trees in node rows ``[lo, hi)`` at the current poses (into ``tw``).
 
@@ -302,7 +306,7 @@ def factor(x, q, inv_m, inv_i, jf, nodes, lo, hi, tw, mscale, scaled):
                 tw[p, W_D + 5 * 6 + c] -= r[0] * u1 - r[1] * u0
 
 
-@njit(**_J)
+@njit(**_L)
 def _solve(nodes, lo, hi, tw):
     """Solve with the factored trees; the right-hand side is in ``tw[:, W_X:]`` (solution there)."""
     for k in range(lo, hi):  # children to parents
@@ -350,7 +354,7 @@ def _solve(nodes, lo, hi, tw):
                 tw[k, W_X + r] -= s
 
 
-@njit(**_J)
+@njit(**_L)
 def _anchor(x, q, jf, j, body, side):
     o = 3 * side
     if body < 0:
@@ -359,7 +363,7 @@ def _anchor(x, q, jf, j, body, side):
     return (x[body, 0] + r[0], x[body, 1] + r[1], x[body, 2] + r[2])
 
 
-@njit(**_J)
+@njit(**_L)
 def _rhs(tw, k, pa, pb):
     """Row ``k``'s right-hand side ``-(pb - pa)`` (the rest of the row zero); returns ``|pb - pa|²``."""
     for c in range(3, 6):
@@ -373,7 +377,7 @@ def _rhs(tw, k, pa, pb):
     return c0 * c0 + c1 * c1 + c2 * c2
 
 
-@njit(**_J)
+@njit(**_L)
 def solve_positions(x, q, ji, jf, nodes, lo, hi, tw):
     """One direct position correction of every joint of the trees in rows ``[lo, hi)`` (factored
     at these poses or nearly): a Newton step of the whole chain. Returns the largest gap before it (m)."""
@@ -399,7 +403,7 @@ def solve_positions(x, q, ji, jf, nodes, lo, hi, tw):
     return np.sqrt(worst)
 
 
-@njit(**_J)
+@njit(**_L)
 def _point_velocity(x, q, v, w, jf, j, body, side):
     if body < 0:
         return (0.0, 0.0, 0.0)
@@ -409,7 +413,7 @@ def _point_velocity(x, q, v, w, jf, j, body, side):
             v[body, 2] + w[body, 0] * r[1] - w[body, 1] * r[0])
 
 
-@njit(**_J)
+@njit(**_L)
 def solve_velocities(x, q, v, w, inv_m, ji, jf, nodes, lo, hi, tw):
     """Project the velocities so no joint of the trees in ``[lo, hi)`` opens (factored at these
     poses): the least kinetic-energy change that zeroes every relative anchor velocity. Returns

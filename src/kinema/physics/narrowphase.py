@@ -18,12 +18,16 @@ from numba import njit
 from ._vec import add, cross, dot, norm, qrot, qrot_inv, scale, sub, unit
 
 _J = dict(cache=True, nogil=True, error_model="numpy")
+# Leaf kernels (they allocate nothing and return no array) compile without reference counting: each
+# array argument otherwise costs an atomic increment and decrement per call, a third of a rag-doll
+# step. What such a kernel calls is compiled the same way (numba: a callee takes its caller's flags).
+_L = dict(_J, _nrt=False)
 
 BOX, SPHERE, CAPSULE = 0, 1, 2
 MAX_PAIR_CONTACTS = 8
 
 
-@njit(**_J)
+@njit(**_L)
 def _put(out, k, pa, pb, n):
     out[k, 0] = pa[0]
     out[k, 1] = pa[1]
@@ -37,7 +41,7 @@ def _put(out, k, pa, pb, n):
     return k + 1
 
 
-@njit(**_J)
+@njit(**_L)
 def closest_on_segment(p0, p1, c):
     d = sub(p1, p0)
     dd = dot(d, d)
@@ -48,7 +52,7 @@ def closest_on_segment(p0, p1, c):
     return add(p0, scale(d, t)), t
 
 
-@njit(**_J)
+@njit(**_L)
 def closest_segments(p1, q1, p2, q2):
     """Closest points of segments ``p1q1`` and ``p2q2`` (Ericson, Real-Time Collision Detection 5.1.9)."""
     d1 = sub(q1, p1)
@@ -82,13 +86,13 @@ def closest_segments(p1, q1, p2, q2):
     return add(p1, scale(d1, s)), add(p2, scale(d2, t))
 
 
-@njit(**_J)
+@njit(**_L)
 def capsule_ends(x, q, dims):
     ax = qrot(q, (0.0, dims[1], 0.0))
     return sub(x, ax), add(x, ax)
 
 
-@njit(**_J)
+@njit(**_L)
 def sphere_sphere(ca, ra, cb, rb, margin, out, k):
     d = sub(ca, cb)
     n, dist = unit(d)
@@ -99,7 +103,7 @@ def sphere_sphere(ca, ra, cb, rb, margin, out, k):
     return _put(out, k, sub(ca, scale(n, ra)), add(cb, scale(n, rb)), n)
 
 
-@njit(**_J)
+@njit(**_L)
 def sphere_box(c, r, xb, qb, hb, margin, out, k):
     """Sphere (A) against box (B)."""
     p = qrot_inv(qb, sub(c, xb))
@@ -128,7 +132,7 @@ def sphere_box(c, r, xb, qb, hb, margin, out, k):
     return _put(out, k, sub(c, scale(n, r)), pb, n)
 
 
-@njit(**_J)
+@njit(**_L)
 def _flip(out, k0, k1):
     for k in range(k0, k1):
         for j in range(3):
@@ -138,14 +142,14 @@ def _flip(out, k0, k1):
             out[k, 6 + j] = -out[k, 6 + j]
 
 
-@njit(**_J)
+@njit(**_L)
 def capsule_sphere(xa, qa, da, c, r, margin, out, k):
     p0, p1 = capsule_ends(xa, qa, da)
     s, _ = closest_on_segment(p0, p1, c)
     return sphere_sphere(s, da[0], c, r, margin, out, k)
 
 
-@njit(**_J)
+@njit(**_L)
 def capsule_capsule(xa, qa, da, xb, qb, db, margin, out, k):
     a0, a1 = capsule_ends(xa, qa, da)
     b0, b1 = capsule_ends(xb, qb, db)
@@ -168,7 +172,7 @@ def capsule_capsule(xa, qa, da, xb, qb, db, margin, out, k):
     return sphere_sphere(s, da[0], t, db[0], margin, out, k)
 
 
-@njit(**_J)
+@njit(**_L)
 def capsule_box(xa, qa, da, xb, qb, hb, margin, out, k):
     a0, a1 = capsule_ends(xa, qa, da)
     r = da[0]
@@ -191,7 +195,7 @@ def capsule_box(xa, qa, da, xb, qb, hb, margin, out, k):
     return k
 
 
-@njit(**_J)
+@njit(**_L)
 def _clip(poly, n_in, tmp, axis, offset, sign):
     """Keep the part of polygon ``poly[:n_in]`` with ``sign * (p · axis) <= offset``; result in ``poly``."""
     n_out = 0
@@ -219,12 +223,12 @@ def _clip(poly, n_in, tmp, axis, offset, sign):
     return n_out
 
 
-@njit(**_J)
+@njit(**_L)
 def _axes(q):
     return qrot(q, (1.0, 0.0, 0.0)), qrot(q, (0.0, 1.0, 0.0)), qrot(q, (0.0, 0.0, 1.0))
 
 
-@njit(**_J)
+@njit(**_L)
 def _face_contacts(xr, qr, hr, i, nr, xi, qi, hi, margin, poly, tmp, pts, npts):
     """Clip the incident box's face against reference face ``i`` (outward normal ``nr``).
 
@@ -280,17 +284,15 @@ def _face_contacts(xr, qr, hr, i, nr, xi, qi, hi, margin, poly, tmp, pts, npts):
     return npts
 
 
-@njit(**_J)
+@njit(**_L)
 def _reduce4(pts, m):
     """Keep at most four of ``m`` clipped points: the deepest and three that span the patch."""
     if m <= 4:
         return m
-    keep = np.empty(4, np.int64)
     best = 0
     for j in range(1, m):
         if pts[j, 6] > pts[best, 6]:
             best = j
-    keep[0] = best
     far = -1.0
     b1 = best
     for j in range(m):
@@ -298,7 +300,6 @@ def _reduce4(pts, m):
         if d > far:
             far = d
             b1 = j
-    keep[1] = b1
     p0 = (pts[best, 3], pts[best, 4], pts[best, 5])
     p1 = (pts[b1, 3], pts[b1, 4], pts[b1, 5])
     e = sub(p1, p0)
@@ -313,7 +314,6 @@ def _reduce4(pts, m):
             amax = a
             b2 = j
             ref = cr
-    keep[2] = b2
     amin = 0.0
     b3 = best
     for j in range(m):
@@ -322,30 +322,39 @@ def _reduce4(pts, m):
         if a < amin:
             amin = a
             b3 = j
-    keep[3] = b3
-    n = 0
-    tmp = np.empty((4, 7))
-    for a in range(4):
-        dup = False
-        for b in range(a):
-            if keep[b] == keep[a]:
-                dup = True
-        if not dup:
-            for t in range(7):
-                tmp[n, t] = pts[keep[a], t]
-            n += 1
-    for a in range(n):
-        for t in range(7):
-            pts[a, t] = tmp[a, t]
+    # the kept rows, distinct, in that order, moved to the front (held as tuples: no allocation)
+    r0, r1, r2, r3 = _row7(pts, best), _row7(pts, b1), _row7(pts, b2), _row7(pts, b3)
+    _put7(pts, 0, r0)
+    n = 1
+    if b1 != best:
+        _put7(pts, n, r1)
+        n += 1
+    if b2 != best and b2 != b1:
+        _put7(pts, n, r2)
+        n += 1
+    if b3 != best and b3 != b1 and b3 != b2:
+        _put7(pts, n, r3)
+        n += 1
     return n
 
 
-@njit(**_J)
+@njit(**_L)
+def _row7(pts, j):
+    return (pts[j, 0], pts[j, 1], pts[j, 2], pts[j, 3], pts[j, 4], pts[j, 5], pts[j, 6])
+
+
+@njit(**_L)
+def _put7(pts, j, r):
+    for t in range(7):
+        pts[j, t] = r[t]
+
+
+@njit(**_L)
 def _absdots(a, B):
     return (abs(dot(a, B[0])) + 1e-9, abs(dot(a, B[1])) + 1e-9, abs(dot(a, B[2])) + 1e-9)
 
 
-@njit(**_J)
+@njit(**_L)
 def box_box(xa, qa, ha, xb, qb, hb, margin, out, k, poly, tmp, pts):
     """Separating-axis test of two boxes and a contact manifold of up to four points."""
     A = _axes(qa)
@@ -423,7 +432,7 @@ def box_box(xa, qa, ha, xb, qb, hb, margin, out, k, poly, tmp, pts):
     return k
 
 
-@njit(**_J)
+@njit(**_L)
 def collide(ta, xa, qa, da, tb, xb, qb, db, margin, out, k, poly, tmp, pts):
     """Contacts of shape A against shape B appended to ``out`` from row ``k``; returns the new count."""
     k0 = k
@@ -454,7 +463,7 @@ def collide(ta, xa, qa, da, tb, xb, qb, db, margin, out, k, poly, tmp, pts):
     return k
 
 
-@njit(**_J)
+@njit(**_L)
 def collide_plane(ta, x, q, d, plane, margin, out, k):
     """Contacts of a shape against the half-space ``n · p + d >= 0`` (``plane = (n, d)``)."""
     n = (plane[0], plane[1], plane[2])
