@@ -11,11 +11,10 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from ._vec import LEAF
+
 _J = dict(cache=True, nogil=True, error_model="numpy")
-# Leaf kernels (they allocate nothing and return no array) compile without reference counting: each
-# array argument otherwise costs an atomic increment and decrement per call, a third of a rag-doll
-# step. What such a kernel calls is compiled the same way (numba: a callee takes its caller's flags).
-_L = dict(_J, _nrt=False)
+_L = LEAF  # (physics._vec: no reference counting)
 
 
 @njit(**_L)

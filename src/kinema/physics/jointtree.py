@@ -28,13 +28,10 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from ._vec import qadd_rotvec, qrot
+from ._vec import LEAF, qadd_rotvec, qrot
 
 _J = dict(cache=True, nogil=True, error_model="numpy")
-# Leaf kernels (they allocate nothing and return no array) compile without reference counting: each
-# array argument otherwise costs an atomic increment and decrement per call, a third of a rag-doll
-# step. What such a kernel calls is compiled the same way (numba: a callee takes its caller's flags).
-_L = dict(_J, _nrt=False)
+_L = LEAF  # (physics._vec: no reference counting)
 
 BODY, JOINT = 0, 1
 # workspace columns per node: D (then D⁻¹), L = D⁻¹ H(node, parent), the solve vector

@@ -15,13 +15,10 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ._vec import add, cross, dot, norm, qrot, qrot_inv, scale, sub, unit
+from ._vec import LEAF, add, cross, dot, norm, qrot, qrot_inv, scale, sub, unit
 
 _J = dict(cache=True, nogil=True, error_model="numpy")
-# Leaf kernels (they allocate nothing and return no array) compile without reference counting: each
-# array argument otherwise costs an atomic increment and decrement per call, a third of a rag-doll
-# step. What such a kernel calls is compiled the same way (numba: a callee takes its caller's flags).
-_L = dict(_J, _nrt=False)
+_L = LEAF  # (physics._vec: no reference counting)
 
 BOX, SPHERE, CAPSULE = 0, 1, 2
 MAX_PAIR_CONTACTS = 8

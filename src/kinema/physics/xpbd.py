@@ -32,6 +32,7 @@ import numpy as np
 from numba import njit, prange
 
 from ._vec import (
+    LEAF,
     add, cross, dot, inv_inertia_mul, norm, qconj, qexp_axis, qlog, qmul, qnormalize,
     qadd_rotvec, qrot, qrot_inv, scale, sub, unit,
 )
@@ -42,10 +43,7 @@ from .islands import build_islands
 from .narrowphase import MAX_PAIR_CONTACTS, SPHERE, collide, collide_plane
 
 _J = dict(cache=True, nogil=True, error_model="numpy")
-# Leaf kernels (they allocate nothing and return no array) compile without reference counting: each
-# array argument otherwise costs an atomic increment and decrement per call, a third of a rag-doll
-# step. What such a kernel calls is compiled the same way (numba: a callee takes its caller's flags).
-_L = dict(_J, _nrt=False)
+_L = LEAF  # (physics._vec: no reference counting)
 
 # joint float columns
 J_LA, J_LB = 0, 3            # anchors in body A / body B space (world point when the body is -1)
