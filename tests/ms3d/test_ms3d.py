@@ -220,3 +220,36 @@ def test_corpus_files_load():
     assert not jeep.animation_sets and jeep.meshes[0].skin is None and jeep.meshes[0].n_triangles == 2032
     spheres = kinema.load(base / "assimp" / "twospheres_withmats.ms3d")
     assert sorted(set(spheres.meshes[0].face_materials.tolist())) == [0, 1]
+
+
+# -- found by the format fuzz (tests/fuzz/formats.py): non-finite floats were loaded as they were
+
+
+@pytest.mark.parametrize("where, expected_offset, what", [
+    ("position", 16, "vertex 0 has a non-finite position"),
+    ("normal", 16 + 3 * 15 + 2, "triangle 0 has a non-finite normals"),
+    ("key", None, "joint 0 rotation key 1 has a non-finite time"),
+])
+def test_non_finite_floats_are_format_errors_with_offsets(where, expected_offset, what):
+    nan = float("nan")
+    verts = [((nan if where == "position" else 1, 2, 3), 0), ((4, 5, 6), 0), ((7, 8, 9), 0)]
+    nrm = [[0, 0, 1], [0, nan, 1], [0, 0, 1]] if where == "normal" else N0
+    keys = ((1 / 24, (0, 0, 0)), (nan, (0, 0.5, 0))) if where == "key" else ((1 / 24, (0, 0, 0)),)
+    data = build(verts, [((0, 1, 2), nrm, (0, 1, 0), (0, 0, 1), 0)], joints=[("j", "", (0, 0, 0), (1, 2, 3), list(keys), [])])
+    with pytest.raises(FormatError, match=what) as ei:
+        parse_ms3d(data, "bad.ms3d")
+    assert ei.value.path.name == "bad.ms3d" and ei.value.offset is not None
+    if expected_offset is not None:
+        assert ei.value.offset == expected_offset
+
+
+def test_infinite_fps_and_bad_references_have_offsets():
+    verts = [((1, 2, 3), 0), ((4, 5, 6), 0), ((7, 8, 9), 0)]
+    with pytest.raises(FormatError, match="animation fps is inf"):
+        parse_ms3d(build(verts, [TRI], joints=[("j", "", (0, 0, 0), (0, 0, 0), [], [])], fps=float("inf")))
+    with pytest.raises(FormatError, match="vertex 1 refers to joint 3 of 1") as ei:
+        parse_ms3d(build([((1, 2, 3), 0), ((4, 5, 6), 3), ((7, 8, 9), 0)], [TRI], joints=[("j", "", (0, 0, 0), (0, 0, 0), [], [])]))
+    assert ei.value.offset == 16 + 15 + 13
+    with pytest.raises(FormatError, match="refers to material 2 of 0") as ei:
+        parse_ms3d(build(verts, [TRI], groups=[("g", [0], 2)]))
+    assert ei.value.offset is not None

@@ -144,6 +144,21 @@ class _Reader:
         return self.array(dt, 1, what)[0].item()
 
 
+def _finite(r: _Reader, records: NDArray, fields: tuple[str, ...], start: int, what: str, one: bool = False) -> None:
+    """Every float of ``fields`` in ``records`` (read at ``start``) is finite, else a FormatError at the record."""
+    if not len(records):
+        return
+    ok = np.ones(len(records), dtype=bool)
+    for name in fields:
+        ok &= np.isfinite(records[name].reshape(len(records), -1)).all(axis=1)
+    if not ok.all():
+        bad = int(np.argmin(ok))
+        field = next(n for n in fields if not np.isfinite(records[n][bad]).all())
+        r.pos = start + bad * records.dtype.itemsize
+        label = what if one else f"{what} {bad}"
+        raise r.fail(f"{label} has a non-finite {field}", expected="finite float32 values", found=str(records[field][bad].tolist()))
+
+
 def _comments(r: _Reader, n_items: int, what: str) -> list[str]:
     out = [""] * n_items
     count = int(r.scalar("<u4", f"{what} comment count"))
@@ -168,16 +183,20 @@ def parse_ms3d(data: bytes, path: str | PathLike[str] | None = None) -> MS3DFile
         r.pos -= 4
         raise r.fail(f"unsupported MS3D version {version}", expected="3 or 4")
     nv = int(r.scalar("<u2", "the vertex count"))
+    vert_at = r.pos
     vertices = r.array(VERTEX, nv, f"{nv} vertices")
+    _finite(r, vertices, ("position",), vert_at, "vertex")
     nt = int(r.scalar("<u2", "the triangle count"))
     tri_at = r.pos
     triangles = r.array(TRIANGLE, nt, f"{nt} triangles")
+    _finite(r, triangles, ("normals", "u", "v"), tri_at, "triangle")
     if nt and int(triangles["vertices"].max()) >= nv:
         bad = int(np.flatnonzero((triangles["vertices"] >= nv).any(axis=1))[0])
         r.pos = tri_at + bad * TRIANGLE.itemsize
         raise r.fail(f"triangle {bad} refers to vertex {int(triangles['vertices'][bad].max())}", expected=f"indices below {nv}")
     ng = int(r.scalar("<u2", "the group count"))
     groups: list[MS3DGroup] = []
+    group_mat_at: list[int] = []
     for g in range(ng):
         flags = int(r.scalar("u1", f"group {g}"))
         name = _text(bytes(r.take(32, f"group {g} name")))
@@ -187,29 +206,47 @@ def parse_ms3d(data: bytes, path: str | PathLike[str] | None = None) -> MS3DFile
         if n and int(tris.max()) >= nt:
             r.pos = at
             raise r.fail(f"group {name!r} refers to triangle {int(tris.max())}", expected=f"indices below {nt}")
+        mat_at = r.pos
         mat = int(r.scalar("i1", f"group {g} material"))
         groups.append(MS3DGroup(flags, name, tris, mat))
+        group_mat_at.append(mat_at)
     if nt and ng and int(triangles["group"].max()) >= ng:
         raise FormatError(f"a triangle refers to group {int(triangles['group'].max())} of {ng}", path=path, offset=tri_at)
     nm = int(r.scalar("<u2", "the material count"))
+    mat_at = r.pos
     materials = r.array(MATERIAL, nm, f"{nm} materials")
-    for g in groups:
+    _finite(r, materials, ("ambient", "diffuse", "specular", "emissive", "shininess", "transparency"), mat_at, "material")
+    for g, at in zip(groups, group_mat_at):
         if g.material >= nm:
-            raise FormatError(f"group {g.name!r} refers to material {g.material} of {nm}", path=path)
+            raise FormatError(f"group {g.name!r} refers to material {g.material} of {nm}", path=path, offset=at,
+                              expected=f"-1 (none) or below {nm}")
+    fps_at = r.pos
     fps = float(r.scalar("<f4", "the animation fps"))
+    if not np.isfinite(fps):
+        r.pos = fps_at
+        raise r.fail(f"animation fps is {fps}", expected="a finite number")
     current = float(r.scalar("<f4", "the current time"))
     total = int(r.scalar("<i4", "the total frame count"))
     nj = int(r.scalar("<u2", "the joint count"))
     joints: list[MS3DJoint] = []
     for j in range(nj):
-        head = r.array(_JOINT_HEAD, 1, f"joint {j}")[0]
+        at = r.pos
+        head_rec = r.array(_JOINT_HEAD, 1, f"joint {j}")
+        _finite(r, head_rec, ("rotation", "position"), at, f"joint {j}", one=True)
+        head = head_rec[0]
+        at = r.pos
         rk = r.array(KEY, int(head["n_rot"]), f"joint {j} rotation keys")
+        _finite(r, rk, ("time", "value"), at, f"joint {j} rotation key")
+        at = r.pos
         pk = r.array(KEY, int(head["n_pos"]), f"joint {j} position keys")
+        _finite(r, pk, ("time", "value"), at, f"joint {j} position key")
         joints.append(
             MS3DJoint(int(head["flags"]), _text(head["name"]), _text(head["parent"]), head["rotation"].copy(), head["position"].copy(), rk, pk)
         )
     if nv and int(vertices["bone"].max(initial=-1)) >= nj:
-        raise FormatError(f"a vertex refers to joint {int(vertices['bone'].max())} of {nj}", path=path)
+        bad = int(np.argmax(vertices["bone"] >= nj))
+        raise FormatError(f"vertex {bad} refers to joint {int(vertices['bone'][bad])} of {nj}", path=path,
+                          offset=vert_at + bad * VERTEX.itemsize + 13, expected=f"-1 (none) or below {nj}")
     out = MS3DFile(version, vertices, triangles, groups, materials, fps, current, total, joints)
     _extras(r, out)
     out.trailing = r.left
