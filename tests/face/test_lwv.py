@@ -175,3 +175,39 @@ def test_bad_lwv_is_a_clear_error(mutate, message):
 def test_reversed_mark_is_an_error():
     with pytest.raises(FormatError, match="before it starts"):
         parse_lwv(make_lwv([(882, 441, b"0x0074")]))
+
+
+# -- found by the format fuzz (tests/fuzz/formats.py)
+
+
+def test_mark_past_the_audio_is_a_format_error_with_its_offset(tmp_path):
+    # a mark ending at byte 2^63: ConvLWV's time rule overflowed into a negative time, which the
+    # PhonemeSequence refused with an error naming no file
+    p = tmp_path / "far.lwv"
+    p.write_bytes(make_lwv([(0, 1 << 63, b"0x0259\0")]))
+    with pytest.raises(FormatError, match=r"phoneme mark ends at byte 9223372036854775808, past the 22050 bytes of audio") as ei:
+        read_lwv(p)
+    assert ei.value.path == p and ei.value.offset is not None
+    # a mark ending exactly at the end of the audio is how LISET writes the last one
+    assert len(parse_lwv(make_lwv([(0, 22050, b"0x0259\0")])).phonemes) == 1
+
+
+@pytest.mark.parametrize("label", [b"-0x5\0", b"0xffffffffffffffffff\0", b"0x0259+0x110000\0"])
+def test_label_outside_unicode_is_a_format_error(label, tmp_path):
+    p = tmp_path / "lbl.lwv"
+    p.write_bytes(make_lwv([(0, 100, label)]))
+    with pytest.raises(FormatError, match="not an IPA") as ei:
+        read_lwv(p)
+    assert ei.value.path == p
+
+
+@pytest.mark.parametrize("text", ['{"0x025b": 1e400}', '{"0x025b": -1}', '{"0x025b": 4294967296}', '{"0x025b": NaN}'])
+def test_json_remap_code_outside_a_dword_is_a_format_error(text, tmp_path):
+    # 1e400 (infinity) raised OverflowError from int(); -1 and 2^32 an OverflowError from NumPy
+    p = tmp_path / "t.json"
+    p.write_text(text)
+    with pytest.raises(FormatError, match="bad JSON remap table") as ei:
+        read_ipa(p)
+    assert ei.value.path == p
+    with pytest.raises(FormatError, match="not a DWORD"):
+        RemapTable.cleared().set(0x25B, -1)

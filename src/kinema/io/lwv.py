@@ -88,9 +88,12 @@ class LwvFile:
 
 def _codes(label: str, path: Path | None) -> tuple[int, ...]:
     try:
-        return tuple(int(part, 16) for part in label.split("+"))
+        codes = tuple(int(part, 16) for part in label.split("+"))
     except ValueError:
         raise FormatError(f"phoneme mark label {label!r} is not hex IPA codes", path=path, expected="'0x0259' or '0x0251+0x026a'") from None
+    if not all(0 <= c <= 0x10FFFF for c in codes):
+        raise FormatError(f"phoneme mark label {label!r} is not an IPA (Unicode) code", path=path, expected="codes 0x0000..0x10ffff")
+    return codes
 
 
 def _chunks(data: bytes, start: int, stop: int, path: Path | None) -> list[tuple[bytes, int, int]]:
@@ -109,7 +112,7 @@ def _chunks(data: bytes, start: int, stop: int, path: Path | None) -> list[tuple
     return out
 
 
-def _marks(data: bytes, o: int, stop: int, path: Path | None, what: str) -> LwvMarks:
+def _marks(data: bytes, o: int, stop: int, path: Path | None, what: str, audio_bytes: int) -> LwvMarks:
     starts, ends, labels = [], [], []
     while o < stop:
         if o + 20 > stop:
@@ -119,6 +122,9 @@ def _marks(data: bytes, o: int, stop: int, path: Path | None, what: str) -> LwvM
             raise FormatError(f"{what} mark label of {n} bytes runs past its list", path=path, offset=o + 16)
         if e < s:
             raise FormatError(f"{what} mark ends (byte {e}) before it starts (byte {s})", path=path, offset=o)
+        if e > audio_bytes:
+            raise FormatError(f"{what} mark ends at byte {e}, past the {audio_bytes} bytes of audio", path=path, offset=o + 8,
+                              expected=f"at most {audio_bytes}")
         raw = data[o + 20 : o + 20 + n].split(b"\0", 1)[0]
         try:
             labels.append(raw.decode("ascii"))
@@ -171,9 +177,9 @@ def parse_lwv(data: bytes, path: Path | None = None) -> LwvFile:
         if kind == b"LCID" and size >= 8:
             (lcid,) = struct.unpack_from("<I", data, body + 4)
         elif kind == b"WMRK":
-            words = _marks(data, body + 4, body + size, path, "word")
+            words = _marks(data, body + 4, body + size, path, "word", audio[1])
         elif kind == b"PMRK":
-            phonemes = _marks(data, body + 4, body + size, path, "phoneme")
+            phonemes = _marks(data, body + 4, body + size, path, "phoneme", audio[1])
     if phonemes is None:
         raise FormatError("LISET marks have no phoneme list (LIST 'PMRK')", path=path, offset=wpmk[0])
     empty = LwvMarks(np.zeros(0, np.uint64), np.zeros(0, np.uint64), [])
@@ -219,6 +225,8 @@ class RemapTable:
         """The *Modify Conversion Value* dialog: IPA value ``ipa`` becomes ``code``."""
         if not 0 <= ipa < len(self.table):
             raise FormatError(f"IPA value 0x{ipa:04x} is outside the table (0..0x{len(self.table) - 1:04x})")
+        if not 0 <= code <= 0xFFFFFFFF:
+            raise FormatError(f"code {code} for IPA value 0x{ipa:04x} is not a DWORD", expected="0..4294967295")
         self.table[ipa] = code
 
     def __call__(self, codes: NDArray[np.integer] | list[int]) -> NDArray[np.uint32]:
@@ -250,7 +258,7 @@ def read_ipa(path: str | PathLike[str]) -> RemapTable:
             for k, v in obj.items():
                 tab.set(int(k, 0), int(v))
             return tab
-        except (ValueError, TypeError, AttributeError) as exc:
+        except (ValueError, TypeError, AttributeError, OverflowError) as exc:
             raise FormatError(f"bad JSON remap table: {exc}", path=p, expected='{"0x025b": 10, ...}') from None
     if len(data) == 0 or len(data) % 4:
         raise FormatError(f"binary .ipa table of {len(data)} bytes", path=p, expected="a whole number of DWORDs (the CD's is 4096 bytes)")
