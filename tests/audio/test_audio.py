@@ -253,3 +253,19 @@ def test_mix_resamples_frequency_preserved():
     out = mix([(0.0, tone(440, 1.0, 22050, 1))], 1.0, rate=48000, channels=1)
     spec = np.abs(np.fft.rfft(out.samples[:, 0]))
     assert np.argmax(spec) * 48000 / out.frames == pytest.approx(440, abs=1.5)
+
+
+def test_wave_with_an_unknown_codec_is_an_input_error(tmp_path):
+    # found by the format fuzz (tests/fuzz/formats.py): FFmpeg opens the stream but has no decoder,
+    # and load_sound read codec_context.channels of None (AttributeError)
+    import struct
+
+    from kinema.errors import InputError
+
+    fmt = struct.pack("<HHIIHH", 0x9999, 1, 8000, 16000, 2, 16)
+    body = b"WAVE" + b"fmt " + struct.pack("<I", len(fmt)) + fmt + b"data" + struct.pack("<I", 64) + bytes(64)
+    p = tmp_path / "odd.wav"
+    p.write_bytes(b"RIFF" + struct.pack("<I", len(body)) + body)
+    with pytest.raises(InputError, match="codec cannot be decoded") as ei:
+        load_sound(p)
+    assert ei.value.path == p

@@ -64,6 +64,8 @@ def load_sound(path: str | os.PathLike[str], *, rate: int | None = None, channel
         if not streams:
             raise InputError("file has no audio stream", path=p)
         stream = streams[0]
+        if stream.codec_context is None:  # FFmpeg found a stream but has no decoder for its codec
+            raise InputError("the audio stream's codec cannot be decoded", path=p, expected="a sound file FFmpeg decodes (.wav, .mp3, .ogg ...)")
         src_channels = stream.codec_context.channels or 1
         out_rate = int(rate or stream.codec_context.sample_rate or stream.rate or 44100)
         out_channels = int(channels or src_channels)
