@@ -258,7 +258,7 @@ def test_bad_gltf_is_one_line_error(tmp_path, capsys):
     js = tmp_path / "bad.gltf"
     js.write_text('{"asset": {"version": "2.0"}, "nodes": [{"children": [5]}]}')
     assert main(["info", str(js)]) == 2
-    assert "child 5 does not exist" in capsys.readouterr().err
+    assert "nodes[0].children[0]: index 5 does not exist" in capsys.readouterr().err
 
 
 def test_mesh_without_triangles_and_empty_scene(tmp_path):
@@ -547,3 +547,103 @@ def test_demo_runs_on_a_cd_converted_to_glb(tmp_path, capsys):
         pics.append(np.asarray(Image.open(tmp_path / name).convert("RGB"), dtype=float))
     assert "Chap06/Data/tiny.glb" in capsys.readouterr().out
     assert np.abs(pics[0][120:] - pics[1][120:]).mean() < 0.5
+
+
+# -- found by the format fuzz (tests/fuzz/formats.py): a hand-written one-triangle document, each
+# case one edit of it; before the fix each raised TypeError/ValueError/IndexError/AttributeError
+# from pygltflib's unchecked values, or loaded NaN positions / an out-of-range morph target
+
+
+def _tri_doc(positions=((0, 0, 0), (1, 0, 0), (0, 1, 0)), anim=None) -> dict:
+    import base64
+    import struct
+
+    blob = struct.pack("<9f", *np.ravel(positions)) + struct.pack("<3H", 0, 1, 2) + b"\0\0" + struct.pack("<2f", 0.0, 1.0)
+    blob += struct.pack("<8f", 0, 0, 0, 1, 0, 0, 0, 1)
+    doc = {
+        "asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": [0]}], "nodes": [{"mesh": 0}],
+        "meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "indices": 1}]}],
+        "buffers": [{"byteLength": len(blob), "uri": "data:application/octet-stream;base64," + base64.b64encode(blob).decode()}],
+        "bufferViews": [{"buffer": 0, "byteOffset": 0, "byteLength": 36}, {"buffer": 0, "byteOffset": 36, "byteLength": 6},
+                        {"buffer": 0, "byteOffset": 44, "byteLength": 8}, {"buffer": 0, "byteOffset": 52, "byteLength": 32}],
+        "accessors": [{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3"},
+                      {"bufferView": 1, "componentType": 5123, "count": 3, "type": "SCALAR"},
+                      {"bufferView": 2, "componentType": 5126, "count": 2, "type": "SCALAR"},
+                      {"bufferView": 3, "componentType": 5126, "count": 2, "type": "VEC4"}],
+    }
+    if anim is not None:
+        doc["animations"] = [{"samplers": [{"input": 2, "output": 3}], "channels": [{"sampler": 0, "target": {"node": 0, "path": anim}}]}]
+    return doc
+
+
+def _write(tmp_path, doc, name="t.gltf"):
+    import json
+
+    p = tmp_path / name
+    p.write_text(json.dumps(doc))
+    return p
+
+
+def test_tri_doc_loads(tmp_path):
+    sc = kinema.load(_write(tmp_path, _tri_doc(anim="rotation")))
+    assert sc.meshes[0].n_vertices == 3 and len(sc.animation_sets) == 1
+
+
+@pytest.mark.parametrize("edit, message", [
+    (lambda d: d["accessors"][0].update(count=None), r"accessors\[0\].count is malformed \(expected an integer >= 0, found None\)"),
+    (lambda d: d["bufferViews"][0].update(buffer=None), r"bufferViews\[0\].buffer is malformed \(expected an index 0..0, found None\)"),
+    (lambda d: d["bufferViews"][1].update(byteLength=None), r"bufferViews\[1\].byteLength is malformed"),
+    (lambda d: d["accessors"][0].update(bufferView=9), r"accessors\[0\].bufferView: index 9 does not exist"),
+    (lambda d: d["accessors"][0].update(type="VEC2"), r"POSITION \(accessor 0\) is VEC2 \(expected VEC3\)"),
+    (lambda d: d["accessors"][1].update(componentType=5126, count=1), r"indices \(accessor 1\) has float components"),
+    (lambda d: d["nodes"][0].update(rotation=[0, 0, 0]), r"nodes\[0\].rotation is malformed \(expected 4 finite numbers"),
+    (lambda d: d["meshes"][0]["primitives"][0].update(targets=[[1]]), r"targets\[0\] is malformed"),
+    (lambda d: d["accessors"][0].update(bufferView=None, count=2**53), r"accessors\[0\].count is malformed \(expected at most"),
+    (lambda d: d["accessors"][0].update(sparse={"count": 1, "indices": {"bufferView": 1, "componentType": 5123, "byteOffset": 100},
+                                                "values": {"bufferView": 0}}), r"sparse elements do not fit"),
+])
+def test_malformed_document_is_one_format_error(tmp_path, edit, message):
+    doc = _tri_doc()
+    edit(doc)
+    p = _write(tmp_path, doc)
+    with pytest.raises(InputError, match=message) as ei:
+        kinema.load(p)
+    assert ei.value.path == p
+
+
+def test_non_finite_positions_are_an_error_not_a_nan_mesh(tmp_path):
+    p = _write(tmp_path, _tri_doc(positions=((0, 0, 0), (np.nan, 0, 0), (0, 1, 0))))
+    with pytest.raises(InputError, match=r"POSITION \(accessor 0\) holds non-finite values") as ei:
+        kinema.load(p)
+    assert ei.value.path == p
+
+
+def test_animation_output_of_the_wrong_width_names_the_file(tmp_path):
+    doc = _tri_doc(anim="rotation")
+    doc["accessors"][3].update(type="VEC3", count=2)
+    p = _write(tmp_path, doc)
+    with pytest.raises(InputError, match="output has 3 components for a rotation channel") as ei:
+        kinema.load(p)
+    assert ei.value.path == p
+
+
+def test_weights_channel_on_a_mesh_without_targets_is_skipped(tmp_path):
+    doc = _tri_doc(anim="weights")
+    doc["accessors"][3].update(type="SCALAR", count=2)
+    sc = kinema.load(_write(tmp_path, doc))
+    assert sc.morph_sets == [] and any("no morph targets" in w for w in sc.extras["warnings"])
+
+
+def test_empty_animation_output_loads(tmp_path):
+    doc = _tri_doc(anim="translation")
+    doc["accessors"][2].update(count=0)
+    doc["accessors"][3].update(type="VEC3", count=0)
+    kinema.load(_write(tmp_path, doc))
+
+
+def test_glb_container_version_is_checked(tmp_path):
+    p = tmp_path / "v3.glb"
+    p.write_bytes(b"glTF\x03\x00\x00\x00\x14\x00\x00\x00\x00\x00\x00\x00JSON")
+    with pytest.raises(InputError, match="GLB container version 3") as ei:
+        kinema.load(p)
+    assert ei.value.offset == 4

@@ -35,7 +35,7 @@ import pygltflib
 from numpy.typing import NDArray
 
 from .. import conventions as cv
-from ..errors import FormatError
+from ..errors import FormatError, InputError
 from ..io.gltf import load_document, read_accessor
 from ..math import mat4
 from ..timing import DEFAULT_TICKS_PER_SECOND
@@ -123,11 +123,34 @@ def _material(g: pygltflib.GLTF2, blobs: list[bytes], index: int | None, base: P
 def load_gltf(path: str | PathLike[str]) -> Scene:
     """Load a glTF 2.0 file (binary or JSON) as a kinema scene."""
     path = Path(path)
+    try:
+        return _load_gltf(path)
+    except InputError as e:
+        if e.path is None:  # raised by a mesh, track or sampler check: name the file
+            e.with_path(path)
+        raise
+
+
+def _load_gltf(path: Path) -> Scene:
     g, blobs = load_document(path)
     warnings: list[str] = []
 
-    def acc(i: int) -> NDArray:
-        return read_accessor(g, blobs, i, path)
+    def acc(i: int, what: str = "", types: tuple[str, ...] | None = None, count: int | None = None, ints: bool = False,
+            finite: bool = True) -> NDArray:
+        """Accessor ``i`` read for ``what``: of one of ``types``, ``count`` elements, integer
+        components if ``ints``, finite values if ``finite`` (else a FormatError saying which)."""
+        a = g.accessors[i]
+        label = f"{what or 'accessor'} (accessor {i})"
+        if types is not None and a.type not in types:
+            raise FormatError(f"{label} is {a.type}", path=path, expected=" or ".join(types))
+        if ints and a.componentType == pygltflib.FLOAT:
+            raise FormatError(f"{label} has float components", path=path, expected="integer components (5121, 5123 or 5125)")
+        if count is not None and a.count != count:
+            raise FormatError(f"{label} has {a.count} elements", path=path, expected=f"{count} (the POSITION count)")
+        out = read_accessor(g, blobs, i, path)
+        if finite and out.dtype.kind == "f" and not np.all(np.isfinite(out)):
+            raise FormatError(f"{label} holds non-finite values", path=path, expected="finite numbers")
+        return out
 
     nn = len(g.nodes)
     for i, n in enumerate(g.nodes):
@@ -218,15 +241,16 @@ def _mesh(g, acc, node, node_index: int, frame_of: dict[int, int], names: list[s
         if key in shared:
             base, count = shared[key]
         else:
-            p = acc(a.POSITION).astype(np.float64).reshape(-1, 3)
+            p = acc(a.POSITION, f"{label} primitive {pi} POSITION", ("VEC3",)).astype(np.float64).reshape(-1, 3)
             count = len(p)
+            where = f"{label} primitive {pi}"
             base = nv
             shared[key] = (base, count)
             pos_parts.append(cv.points_from_rh(p))
-            nrm_parts.append(None if a.NORMAL is None else cv.points_from_rh(acc(a.NORMAL).reshape(-1, 3)))
-            uv_parts.append(None if a.TEXCOORD_0 is None else acc(a.TEXCOORD_0).astype(np.float64).reshape(-1, 2))
+            nrm_parts.append(None if a.NORMAL is None else cv.points_from_rh(acc(a.NORMAL, f"{where} NORMAL", ("VEC3",), count).reshape(-1, 3)))
+            uv_parts.append(None if a.TEXCOORD_0 is None else acc(a.TEXCOORD_0, f"{where} TEXCOORD_0", ("VEC2",), count).astype(np.float64).reshape(-1, 2))
             if a.COLOR_0 is not None:
-                c = acc(a.COLOR_0).astype(np.float64)
+                c = acc(a.COLOR_0, f"{where} COLOR_0", ("VEC3", "VEC4"), count).astype(np.float64)
                 c = np.concatenate([c, np.ones((len(c), 1))], axis=1) if c.shape[1] == 3 else c
                 col_parts.append(c)
             else:
@@ -234,18 +258,20 @@ def _mesh(g, acc, node, node_index: int, frame_of: dict[int, int], names: list[s
             j_sets = []
             s = 0
             while getattr(a, f"JOINTS_{s}", None) is not None and getattr(a, f"WEIGHTS_{s}", None) is not None:
-                j_sets.append((acc(getattr(a, f"JOINTS_{s}")).astype(np.int64), acc(getattr(a, f"WEIGHTS_{s}")).astype(np.float64)))
+                j_sets.append((acc(getattr(a, f"JOINTS_{s}"), f"{where} JOINTS_{s}", ("VEC4",), count, ints=True).astype(np.int64),
+                               acc(getattr(a, f"WEIGHTS_{s}"), f"{where} WEIGHTS_{s}", ("VEC4",), count).astype(np.float64)))
                 s += 1
             jw_parts.append(j_sets)
             tg = []
             for t in prim.targets or []:
                 td = t if isinstance(t, dict) else vars(t)
-                dp = cv.points_from_rh(acc(td["POSITION"]).reshape(-1, 3)) if td.get("POSITION") is not None else np.zeros((count, 3))
-                dn = cv.points_from_rh(acc(td["NORMAL"]).reshape(-1, 3)) if td.get("NORMAL") is not None else None
+                dp = (cv.points_from_rh(acc(td["POSITION"], f"{where} morph target POSITION", ("VEC3",), count).reshape(-1, 3))
+                      if td.get("POSITION") is not None else np.zeros((count, 3)))
+                dn = cv.points_from_rh(acc(td["NORMAL"], f"{where} morph target NORMAL", ("VEC3",), count).reshape(-1, 3)) if td.get("NORMAL") is not None else None
                 tg.append((dp, dn))
             tgt_parts.append(tg)
             nv += count
-        idx = acc(prim.indices).astype(np.int64).reshape(-1) if prim.indices is not None else np.arange(count)
+        idx = acc(prim.indices, f"{label} primitive {pi} indices", ("SCALAR",), ints=True).astype(np.int64).reshape(-1) if prim.indices is not None else np.arange(count)
         if len(idx) % 3:
             raise FormatError(f"{label} primitive {pi}: {len(idx)} indices is not a multiple of 3", path=path)
         if len(idx) and (idx.min() < 0 or idx.max() >= count):
@@ -294,7 +320,8 @@ def _mesh(g, acc, node, node_index: int, frame_of: dict[int, int], names: list[s
         for j in sk.joints:
             if not 0 <= j < len(g.nodes):
                 raise FormatError(f"skin {node.skin}: joint {j} does not exist", path=path)
-        ibm = acc(sk.inverseBindMatrices) if sk.inverseBindMatrices is not None else np.broadcast_to(np.eye(4), (len(sk.joints), 4, 4))
+        ibm = (acc(sk.inverseBindMatrices, f"skin {node.skin} inverseBindMatrices", ("MAT4",), len(sk.joints))
+               if sk.inverseBindMatrices is not None else np.broadcast_to(np.eye(4), (len(sk.joints), 4, 4)))
         offsets = cv.matrix_from_rh_columns(np.asarray(ibm, dtype=np.float64))
         vs, bs, ws = [], [], []
         off = 0
@@ -352,9 +379,9 @@ def _animation(g, acc, a, k: int, frame_of: dict[int, int], names: list[str], me
         if not 0 <= c.sampler < len(a.samplers):
             raise FormatError(f"{label}: sampler {c.sampler} does not exist")
         smp = a.samplers[c.sampler]
-        times = acc(smp.input).astype(np.float64).reshape(-1)
-        vals = acc(smp.output).astype(np.float64)
-        vals = vals.reshape(len(vals), -1) if vals.ndim > 1 else vals.reshape(-1, 1)
+        times = acc(smp.input, f"{label} sampler {c.sampler} input", ("SCALAR",), finite=False).astype(np.float64).reshape(-1)
+        vals = acc(smp.output, f"{label} sampler {c.sampler} output", finite=False).astype(np.float64)
+        vals = vals.reshape(len(vals), int(np.prod(vals.shape[1:]))) if vals.ndim > 1 else vals.reshape(-1, 1)
         if not (np.all(np.isfinite(times)) and np.all(np.isfinite(vals))):
             warnings.append(f"{label}: channel {c.target.path!r} of node {c.target.node} has non-finite key times or values; skipped")
             continue
@@ -362,6 +389,20 @@ def _animation(g, acc, a, k: int, frame_of: dict[int, int], names: list[str], me
             warnings.append(f"{label}: channel {c.target.path!r} of node {c.target.node}: key times do not increase; skipped")
             continue
         interp = smp.interpolation or "LINEAR"
+        per_key = 3 if interp == "CUBICSPLINE" else 1
+        if c.target.path == "weights":
+            nt = meshes[mesh_of_node[c.target.node]].n_morph_targets if c.target.node in mesh_of_node else None
+            if nt == 0:
+                warnings.append(f"{label}: weights channel of node {c.target.node}, whose mesh has no morph targets; skipped")
+                continue
+            if nt is not None and vals.size != len(times) * per_key * nt:
+                raise FormatError(f"{label}: sampler {c.sampler} has {vals.size} weights for {len(times)} keys of {nt} morph targets")
+        elif len(vals) != len(times) * per_key:
+            raise FormatError(f"{label}: sampler {c.sampler} has {len(times)} times and {len(vals)} values",
+                              expected=f"{len(times) * per_key}" + (" (3 per key: CUBICSPLINE)" if per_key == 3 else ""))
+        width = {"translation": 3, "scale": 3, "rotation": 4}.get(c.target.path)
+        if width is not None and vals.shape[1] != width:
+            raise FormatError(f"{label}: sampler {c.sampler} output has {vals.shape[1]} components for a {c.target.path} channel", expected=str(width))
         if interp == "CUBICSPLINE":
             vals = vals.reshape(len(times), 3, -1)[:, 1]
             warnings.append(f"{label}: cubic-spline keys played linearly")
