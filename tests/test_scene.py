@@ -191,3 +191,26 @@ def test_stage_has_ground_and_textured_prop():
     lo, hi = s.bounds()
     assert hi[1] > 1.7 and lo[1] < 0.01
     assert isinstance(s, Scene)
+
+
+def test_load_names_the_file_in_every_input_error(tmp_path, monkeypatch):
+    import struct
+
+    import kinema
+    from kinema.errors import InputError
+    from kinema.scene import from_ms3d
+
+    with pytest.raises(InputError, match="no such file") as ei:
+        kinema.load(tmp_path / "missing.ms3d")
+    assert ei.value.path == tmp_path / "missing.ms3d"
+    p = tmp_path / "empty_model.ms3d"
+    p.write_bytes(b"MS3D000000" + struct.pack("<i4HffiH", 4, 0, 0, 0, 0, 24.0, 0.0, 0, 0))
+    assert kinema.load(p).meshes[0].n_vertices == 0
+
+    def builder_error(*a, **k):  # an error raised below the reader (a Mesh, a KeyTrack) names no file
+        raise InputError("mesh 'm': face index out of range 0..2")
+
+    monkeypatch.setattr(from_ms3d, "scene_from_ms3d", builder_error)
+    with pytest.raises(InputError, match=r"empty_model.ms3d: mesh 'm': face index out of range") as ei:
+        kinema.load(p)
+    assert ei.value.path == p

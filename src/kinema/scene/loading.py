@@ -50,6 +50,10 @@ def load(path: str | PathLike[str], **options: Any) -> Scene:
             head = fh.read(16)
     except IsADirectoryError:
         raise InputError("is a directory, not a file", path=path) from None
+    except FileNotFoundError:
+        raise InputError("no such file", path=path) from None
+    except OSError as e:
+        raise InputError(f"cannot read: {e.strerror or e}", path=path) from None
     fmt = sniff(head)
     if fmt is None:
         shown = head[:8]
@@ -62,4 +66,9 @@ def load(path: str | PathLike[str], **options: Any) -> Scene:
         loader = getattr(importlib.import_module(module), func)
     except ModuleNotFoundError as e:  # a format whose loader has not landed yet
         raise InputError(f"{fmt.description} files are recognised but not supported yet", path=path) from e
-    return loader(path, **options)
+    try:
+        return loader(path, **options)
+    except InputError as e:
+        if e.path is None:  # raised below the reader (a mesh, a track): say which file it came from
+            e.with_path(path)
+        raise
