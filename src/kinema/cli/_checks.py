@@ -9,7 +9,9 @@ from ..outputs import check_writable
 
 
 def input_file(path: Path) -> Path:
-    """``path`` if it is a file, else the one-line 'no such file' error."""
+    """``path`` if it is a file, else the one-line 'no such file' (or 'is a directory') error."""
+    if path.is_dir():
+        raise InputError("is a directory, not a file", path=path)
     if not path.is_file():
         raise InputError("no such file", path=path)
     return path
