@@ -42,6 +42,13 @@ TOKENS = [
 
 OPS = ("flip", "insert", "token", "delete", "truncate", "duplicate", "count")
 
+#: values the ``value`` op writes (little-endian, 1, 2 or 4 bytes): edge counts and offsets,
+#: and float32 NaN, infinities, huge and tiny values (used by the other formats' fuzz, formats.py)
+VALUES = [
+    0, 1, 2, 3, 0x7F, 0x80, 0xFF, 0x7FFF, 0x8000, 0xFFFF, 0x10000, 0x7FFFFFFF, 0x80000000, 0xFFFFFFFF,
+    0x7FC00000, 0x7F800000, 0xFF800000, 0x7F7FFFFF, 0xFF7FFFFF, 0x00000001, 0x3F800000, 0xBF800000, 0x4B000000,
+]
+
 
 def seeds(shared: Path) -> list[bytes]:
     out = []
@@ -55,27 +62,34 @@ def seeds(shared: Path) -> list[bytes]:
     return out
 
 
-def mutate(data: bytes, mutations: list[tuple[str, float, bytes]]) -> bytes:
+def mutate(data: bytes, mutations: list[tuple[str, float, bytes]], keep: int = 16, tokens: list[bytes] = TOKENS) -> bytes:
+    """Apply ``mutations`` to ``data``; the first ``keep`` bytes (the format's magic) are not
+    changed in place (truncation and ``value``/``count`` overwrites may still reach them)."""
     d = bytearray(data)
     for op, where, payload in mutations:
         n = len(d)
-        p = 16 + int(where * max(n - 16, 1)) if op != "truncate" else int(where * n)
-        if op == "flip" and n > 16:
+        p = keep + int(where * max(n - keep, 1)) if op != "truncate" else int(where * n)
+        if op == "flip" and n > keep:
             d[min(p, n - 1)] ^= (payload[0] if payload else 0x5A) or 1
         elif op == "insert":
             d[p:p] = payload
         elif op == "token":
-            d[p:p] = TOKENS[(payload[0] if payload else 0) % len(TOKENS)]
+            d[p:p] = tokens[(payload[0] if payload else 0) % len(tokens)]
         elif op == "delete":
             del d[p : p + 1 + (payload[0] if payload else 3) % 24]
         elif op == "truncate":
             del d[p:]
         elif op == "duplicate":
-            q = 16 + ((payload[0] if payload else 7) * 37) % max(n - 16, 1)
+            q = keep + ((payload[0] if payload else 7) * 37) % max(n - keep, 1)
             d[p:p] = d[q : q + 1 + (payload[1] if len(payload) > 1 else 15) % 64]
         elif op == "count":
             v = int.from_bytes((payload + bytes(4))[:4], "little")
             d[p : p + 4] = v.to_bytes(4, "little")
+        elif op == "value":  # an edge value over 1, 2 or 4 bytes, at an aligned offset
+            width = (1, 2, 4, 4)[(payload[1] if len(payload) > 1 else 3) % 4]
+            p -= p % width
+            v = VALUES[(payload[0] if payload else 0) % len(VALUES)] & ((1 << (8 * width)) - 1)
+            d[p : p + width] = v.to_bytes(width, "little")
     return bytes(d)
 
 
