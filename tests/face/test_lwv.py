@@ -211,3 +211,20 @@ def test_json_remap_code_outside_a_dword_is_a_format_error(text, tmp_path):
     assert ei.value.path == p
     with pytest.raises(FormatError, match="not a DWORD"):
         RemapTable.cleared().set(0x25B, -1)
+
+
+@pytest.mark.parametrize("text, message", [
+    ('{"mouthCues": [{"start": NaN, "end": 1, "value": "A"}]}', "mouth cue 0 runs from nan to 1.0 s"),
+    ('{"mouthCues": [{"start": 2, "end": 1, "value": "A"}]}', "mouth cue 0 runs from 2.0 to 1.0 s"),
+    ('{"mouthCues": [{"start": 1, "end": 2, "value": "A"}, {"start": 0, "end": 1, "value": "X"}]}', "mouth cue 1 runs from 0.0"),
+    ('{"mouthCues": [], "metadata": 5}', "metadata is not an object"),
+])
+def test_bad_rhubarb_cues_are_format_errors(text, message, tmp_path):
+    # found by the format fuzz: NaN and backwards cues loaded as they were; metadata 5 raised AttributeError
+    from kinema.io.rhubarb import read_rhubarb_json
+
+    p = tmp_path / "cues.json"
+    p.write_text(text)
+    with pytest.raises(FormatError, match=message) as ei:
+        read_rhubarb_json(p)
+    assert ei.value.path == p
