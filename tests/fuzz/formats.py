@@ -1,5 +1,5 @@
 """Mutation fuzz of every reader but .X: MilkShape .ms3d, Quake 2 .md2, glTF (.glb, .gltf), LISET
-.lwv, ConvLWV .ipa remap tables and sound files (the WAVE decoding lip sync uses).
+.lwv, ConvLWV .ipa remap tables, sound files (the WAVE decoding lip sync uses) and Rhubarb JSON.
 
 The same engine as the .X fuzz (:func:`tests.fuzz.mutate.mutate`: byte flips, inserted and deleted
 runs, truncation, duplicated slices, 4-byte counts) plus ``value`` (an edge integer or float32 --
@@ -12,7 +12,8 @@ rather than only the JSON parser.
 Seeds (:func:`seeds`) are real files from ../shared (the corpus's .ms3d and .md2, the CD's .lwv
 and Phoneme.ipa) cut down where they are large (an .lwv keeps its marks, not its whole audio), and
 small files made at run time with kinema's own writers (glTF exports of corpus and CD models, a
-hand-built two-frame .md2, a WAVE written by :func:`kinema.audio.write_wav`).
+hand-built two-frame .md2, a WAVE written by :func:`kinema.audio.write_wav`, Rhubarb JSON mouth
+cues written by :meth:`kinema.io.rhubarb.MouthCues.to_json`).
 
 The property (:func:`check`): loading a mutated file -- through ``kinema.load`` and the reader's
 own entry point -- raises nothing but :class:`~kinema.errors.InputError` (which names the file),
@@ -37,7 +38,7 @@ from tests.fuzz.mutate import TOKENS, mutate
 #: mutation ops of the binary formats (mutate.py's, plus ``value``); glTF adds the JSON ops
 OPS = ("flip", "insert", "token", "delete", "truncate", "duplicate", "count", "value", "value")
 JSON_OPS = ("jset", "jset", "jswap", "jdel")
-GLTF_OPS = OPS + JSON_OPS
+GLTF_OPS = OPS + JSON_OPS  # glTF and Rhubarb JSON
 
 BINARY_TOKENS = [b"\x00", b"\xff", b"\x00" * 4, b"\xff" * 4, b"\x00\x00\xc0\x7f", b"\x00\x00\x80\x7f", b"\xff\xff\x7f\x7f",
                  b"\x00" * 32, b"\xff" * 32, b"LIST", b"WPMK", b"PMRK", b"WMRK", b"LCID", b"data", b"fmt ", b"0x", b"+"]
@@ -57,8 +58,8 @@ SHARED_SEEDS = {
 }
 #: models exported to glTF as seeds (skin + animation, two materials, a CD mesh)
 GLTF_SOURCES = ["corpus/ms3d/h3dview/bones.ms3d", "corpus/ms3d/assimp/twospheres_withmats.ms3d", "book/cd/Chap08/Data/Dolphin1.x"]
-SUFFIX = {"ms3d": ".ms3d", "md2": ".md2", "glb": ".glb", "gltf": ".gltf", "lwv": ".lwv", "ipa": ".ipa", "wav": ".wav"}
-KEEP = {"ms3d": 10, "md2": 4, "glb": 4, "gltf": 0, "lwv": 4, "ipa": 0, "wav": 4}
+SUFFIX = {"ms3d": ".ms3d", "md2": ".md2", "glb": ".glb", "gltf": ".gltf", "lwv": ".lwv", "ipa": ".ipa", "wav": ".wav", "rhubarb": ".json"}
+KEEP = {"ms3d": 10, "md2": 4, "glb": 4, "gltf": 0, "lwv": 4, "ipa": 0, "wav": 4, "rhubarb": 0}
 FORMATS = tuple(SUFFIX)
 
 
@@ -176,6 +177,11 @@ def seeds(shared: Path, fmt: str, work: Path | None = None) -> list[bytes]:
         return [p.read_bytes(), q.read_bytes()] + [compact_lwv(d, 256) for d in real_lwv(shared)]
     if fmt in ("glb", "gltf"):
         return _gltf_seeds(shared, work)[fmt]
+    if fmt == "rhubarb":
+        from kinema.io.rhubarb import from_keys
+
+        cues = from_keys(np.array([0, 120, 300, 480]), np.array([120, 300, 480, 700]), np.array([8, 0, 3, 8]), "speech.wav")
+        return [cues.to_json().encode(), json.dumps(json.loads(cues.to_json())).encode()]
     raise ValueError(f"unknown fuzz format {fmt!r}")
 
 
@@ -247,7 +253,7 @@ def mutate_format(fmt: str, data: bytes, mutations: list[tuple[str, float, bytes
     tokens = TOKENS + BINARY_TOKENS
     for m in mutations:
         if m[0] in JSON_OPS:
-            if fmt == "gltf":
+            if fmt in ("gltf", "rhubarb"):
                 try:
                     doc = json.loads(data)
                 except ValueError:
@@ -357,6 +363,16 @@ def check(fmt: str, data: bytes, work: Path) -> str:
             _finite(snd.samples, "decoded samples")
             if snd.rate <= 0 or snd.samples.ndim != 2 or snd.samples.shape[1] != 1:
                 raise AssertionError(f"silent garbage: sound of rate {snd.rate}, shape {snd.samples.shape}")
+            return "read"
+        if fmt == "rhubarb":
+            from kinema.io.rhubarb import read_rhubarb_json
+
+            cues = read_rhubarb_json(path)
+            _finite([cues.start, cues.end], "cue times")
+            if len(cues) and (np.any(cues.end < cues.start) or np.any(np.diff(cues.start) < 0)):
+                raise AssertionError("silent garbage: cues end before they start or go back in time")
+            cues.shape_at(np.array([0.0, 0.5, 10.0]))
+            cues.to_tsv()
             return "read"
     except InputError as e:
         _clear(e, path)

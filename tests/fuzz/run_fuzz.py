@@ -1,7 +1,7 @@
 """Long fuzz run of a reader (outside pytest): ``python -m tests.fuzz.run_fuzz --minutes 10``.
 
 ``--format x`` (default): the .X reader, same mutation engine and property as ``test_fuzz_x.py``
-(see ``mutate.py``); ``--format ms3d|md2|glb|gltf|lwv|ipa|wav``: the other readers, as
+(see ``mutate.py``); ``--format ms3d|md2|glb|gltf|lwv|ipa|wav|rhubarb``: the other readers, as
 ``test_fuzz_formats.py`` (see ``formats.py``). Driven by a plain
 seeded PRNG for throughput. Inputs that break the property are saved to ``--out`` (one file per
 failure, with the traceback next to it) and the run exits 1; the summary line gives runs,
@@ -39,7 +39,7 @@ def main(argv: list[str] | None = None) -> int:
     else:
         fmt = args.format
         corpus = formats.seeds(SHARED, fmt, work / "seeds")
-        ops = formats.GLTF_OPS if fmt in ("glb", "gltf") else formats.OPS
+        ops = formats.GLTF_OPS if fmt in ("glb", "gltf", "rhubarb") else formats.OPS
         one = lambda d: formats.check(fmt, d, work)  # noqa: E731
         apply = lambda data, muts: formats.mutate_format(fmt, data, muts)  # noqa: E731
         outcomes = {"rejected": 0, "read": 0}

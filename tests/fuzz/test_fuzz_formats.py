@@ -1,8 +1,9 @@
 """Fuzz every reader but .X with hypothesis: mutated files raise InputError (naming the file) or
 load to finite data with valid indices (see formats.py).
 
-Bounded in time: each format gets ``KINEMA_FUZZ_SECONDS`` / 4 (default 20 s in all: 5 s per
-format -- 3 s at least; CI sets 60), in rounds of examples until spent, so a failure is still shrunk.
+Bounded in time: each format gets ``KINEMA_FUZZ_SECONDS`` / 8 seconds, at least 3 (default 20: 3 s
+each, 24 s for the eight formats; CI sets 60: 7.5 s each), in rounds of examples until spent, so a
+failure is still shrunk to a minimal mutation list.
 """
 
 import os
@@ -15,7 +16,7 @@ from hypothesis import strategies as st
 from tests.conftest import SHARED, shared_path
 from tests.fuzz.formats import FORMATS, GLTF_OPS, OPS, check, mutate_format, seeds
 
-BUDGET = max(3.0, float(os.environ.get("KINEMA_FUZZ_SECONDS", "20")) / 4)
+BUDGET = max(3.0, float(os.environ.get("KINEMA_FUZZ_SECONDS", "20")) / 8)
 #: formats whose seeds are all real files under ../shared (the others also have generated seeds)
 NEEDS_SHARED = {"ms3d": ("corpus", "ms3d"), "lwv": ("book", "cd", "Chap11"), "ipa": ("book", "cd", "Chap11")}
 
@@ -30,7 +31,7 @@ def test_fuzz_reader_only_raises_input_error(fmt, tmp_path):
     # the seeds themselves keep the property, and read (but the corpus's malformed_zero_numvertices.md2)
     assert [check(fmt, data, tmp_path) for data in corpus].count("rejected") <= (1 if fmt == "md2" else 0)
     outcomes = {"rejected": 0, "read": 0}
-    ops = GLTF_OPS if fmt in ("glb", "gltf") else OPS
+    ops = GLTF_OPS if fmt in ("glb", "gltf", "rhubarb") else OPS
     mutation = st.tuples(st.sampled_from(ops), st.floats(0, 1, allow_nan=False), st.binary(min_size=0, max_size=8))
 
     # derandomize=False: see test_fuzz_x.py (CI's profile would repeat the same examples each round)
