@@ -131,3 +131,76 @@ def test_other_codecs_and_containers_seek_and_loop(tmp_path, name, codec):
         for k in list(range(0, 200, 7)) + [50, 10, 170, 89, 0, 45, 44, 80, 2]:
             fr = d.get(d.frame_for(k / FPS + 0.01), wait=True)
             assert abs(index_of(fr.image) - k % 90) <= 1, (name, k)
+
+
+# -- found by the format fuzz (tests/fuzz/formats.py)
+
+
+def test_undecodable_first_frame_shows_the_next_one(tmp_path):
+    # a damaged first VOP header: FFmpeg decodes frames 1..5 only, and the decoder waited 10 s for
+    # frame 0 before failing with "no frame within 10 s"
+    from tests.fuzz.formats import make_video as tiny_video
+
+    data = bytearray(tiny_video("mpeg4", "mp4"))
+    vop = data.index(b"\x00\x00\x01\xb6") + 4
+    data[vop] = 0x7F
+    p = tmp_path / "first_damaged.mp4"
+    p.write_bytes(bytes(data))
+    t0 = time.monotonic()
+    with VideoDecoder(p, loop=False) as dec:
+        frames = [dec.get(k, wait=True, timeout=2.0) for k in range(dec.frames)]
+    assert time.monotonic() - t0 < 3.0
+    assert [f.index for f in frames] == list(range(len(frames))) and len(frames) == 6
+    np.testing.assert_array_equal(frames[0].image, frames[1].image)  # frame 1 stands in for frame 0
+
+
+def test_metadata_that_is_not_utf8_opens(tmp_path):
+    # PyAV decoded the container's tags as strict UTF-8: UnicodeDecodeError out of av.open
+    import io
+
+    import av
+
+    buf = io.BytesIO()
+    with av.open(buf, "w", format="mp4") as out:
+        out.metadata["title"] = "TITLEZZ"
+        st = out.add_stream("mpeg4", rate=10)
+        st.width = st.height = 16
+        st.pix_fmt = "yuv420p"
+        for i in range(3):
+            for packet in st.encode(av.VideoFrame.from_ndarray(np.full((16, 16, 3), 60 * i, np.uint8), format="rgb24")):
+                out.mux(packet)
+        for packet in st.encode():
+            out.mux(packet)
+    p = tmp_path / "tags.mp4"
+    p.write_bytes(buf.getvalue().replace(b"TITLEZZ", b"TITLE\xff\xfe"))
+    with VideoDecoder(p, loop=False) as dec:
+        assert dec.get(2, wait=True).image.shape == (16, 16, 4)
+
+
+def test_frame_of_another_size_than_the_stream_is_damage(tmp_path):
+    # a VP8 key frame whose own header says 16x149 in a WebM stream of 16x16: the decoder handed
+    # (149, 16, 4) frames to a texture made at 16x16
+    import struct
+
+    from tests.fuzz.formats import make_video as tiny_video
+
+    data = bytearray(tiny_video("libvpx", "webm"))
+    key = data.index(b"\x9d\x01\x2a") + 3  # VP8 key frame start code, then width and height (14 bits each)
+    assert struct.unpack_from("<HH", data, key) == (16, 16)
+    struct.pack_into("<H", data, key + 2, 149)
+    p = tmp_path / "resized.webm"
+    p.write_bytes(bytes(data))
+    with pytest.raises(InputError, match=r"frame 0 is 16x149, the video is 16x16"):
+        VideoDecoder(p, loop=False)
+
+
+def test_unknown_video_codec_is_an_input_error(tmp_path):
+    # a WebM whose CodecID is not one FFmpeg knows: the stream has no codec context, and reading
+    # its width raised AttributeError
+    from tests.fuzz.formats import make_video as tiny_video
+
+    p = tmp_path / "unknown.webm"
+    p.write_bytes(tiny_video("libvpx", "webm").replace(b"V_VP8", b"V_ZZ8"))
+    with pytest.raises(InputError, match="codec cannot be decoded") as ei:
+        VideoDecoder(p)
+    assert ei.value.path == p

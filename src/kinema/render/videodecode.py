@@ -72,14 +72,17 @@ class VideoDecoder:
         self.ahead = max(2, int(ahead))
         if not self.path.is_file():
             raise InputError("video file not found", path=self.path)
-        try:
-            self._container = av.open(str(self.path))
+        try:  # metadata that is not UTF-8 (a damaged header) is shown with replacement characters
+            self._container = av.open(str(self.path), metadata_errors="replace")
         except (av.FFmpegError, OSError) as e:
             raise InputError(f"cannot open video ({e})", path=self.path, expected="a video file FFmpeg reads") from None
         if not self._container.streams.video:
             self._container.close()
             raise InputError("file has no video stream", path=self.path)
         st = self._container.streams.video[0]
+        if st.codec_context is None:  # FFmpeg found a stream but has no decoder for its codec
+            self._container.close()
+            raise InputError("the video stream's codec cannot be decoded", path=self.path, expected="a video file FFmpeg decodes")
         st.thread_type = "AUTO"
         if threads:  # FFmpeg's own decoding threads (0: its automatic choice)
             st.codec_context.thread_count = int(threads)
@@ -174,6 +177,7 @@ class VideoDecoder:
         skip_limit = max(self.ahead, int(SKIP_LIMIT_SECONDS * self.info.fps))
         # the frame the last seek was for (decode through to it, however far), how far before it it aimed
         seek_for, back = None, 0
+        prev = None  # (index, frame) of the frame decoded last, in stream order
         try:
             while True:
                 with self._cond:
@@ -196,6 +200,7 @@ class VideoDecoder:
                     if not (0 <= ahead <= skip_limit) and seek_for != want:
                         it, cursor = self._seek(want), -1
                         seek_for, back = want, 0
+                        prev = None
                         self._eof = False
                 try:
                     frame = next(it)
@@ -204,18 +209,35 @@ class VideoDecoder:
                         return
                     if self.loop:
                         it, cursor = self._seek(0), 0
-                        seek_for = None
+                        seek_for, prev = None, None
                     continue
                 k = self._index(frame, cursor)
                 if cursor < 0 and seek_for is not None and k > seek_for and back < seek_for:
                     # landed after the frame (some demuxers seek to the next key frame): aim earlier
                     back = min(seek_for, max(2 * back, int(self.info.fps)))
                     it = self._seek(seek_for - back)
+                    prev = None
                     continue
+                passed = cursor <= want < k and want not in self._buffer  # the stream has no frame `want`
                 cursor = k + 1
                 if k >= (seek_for if seek_for is not None else k + 1):
                     seek_for = None  # arrived
                 self._furthest = max(self._furthest, k)
+                if (frame.width, frame.height) != (self.info.width, self.info.height):
+                    # a texture is made once at the stream's size: a frame of another size is damage
+                    self._fail(f"{self.path}: frame {k} is {frame.width}x{frame.height}, the video is "
+                               f"{self.info.width}x{self.info.height}; showing the last good frame")
+                    return
+                if passed:
+                    # a gap in the timestamps (or a first frame after 0): the frame before it stays on
+                    # screen, and before the first frame the first one shows
+                    stand_in = prev if prev is not None and prev[0] < want else (want, frame)
+                    fr = self._convert(stand_in[1], want)
+                    with self._cond:
+                        self._buffer[want] = fr
+                        self.decoded += 1
+                        self._cond.notify_all()
+                prev = (k, frame)
                 if k in window or k == want:
                     fr = self._convert(frame, k)
                     with self._cond:
