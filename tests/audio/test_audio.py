@@ -269,3 +269,16 @@ def test_wave_with_an_unknown_codec_is_an_input_error(tmp_path):
     with pytest.raises(InputError, match="codec cannot be decoded") as ei:
         load_sound(p)
     assert ei.value.path == p
+
+
+def test_wave_tags_that_are_not_utf8_decode(tmp_path):
+    # found by the format fuzz: a LIST INFO title in another encoding made av.open raise UnicodeDecodeError
+    import struct
+
+    fmt = struct.pack("<HHIIHH", 1, 1, 8000, 16000, 2, 16)
+    info = b"INFO" + b"INAM" + struct.pack("<I", 4) + b"\xff\xfeA\x00"
+    body = (b"WAVE" + b"fmt " + struct.pack("<I", 16) + fmt + b"LIST" + struct.pack("<I", len(info)) + info
+            + b"data" + struct.pack("<I", 64) + bytes(64))
+    p = tmp_path / "tagged.wav"
+    p.write_bytes(b"RIFF" + struct.pack("<I", len(body)) + body)
+    assert load_sound(p).samples.shape == (32, 1)

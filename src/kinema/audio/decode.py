@@ -56,7 +56,7 @@ def load_sound(path: str | os.PathLike[str], *, rate: int | None = None, channel
     if not p.is_file():
         raise InputError("sound file not found", path=p)
     try:
-        container = av.open(str(p))
+        container = av.open(str(p), metadata_errors="replace")  # a damaged header's tags are not UTF-8
     except (av.FFmpegError, OSError) as e:
         raise InputError(f"cannot open sound file ({e})", path=p, expected="a sound file FFmpeg reads (.wav, .mp3, .ogg ...)") from None
     with container:
