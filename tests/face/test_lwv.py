@@ -228,3 +228,12 @@ def test_bad_rhubarb_cues_are_format_errors(text, message, tmp_path):
     with pytest.raises(FormatError, match=message) as ei:
         read_rhubarb_json(p)
     assert ei.value.path == p
+
+
+def test_rhubarb_without_cues_is_idle(tmp_path):
+    # found by the format fuzz: shape_at of an empty cue list raised IndexError
+    from kinema.io.rhubarb import read_rhubarb_json
+
+    p = tmp_path / "none.json"
+    p.write_text('{"mouthCues": []}')
+    assert read_rhubarb_json(p).shape_at(np.array([0.0, 1.0])) == ["X", "X"]

@@ -62,6 +62,8 @@ class MouthCues:
         return "\n".join(lines) + "\n"
 
     def shape_at(self, t: NDArray[np.float64]) -> list[str]:
+        if not self.values:  # no cues: the mouth stays idle
+            return ["X"] * int(np.size(t))
         i = np.clip(np.searchsorted(self.start, np.asarray(t, np.float64), side="right") - 1, 0, max(len(self) - 1, 0))
         return [self.values[k] for k in i]
 
