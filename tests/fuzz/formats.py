@@ -1,5 +1,6 @@
 """Mutation fuzz of every reader but .X: MilkShape .ms3d, Quake 2 .md2, glTF (.glb, .gltf), LISET
-.lwv, ConvLWV .ipa remap tables, sound files (the WAVE decoding lip sync uses) and Rhubarb JSON.
+.lwv, ConvLWV .ipa remap tables, sound files (the WAVE decoding lip sync uses), Rhubarb JSON and
+video textures (:class:`kinema.render.videodecode.VideoDecoder`).
 
 The same engine as the .X fuzz (:func:`tests.fuzz.mutate.mutate`: byte flips, inserted and deleted
 runs, truncation, duplicated slices, 4-byte counts) plus ``value`` (an edge integer or float32 --
@@ -13,7 +14,7 @@ Seeds (:func:`seeds`) are real files from ../shared (the corpus's .ms3d and .md2
 and Phoneme.ipa) cut down where they are large (an .lwv keeps its marks, not its whole audio), and
 small files made at run time with kinema's own writers (glTF exports of corpus and CD models, a
 hand-built two-frame .md2, a WAVE written by :func:`kinema.audio.write_wav`, Rhubarb JSON mouth
-cues written by :meth:`kinema.io.rhubarb.MouthCues.to_json`).
+cues written by :meth:`kinema.io.rhubarb.MouthCues.to_json`, six-frame videos encoded with PyAV).
 
 The property (:func:`check`): loading a mutated file -- through ``kinema.load`` and the reader's
 own entry point -- raises nothing but :class:`~kinema.errors.InputError` (which names the file),
@@ -58,8 +59,8 @@ SHARED_SEEDS = {
 }
 #: models exported to glTF as seeds (skin + animation, two materials, a CD mesh)
 GLTF_SOURCES = ["corpus/ms3d/h3dview/bones.ms3d", "corpus/ms3d/assimp/twospheres_withmats.ms3d", "book/cd/Chap08/Data/Dolphin1.x"]
-SUFFIX = {"ms3d": ".ms3d", "md2": ".md2", "glb": ".glb", "gltf": ".gltf", "lwv": ".lwv", "ipa": ".ipa", "wav": ".wav", "rhubarb": ".json"}
-KEEP = {"ms3d": 10, "md2": 4, "glb": 4, "gltf": 0, "lwv": 4, "ipa": 0, "wav": 4, "rhubarb": 0}
+SUFFIX = {"ms3d": ".ms3d", "md2": ".md2", "glb": ".glb", "gltf": ".gltf", "lwv": ".lwv", "ipa": ".ipa", "wav": ".wav", "rhubarb": ".json", "video": ".mp4"}
+KEEP = {"ms3d": 10, "md2": 4, "glb": 4, "gltf": 0, "lwv": 4, "ipa": 0, "wav": 4, "rhubarb": 0, "video": 0}
 FORMATS = tuple(SUFFIX)
 
 
@@ -177,12 +178,33 @@ def seeds(shared: Path, fmt: str, work: Path | None = None) -> list[bytes]:
         return [p.read_bytes(), q.read_bytes()] + [compact_lwv(d, 256) for d in real_lwv(shared)]
     if fmt in ("glb", "gltf"):
         return _gltf_seeds(shared, work)[fmt]
+    if fmt == "video":
+        return [make_video(codec, container) for codec, container in (("mpeg4", "mp4"), ("libx264", "mp4"), ("libvpx", "webm"))]
     if fmt == "rhubarb":
         from kinema.io.rhubarb import from_keys
 
         cues = from_keys(np.array([0, 120, 300, 480]), np.array([120, 300, 480, 700]), np.array([8, 0, 3, 8]), "speech.wav")
         return [cues.to_json().encode(), json.dumps(json.loads(cues.to_json())).encode()]
     raise ValueError(f"unknown fuzz format {fmt!r}")
+
+
+def make_video(codec: str = "mpeg4", container: str = "mp4", frames: int = 6, size: int = 16) -> bytes:
+    """A tiny video (``frames`` grey levels, ``size`` pixels square, 10 fps) encoded with PyAV."""
+    import io
+
+    import av
+
+    buf = io.BytesIO()
+    with av.open(buf, "w", format=container) as out:
+        st = out.add_stream(codec, rate=10)
+        st.width = st.height = size
+        st.pix_fmt = "yuv420p"
+        for i in range(frames):
+            for packet in st.encode(av.VideoFrame.from_ndarray(np.full((size, size, 3), 40 * i, np.uint8), format="rgb24")):
+                out.mux(packet)
+        for packet in st.encode():
+            out.mux(packet)
+    return buf.getvalue()
 
 
 def real_lwv(shared: Path) -> list[bytes]:
@@ -364,6 +386,8 @@ def check(fmt: str, data: bytes, work: Path) -> str:
             if snd.rate <= 0 or snd.samples.ndim != 2 or snd.samples.shape[1] != 1:
                 raise AssertionError(f"silent garbage: sound of rate {snd.rate}, shape {snd.samples.shape}")
             return "read"
+        if fmt == "video":
+            return _check_video(path)
         if fmt == "rhubarb":
             from kinema.io.rhubarb import read_rhubarb_json
 
@@ -424,4 +448,38 @@ def _check_lwv(data: bytes, path: Path) -> str:
             raise AssertionError("PhonemeSequence of a fuzzed .lwv changed when written and read back")
     if not math.isfinite(lwv.duration):
         raise AssertionError("silent garbage: non-finite duration")
+    return "read"
+
+
+def _check_video(path: Path) -> str:
+    """A video texture's decoder: opens (or InputError), every frame asked for has the declared
+    size, damage is reported in ``error``, and nothing escapes its decoding thread."""
+    import threading
+
+    from kinema.render.videodecode import VideoDecoder
+
+    escaped: list[BaseException] = []
+    old = threading.excepthook
+    threading.excepthook = lambda a: escaped.append(a.exc_value)  # type: ignore[assignment]
+    try:
+        try:
+            dec = VideoDecoder(path, loop=False, ahead=2)
+        except InputError:
+            if escaped:
+                raise AssertionError(f"exception escaped the decoding thread: {escaped[0]!r}") from escaped[0]
+            raise
+        try:
+            info = dec.info
+            if not (info.width > 0 and info.height > 0 and info.frames >= 1 and math.isfinite(info.fps) and info.fps > 0):
+                raise AssertionError(f"silent garbage: video info {info}")
+            for k in range(min(dec.frames, 12)):
+                fr = dec.get(k, wait=True, timeout=2.0)
+                if fr is not None and fr.format == "rgba" and fr.image.shape != (info.height, info.width, 4):
+                    raise AssertionError(f"frame {k} is {fr.image.shape}, the video says {info.width}x{info.height}")
+        finally:
+            dec.close()
+        if escaped:
+            raise AssertionError(f"exception escaped the decoding thread: {escaped[0]!r}") from escaped[0]
+    finally:
+        threading.excepthook = old
     return "read"

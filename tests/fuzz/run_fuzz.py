@@ -1,7 +1,7 @@
 """Long fuzz run of a reader (outside pytest): ``python -m tests.fuzz.run_fuzz --minutes 10``.
 
 ``--format x`` (default): the .X reader, same mutation engine and property as ``test_fuzz_x.py``
-(see ``mutate.py``); ``--format ms3d|md2|glb|gltf|lwv|ipa|wav|rhubarb``: the other readers, as
+(see ``mutate.py``); ``--format ms3d|md2|glb|gltf|lwv|ipa|wav|rhubarb|video``: the other readers, as
 ``test_fuzz_formats.py`` (see ``formats.py``). Driven by a plain
 seeded PRNG for throughput. Inputs that break the property are saved to ``--out`` (one file per
 failure, with the traceback next to it) and the run exits 1; the summary line gives runs,

@@ -1,9 +1,9 @@
-"""Fuzz every reader but .X with hypothesis: mutated files raise InputError (naming the file) or
+"""Fuzz every reader but .X (and the video-texture decoder) with hypothesis: mutated files raise InputError (naming the file) or
 load to finite data with valid indices (see formats.py).
 
-Bounded in time: each format gets ``KINEMA_FUZZ_SECONDS`` / 8 seconds, at least 3 (default 20: 3 s
-each, 24 s for the eight formats; CI sets 60: 7.5 s each), in rounds of examples until spent, so a
-failure is still shrunk to a minimal mutation list.
+Bounded in time: each format gets ``KINEMA_FUZZ_SECONDS`` / (number of formats) seconds, at least
+3 (default 20: 3 s each, 30 s for the ten formats; CI sets 60: 6 s each), in rounds of examples until
+spent, so a failure is still shrunk to a minimal mutation list.
 """
 
 import os
@@ -16,7 +16,7 @@ from hypothesis import strategies as st
 from tests.conftest import SHARED, shared_path
 from tests.fuzz.formats import FORMATS, GLTF_OPS, OPS, check, mutate_format, seeds
 
-BUDGET = max(3.0, float(os.environ.get("KINEMA_FUZZ_SECONDS", "20")) / 8)
+BUDGET = max(3.0, float(os.environ.get("KINEMA_FUZZ_SECONDS", "20")) / len(FORMATS))
 #: formats whose seeds are all real files under ../shared (the others also have generated seeds)
 NEEDS_SHARED = {"ms3d": ("corpus", "ms3d"), "lwv": ("book", "cd", "Chap11"), "ipa": ("book", "cd", "Chap11")}
 
