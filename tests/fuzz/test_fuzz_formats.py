@@ -2,7 +2,7 @@
 load to finite data with valid indices (see formats.py).
 
 Bounded in time: each format gets ``KINEMA_FUZZ_SECONDS`` / (number of formats) seconds, at least
-3 (default 20: 3 s each, 30 s for the ten formats; CI sets 60: 6 s each), in rounds of examples until
+3 (default 20: 3 s each, 27 s for the nine formats; CI sets 60: 6.7 s each), in rounds of examples until
 spent, so a failure is still shrunk to a minimal mutation list.
 """
 
