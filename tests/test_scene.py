@@ -203,6 +203,10 @@ def test_load_names_the_file_in_every_input_error(tmp_path, monkeypatch):
     with pytest.raises(InputError, match="no such file") as ei:
         kinema.load(tmp_path / "missing.ms3d")
     assert ei.value.path == tmp_path / "missing.ms3d"
+    with pytest.raises(FileNotFoundError) as fe:  # still what Python code expects of a missing file
+        kinema.load(tmp_path / "missing.x")
+    assert str(fe.value) == f"{tmp_path / 'missing.x'}: no such file"
+    assert fe.value.errno == 2 and fe.value.filename == str(tmp_path / "missing.x")
     p = tmp_path / "empty_model.ms3d"
     p.write_bytes(b"MS3D000000" + struct.pack("<i4HffiH", 4, 0, 0, 0, 0, 24.0, 0.0, 0, 0))
     assert kinema.load(p).meshes[0].n_vertices == 0

@@ -8,10 +8,11 @@ line and exit with status 2. Bugs in kinema itself surface as ordinary exception
 
 from __future__ import annotations
 
+import errno
 from os import PathLike
 from pathlib import Path
 
-__all__ = ["KinemaError", "InputError", "XFileError", "FormatError"]
+__all__ = ["KinemaError", "InputError", "MissingFileError", "XFileError", "FormatError"]
 
 
 class KinemaError(Exception):
@@ -73,6 +74,24 @@ class InputError(KinemaError, ValueError):
         self.path = Path(path)
         self.args = (self._format(),)
         return self
+
+
+class MissingFileError(InputError, FileNotFoundError):
+    """A file that is not there: an :class:`InputError` (one line naming it) that is also the
+    ``FileNotFoundError`` Python code expects from opening a missing file."""
+
+    def __init__(self, message: str = "no such file", *, path: str | PathLike[str] | None = None, **where: object) -> None:
+        super().__init__(message, path=path, **where)  # type: ignore[arg-type]
+        self.errno = errno.ENOENT
+        self.filename = str(path) if path is not None else None
+
+    def with_path(self, path: str | PathLike[str]) -> "MissingFileError":
+        super().with_path(path)
+        self.filename = str(path)
+        return self
+
+    def __str__(self) -> str:  # kinema's one line, not OSError's "[Errno 2] ...: 'path'"
+        return str(self.args[0]) if self.args else self.message
 
 
 class FormatError(InputError):

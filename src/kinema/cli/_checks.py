@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..errors import InputError
+from ..errors import InputError, MissingFileError
 from ..outputs import check_writable
 
 
@@ -13,7 +13,7 @@ def input_file(path: Path) -> Path:
     if path.is_dir():
         raise InputError("is a directory, not a file", path=path)
     if not path.is_file():
-        raise InputError("no such file", path=path)
+        raise MissingFileError(path=path)
     return path
 
 

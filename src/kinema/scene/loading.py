@@ -12,7 +12,7 @@ from os import PathLike
 from pathlib import Path
 from typing import Any, Callable
 
-from ..errors import InputError
+from ..errors import InputError, MissingFileError
 from .scene import Scene
 
 __all__ = ["load", "FORMATS", "Format", "sniff"]
@@ -51,7 +51,7 @@ def load(path: str | PathLike[str], **options: Any) -> Scene:
     except IsADirectoryError:
         raise InputError("is a directory, not a file", path=path) from None
     except FileNotFoundError:
-        raise InputError("no such file", path=path) from None
+        raise MissingFileError(path=path) from None
     except OSError as e:
         raise InputError(f"cannot read: {e.strerror or e}", path=path) from None
     fmt = sniff(head)
