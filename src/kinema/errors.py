@@ -9,10 +9,12 @@ line and exit with status 2. Bugs in kinema itself surface as ordinary exception
 from __future__ import annotations
 
 import errno
+from collections.abc import Iterator
+from contextlib import contextmanager
 from os import PathLike
 from pathlib import Path
 
-__all__ = ["KinemaError", "InputError", "MissingFileError", "XFileError", "FormatError"]
+__all__ = ["KinemaError", "InputError", "MissingFileError", "XFileError", "FormatError", "naming"]
 
 
 class KinemaError(Exception):
@@ -92,6 +94,18 @@ class MissingFileError(InputError, FileNotFoundError):
 
     def __str__(self) -> str:  # kinema's one line, not OSError's "[Errno 2] ...: 'path'"
         return str(self.args[0]) if self.args else self.message
+
+
+@contextmanager
+def naming(path: str | PathLike[str]) -> Iterator[None]:
+    """Inside it, an :class:`InputError` that names no file (raised by a mesh, a track, a parser
+    run on bytes) gets ``path``."""
+    try:
+        yield
+    except InputError as e:
+        if e.path is None:
+            e.with_path(path)
+        raise
 
 
 class FormatError(InputError):

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import FormatError
+from ..errors import FormatError, naming
 
 __all__ = ["MouthCues", "SHAPES", "read_rhubarb_json", "from_keys"]
 
@@ -89,24 +89,23 @@ def from_keys(start_ms: NDArray[np.integer], end_ms: NDArray[np.integer], shape_
 def read_rhubarb_json(path: str | PathLike[str]) -> MouthCues:
     p = Path(path)
     expected = '{"mouthCues": [{"start", "end", "value"}, ...]}'
-    try:
-        obj = json.loads(p.read_text(encoding="utf-8"))
-        cues = obj["mouthCues"]
-        meta = obj.get("metadata", {})
-        if not isinstance(meta, dict):
-            raise FormatError("Rhubarb JSON metadata is not an object", path=p, expected=expected)
-        out = MouthCues(np.array([c["start"] for c in cues], float), np.array([c["end"] for c in cues], float),
-                        [str(c["value"]) for c in cues], str(meta.get("soundFile", "")))
-        for i, (s, e) in enumerate(zip(out.start, out.end)):
-            if not (np.isfinite(s) and np.isfinite(e) and 0 <= s <= e) or (i and s < out.start[i - 1]):
-                raise FormatError(f"mouth cue {i} runs from {s} to {e} s", path=p,
-                                  expected="finite times, start <= end, starts in ascending order")
-        return out
-    except FormatError as exc:
-        if exc.path is None:
-            exc.with_path(p)
-        raise
-    except OSError as exc:
-        raise FormatError(f"cannot read: {exc.strerror or exc}", path=p) from None
-    except (ValueError, KeyError, TypeError) as exc:
-        raise FormatError(f"not Rhubarb JSON ({exc})", path=p, expected='{"mouthCues": [{"start", "end", "value"}, ...]}') from None
+    with naming(p):  # (MouthCues' own checks name no file)
+        try:
+            obj = json.loads(p.read_text(encoding="utf-8"))
+            cues = obj["mouthCues"]
+            meta = obj.get("metadata", {})
+            if not isinstance(meta, dict):
+                raise FormatError("Rhubarb JSON metadata is not an object", path=p, expected=expected)
+            out = MouthCues(np.array([c["start"] for c in cues], float), np.array([c["end"] for c in cues], float),
+                            [str(c["value"]) for c in cues], str(meta.get("soundFile", "")))
+            for i, (s, e) in enumerate(zip(out.start, out.end)):
+                if not (np.isfinite(s) and np.isfinite(e) and 0 <= s <= e) or (i and s < out.start[i - 1]):
+                    raise FormatError(f"mouth cue {i} runs from {s} to {e} s", path=p,
+                                      expected="finite times, start <= end, starts in ascending order")
+            return out
+        except FormatError:
+            raise  # (ours already: kept out of the ValueError clause below)
+        except OSError as exc:
+            raise FormatError(f"cannot read: {exc.strerror or exc}", path=p) from None
+        except (ValueError, KeyError, TypeError) as exc:
+            raise FormatError(f"not Rhubarb JSON ({exc})", path=p, expected=expected) from None

@@ -35,7 +35,7 @@ import pygltflib
 from numpy.typing import NDArray
 
 from .. import conventions as cv
-from ..errors import FormatError, InputError
+from ..errors import FormatError, naming
 from ..io.gltf import load_document, read_accessor
 from ..math import mat4
 from ..timing import DEFAULT_TICKS_PER_SECOND
@@ -123,12 +123,8 @@ def _material(g: pygltflib.GLTF2, blobs: list[bytes], index: int | None, base: P
 def load_gltf(path: str | PathLike[str]) -> Scene:
     """Load a glTF 2.0 file (binary or JSON) as a kinema scene."""
     path = Path(path)
-    try:
+    with naming(path):  # (a mesh, track or sampler check names no file)
         return _load_gltf(path)
-    except InputError as e:
-        if e.path is None:  # raised by a mesh, track or sampler check: name the file
-            e.with_path(path)
-        raise
 
 
 def _load_gltf(path: Path) -> Scene:

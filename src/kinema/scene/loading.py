@@ -12,7 +12,7 @@ from os import PathLike
 from pathlib import Path
 from typing import Any, Callable
 
-from ..errors import InputError, MissingFileError
+from ..errors import InputError, MissingFileError, naming
 from .scene import Scene
 
 __all__ = ["load", "FORMATS", "Format", "sniff"]
@@ -66,9 +66,5 @@ def load(path: str | PathLike[str], **options: Any) -> Scene:
         loader = getattr(importlib.import_module(module), func)
     except ModuleNotFoundError as e:  # a format whose loader has not landed yet
         raise InputError(f"{fmt.description} files are recognised but not supported yet", path=path) from e
-    try:
+    with naming(path):  # an error raised below the reader (a mesh, a track) says which file it came from
         return loader(path, **options)
-    except InputError as e:
-        if e.path is None:  # raised below the reader (a mesh, a track): say which file it came from
-            e.with_path(path)
-        raise
