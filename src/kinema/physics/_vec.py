@@ -16,40 +16,39 @@ _J = dict(cache=True, nogil=True, error_model="numpy")
 # array argument otherwise costs an atomic increment and decrement per call, a third of a rag-doll
 # step. What such a kernel calls is compiled the same way (numba: a callee takes its caller's flags).
 LEAF = dict(_J, _nrt=False)
-_L = LEAF
 
 
-@njit(**_L)
+@njit(**LEAF)
 def dot(a, b):
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
-@njit(**_L)
+@njit(**LEAF)
 def cross(a, b):
     return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
 
 
-@njit(**_L)
+@njit(**LEAF)
 def add(a, b):
     return (a[0] + b[0], a[1] + b[1], a[2] + b[2])
 
 
-@njit(**_L)
+@njit(**LEAF)
 def sub(a, b):
     return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
 
 
-@njit(**_L)
+@njit(**LEAF)
 def scale(a, s):
     return (a[0] * s, a[1] * s, a[2] * s)
 
 
-@njit(**_L)
+@njit(**LEAF)
 def norm(a):
     return math.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
 
 
-@njit(**_L)
+@njit(**LEAF)
 def unit(a):
     n = math.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
     if n < 1e-300:
@@ -58,7 +57,7 @@ def unit(a):
     return (a[0] * r, a[1] * r, a[2] * r), n
 
 
-@njit(**_L)
+@njit(**LEAF)
 def qmul(a, b):
     """Hamilton product ``a·b``."""
     ax, ay, az, aw = a
@@ -71,12 +70,12 @@ def qmul(a, b):
     )
 
 
-@njit(**_L)
+@njit(**LEAF)
 def qconj(q):
     return (-q[0], -q[1], -q[2], q[3])
 
 
-@njit(**_L)
+@njit(**LEAF)
 def qnormalize(q):
     n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
     if n < 1e-300:
@@ -85,7 +84,7 @@ def qnormalize(q):
     return (q[0] * r, q[1] * r, q[2] * r, q[3] * r)
 
 
-@njit(**_L)
+@njit(**LEAF)
 def qrot(q, v):
     """``q v q*`` for unit ``q``."""
     ux, uy, uz, w = q
@@ -99,13 +98,13 @@ def qrot(q, v):
     )
 
 
-@njit(**_L)
+@njit(**LEAF)
 def qrot_inv(q, v):
     """``q* v q``: world vector into body space."""
     return qrot((-q[0], -q[1], -q[2], q[3]), v)
 
 
-@njit(**_L)
+@njit(**LEAF)
 def qexp_axis(axis_index, angle):
     """Rotation by ``angle`` about body axis 0, 1 or 2."""
     s = math.sin(0.5 * angle)
@@ -117,7 +116,7 @@ def qexp_axis(axis_index, angle):
     return (0.0, 0.0, s, c)
 
 
-@njit(**_L)
+@njit(**LEAF)
 def qfrom_rotvec(r):
     """Unit quaternion of rotation vector ``r`` (axis × angle)."""
     a = math.sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2])
@@ -127,7 +126,7 @@ def qfrom_rotvec(r):
     return (r[0] * s, r[1] * s, r[2] * s, math.cos(0.5 * a))
 
 
-@njit(**_L)
+@njit(**LEAF)
 def qlog(q):
     """Rotation vector (axis × angle, angle in [0, π]) of unit quaternion ``q``."""
     x, y, z, w = q
@@ -141,21 +140,21 @@ def qlog(q):
     return (x * f, y * f, z * f)
 
 
-@njit(**_L)
+@njit(**LEAF)
 def qadd_rotvec(q, r):
     """Müller et al.'s position-level update ``q + ½ (r, 0)·q``, renormalised."""
     dq = qmul((r[0], r[1], r[2], 0.0), q)
     return qnormalize((q[0] + 0.5 * dq[0], q[1] + 0.5 * dq[1], q[2] + 0.5 * dq[2], q[3] + 0.5 * dq[3]))
 
 
-@njit(**_L)
+@njit(**LEAF)
 def inv_inertia_mul(q, inv_i, v):
     """``I_w⁻¹ v = R · diag(inv_i) · Rᵀ v`` (world inverse inertia, the correct rotation)."""
     b = qrot_inv(q, v)
     return qrot(q, (b[0] * inv_i[0], b[1] * inv_i[1], b[2] * inv_i[2]))
 
 
-@njit(**_L)
+@njit(**LEAF)
 def inertia_mul(q, inv_i, v):
     """``I_w v = R · diag(1 / inv_i) · Rᵀ v`` (zero where the inverse is zero)."""
     b = qrot_inv(q, v)

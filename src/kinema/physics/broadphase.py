@@ -14,10 +14,9 @@ from numba import njit
 from ._vec import LEAF
 
 _J = dict(cache=True, nogil=True, error_model="numpy")
-_L = LEAF  # (physics._vec: no reference counting)
 
 
-@njit(**_L)
+@njit(**LEAF)
 def _excluded(excluded, key):
     lo = 0
     hi = excluded.shape[0]

@@ -31,7 +31,6 @@ from numpy.typing import NDArray
 from ._vec import LEAF, qadd_rotvec, qrot
 
 _J = dict(cache=True, nogil=True, error_model="numpy")
-_L = LEAF  # (physics._vec: no reference counting)
 
 BODY, JOINT = 0, 1
 # workspace columns per node: D (then D⁻¹), L = D⁻¹ H(node, parent), the solve vector
@@ -128,13 +127,13 @@ def build_forest(joint_bodies: NDArray[np.int32], direct_ok: NDArray[np.bool_], 
     return nodes, np.array(starts, np.int64), direct
 
 
-@njit(**_L)
+@njit(**LEAF)
 def _lever(x, q, jf, j, body, side):
     o = 3 * side  # J_LA = 0, J_LB = 3
     return qrot((q[body, 0], q[body, 1], q[body, 2], q[body, 3]), (jf[j, o], jf[j, o + 1], jf[j, o + 2]))
 
 
-@njit(**_L)
+@njit(**LEAF)
 def _g_block(x, q, jf, j, body, side, g):
     """``g (3, 6)`` = the joint's Jacobian for that body: ± [I  -[r]×]."""
     r = _lever(x, q, jf, j, body, side)
@@ -151,7 +150,7 @@ def _g_block(x, q, jf, j, body, side, g):
     g[2, 4] = -s * r[0]
 
 
-@njit(**_L)
+@njit(**LEAF)
 def _cholesky6(tw, k):
     """Cholesky factor (lower, in place) of the SPD 6×6 block at ``tw[k, W_D:]``; the diagonal
     keeps the factor's reciprocals (the solves multiply instead of dividing)."""
@@ -168,7 +167,7 @@ def _cholesky6(tw, k):
             tw[k, W_D + r * 6 + c] = s * inv
 
 
-@njit(**_L)
+@njit(**LEAF)
 def _chol_solve6(tw, k, y0, y1, y2, y3, y4, y5):
     """``D⁻¹ y`` with the Cholesky factor of node ``k`` (a 6-tuple)."""
     o = W_D
@@ -188,7 +187,7 @@ def _chol_solve6(tw, k, y0, y1, y2, y3, y4, y5):
     return z0, z1, z2, z3, z4, z5
 
 
-@njit(**_L)
+@njit(**LEAF)
 def _invert3(tw, k):
     """Invert the symmetric 3×3 block at ``tw[k, W_D:]`` in place (adjugate)."""
     a, b, c = tw[k, W_D + 0], tw[k, W_D + 1], tw[k, W_D + 2]
@@ -208,7 +207,7 @@ def _invert3(tw, k):
     tw[k, W_D + 8] = c22 * inv
 
 
-@njit(**_L)
+@njit(**LEAF)
 def factor(x, q, inv_m, inv_i, jf, nodes, lo, hi, tw, mscale, scaled):
     """Factor the trees in node rows ``[lo, hi)`` at the current poses (into ``tw``).
 
@@ -303,7 +302,7 @@ def factor(x, q, inv_m, inv_i, jf, nodes, lo, hi, tw, mscale, scaled):
                 tw[p, W_D + 5 * 6 + c] -= r[0] * u1 - r[1] * u0
 
 
-@njit(**_L)
+@njit(**LEAF)
 def _solve(nodes, lo, hi, tw):
     """Solve with the factored trees; the right-hand side is in ``tw[:, W_X:]`` (solution there)."""
     for k in range(lo, hi):  # children to parents
@@ -351,7 +350,7 @@ def _solve(nodes, lo, hi, tw):
                 tw[k, W_X + r] -= s
 
 
-@njit(**_L)
+@njit(**LEAF)
 def _anchor(x, q, jf, j, body, side):
     o = 3 * side
     if body < 0:
@@ -360,7 +359,7 @@ def _anchor(x, q, jf, j, body, side):
     return (x[body, 0] + r[0], x[body, 1] + r[1], x[body, 2] + r[2])
 
 
-@njit(**_L)
+@njit(**LEAF)
 def _rhs(tw, k, pa, pb):
     """Row ``k``'s right-hand side ``-(pb - pa)`` (the rest of the row zero); returns ``|pb - pa|²``."""
     for c in range(3, 6):
@@ -374,7 +373,7 @@ def _rhs(tw, k, pa, pb):
     return c0 * c0 + c1 * c1 + c2 * c2
 
 
-@njit(**_L)
+@njit(**LEAF)
 def solve_positions(x, q, ji, jf, nodes, lo, hi, tw):
     """One direct position correction of every joint of the trees in rows ``[lo, hi)`` (factored
     at these poses or nearly): a Newton step of the whole chain. Returns the largest gap before it (m)."""
@@ -400,7 +399,7 @@ def solve_positions(x, q, ji, jf, nodes, lo, hi, tw):
     return np.sqrt(worst)
 
 
-@njit(**_L)
+@njit(**LEAF)
 def _point_velocity(x, q, v, w, jf, j, body, side):
     if body < 0:
         return (0.0, 0.0, 0.0)
@@ -410,7 +409,7 @@ def _point_velocity(x, q, v, w, jf, j, body, side):
             v[body, 2] + w[body, 0] * r[1] - w[body, 1] * r[0])
 
 
-@njit(**_L)
+@njit(**LEAF)
 def solve_velocities(x, q, v, w, inv_m, ji, jf, nodes, lo, hi, tw):
     """Project the velocities so no joint of the trees in ``[lo, hi)`` opens (factored at these
     poses): the least kinetic-energy change that zeroes every relative anchor velocity. Returns

@@ -18,13 +18,12 @@ from numba import njit
 from ._vec import LEAF, add, cross, dot, norm, qrot, qrot_inv, scale, sub, unit
 
 _J = dict(cache=True, nogil=True, error_model="numpy")
-_L = LEAF  # (physics._vec: no reference counting)
 
 BOX, SPHERE, CAPSULE = 0, 1, 2
 MAX_PAIR_CONTACTS = 8
 
 
-@njit(**_L)
+@njit(**LEAF)
 def _put(out, k, pa, pb, n):
     out[k, 0] = pa[0]
     out[k, 1] = pa[1]
@@ -38,7 +37,7 @@ def _put(out, k, pa, pb, n):
     return k + 1
 
 
-@njit(**_L)
+@njit(**LEAF)
 def closest_on_segment(p0, p1, c):
     d = sub(p1, p0)
     dd = dot(d, d)
@@ -49,7 +48,7 @@ def closest_on_segment(p0, p1, c):
     return add(p0, scale(d, t)), t
 
 
-@njit(**_L)
+@njit(**LEAF)
 def closest_segments(p1, q1, p2, q2):
     """Closest points of segments ``p1q1`` and ``p2q2`` (Ericson, Real-Time Collision Detection 5.1.9)."""
     d1 = sub(q1, p1)
@@ -83,13 +82,13 @@ def closest_segments(p1, q1, p2, q2):
     return add(p1, scale(d1, s)), add(p2, scale(d2, t))
 
 
-@njit(**_L)
+@njit(**LEAF)
 def capsule_ends(x, q, dims):
     ax = qrot(q, (0.0, dims[1], 0.0))
     return sub(x, ax), add(x, ax)
 
 
-@njit(**_L)
+@njit(**LEAF)
 def sphere_sphere(ca, ra, cb, rb, margin, out, k):
     d = sub(ca, cb)
     n, dist = unit(d)
@@ -100,7 +99,7 @@ def sphere_sphere(ca, ra, cb, rb, margin, out, k):
     return _put(out, k, sub(ca, scale(n, ra)), add(cb, scale(n, rb)), n)
 
 
-@njit(**_L)
+@njit(**LEAF)
 def sphere_box(c, r, xb, qb, hb, margin, out, k):
     """Sphere (A) against box (B)."""
     p = qrot_inv(qb, sub(c, xb))
@@ -129,7 +128,7 @@ def sphere_box(c, r, xb, qb, hb, margin, out, k):
     return _put(out, k, sub(c, scale(n, r)), pb, n)
 
 
-@njit(**_L)
+@njit(**LEAF)
 def _flip(out, k0, k1):
     for k in range(k0, k1):
         for j in range(3):
@@ -139,14 +138,14 @@ def _flip(out, k0, k1):
             out[k, 6 + j] = -out[k, 6 + j]
 
 
-@njit(**_L)
+@njit(**LEAF)
 def capsule_sphere(xa, qa, da, c, r, margin, out, k):
     p0, p1 = capsule_ends(xa, qa, da)
     s, _ = closest_on_segment(p0, p1, c)
     return sphere_sphere(s, da[0], c, r, margin, out, k)
 
 
-@njit(**_L)
+@njit(**LEAF)
 def capsule_capsule(xa, qa, da, xb, qb, db, margin, out, k):
     a0, a1 = capsule_ends(xa, qa, da)
     b0, b1 = capsule_ends(xb, qb, db)
@@ -169,7 +168,7 @@ def capsule_capsule(xa, qa, da, xb, qb, db, margin, out, k):
     return sphere_sphere(s, da[0], t, db[0], margin, out, k)
 
 
-@njit(**_L)
+@njit(**LEAF)
 def capsule_box(xa, qa, da, xb, qb, hb, margin, out, k):
     a0, a1 = capsule_ends(xa, qa, da)
     r = da[0]
@@ -192,7 +191,7 @@ def capsule_box(xa, qa, da, xb, qb, hb, margin, out, k):
     return k
 
 
-@njit(**_L)
+@njit(**LEAF)
 def _clip(poly, n_in, tmp, axis, offset, sign):
     """Keep the part of polygon ``poly[:n_in]`` with ``sign * (p · axis) <= offset``; result in ``poly``."""
     n_out = 0
@@ -220,12 +219,12 @@ def _clip(poly, n_in, tmp, axis, offset, sign):
     return n_out
 
 
-@njit(**_L)
+@njit(**LEAF)
 def _axes(q):
     return qrot(q, (1.0, 0.0, 0.0)), qrot(q, (0.0, 1.0, 0.0)), qrot(q, (0.0, 0.0, 1.0))
 
 
-@njit(**_L)
+@njit(**LEAF)
 def _face_contacts(xr, qr, hr, i, nr, xi, qi, hi, margin, poly, tmp, pts, npts):
     """Clip the incident box's face against reference face ``i`` (outward normal ``nr``).
 
@@ -281,7 +280,7 @@ def _face_contacts(xr, qr, hr, i, nr, xi, qi, hi, margin, poly, tmp, pts, npts):
     return npts
 
 
-@njit(**_L)
+@njit(**LEAF)
 def _reduce4(pts, m):
     """Keep at most four of ``m`` clipped points: the deepest and three that span the patch."""
     if m <= 4:
@@ -335,23 +334,23 @@ def _reduce4(pts, m):
     return n
 
 
-@njit(**_L)
+@njit(**LEAF)
 def _row7(pts, j):
     return (pts[j, 0], pts[j, 1], pts[j, 2], pts[j, 3], pts[j, 4], pts[j, 5], pts[j, 6])
 
 
-@njit(**_L)
+@njit(**LEAF)
 def _put7(pts, j, r):
     for t in range(7):
         pts[j, t] = r[t]
 
 
-@njit(**_L)
+@njit(**LEAF)
 def _absdots(a, B):
     return (abs(dot(a, B[0])) + 1e-9, abs(dot(a, B[1])) + 1e-9, abs(dot(a, B[2])) + 1e-9)
 
 
-@njit(**_L)
+@njit(**LEAF)
 def box_box(xa, qa, ha, xb, qb, hb, margin, out, k, poly, tmp, pts):
     """Separating-axis test of two boxes and a contact manifold of up to four points."""
     A = _axes(qa)
@@ -429,7 +428,7 @@ def box_box(xa, qa, ha, xb, qb, hb, margin, out, k, poly, tmp, pts):
     return k
 
 
-@njit(**_L)
+@njit(**LEAF)
 def collide(ta, xa, qa, da, tb, xb, qb, db, margin, out, k, poly, tmp, pts):
     """Contacts of shape A against shape B appended to ``out`` from row ``k``; returns the new count."""
     k0 = k
@@ -460,7 +459,7 @@ def collide(ta, xa, qa, da, tb, xb, qb, db, margin, out, k, poly, tmp, pts):
     return k
 
 
-@njit(**_L)
+@njit(**LEAF)
 def collide_plane(ta, x, q, d, plane, margin, out, k):
     """Contacts of a shape against the half-space ``n · p + d >= 0`` (``plane = (n, d)``)."""
     n = (plane[0], plane[1], plane[2])

@@ -43,7 +43,6 @@ from .islands import build_islands
 from .narrowphase import MAX_PAIR_CONTACTS, SPHERE, collide, collide_plane
 
 _J = dict(cache=True, nogil=True, error_model="numpy")
-_L = LEAF  # (physics._vec: no reference counting)
 
 # joint float columns
 J_LA, J_LB = 0, 3            # anchors in body A / body B space (world point when the body is -1)
@@ -71,29 +70,29 @@ S_XP, S_QP, S_VP, S_WP, S_QPRED, S_IW = 0, 3, 7, 10, 13, 17
 S_COLS = 26
 
 
-@njit(**_L)
+@njit(**LEAF)
 def _v3(a, i):
     return (a[i, 0], a[i, 1], a[i, 2])
 
 
-@njit(**_L)
+@njit(**LEAF)
 def _v3o(a, i, o):
     return (a[i, o], a[i, o + 1], a[i, o + 2])
 
 
-@njit(**_L)
+@njit(**LEAF)
 def _q4(a, i):
     return (a[i, 0], a[i, 1], a[i, 2], a[i, 3])
 
 
-@njit(**_L)
+@njit(**LEAF)
 def _set3(a, i, v):
     a[i, 0] = v[0]
     a[i, 1] = v[1]
     a[i, 2] = v[2]
 
 
-@njit(**_L)
+@njit(**LEAF)
 def _set4(a, i, v):
     a[i, 0] = v[0]
     a[i, 1] = v[1]
@@ -101,7 +100,7 @@ def _set4(a, i, v):
     a[i, 3] = v[3]
 
 
-@njit(**_L)
+@njit(**LEAF)
 def _free_rotation(q, w, inv_i, h):
     """Exact-splitting step of the torque-free rigid body: returns ``(q, w)`` after ``h``."""
     wb = qrot_inv(q, w)
@@ -132,7 +131,7 @@ def _free_rotation(q, w, inv_i, h):
     return q, w
 
 
-@njit(**_L)
+@njit(**LEAF)
 def _predict(x, q, v, w, inv_m, inv_i, force, torque, gravity, h, lin_damp, ang_damp, scratch, bl):
     dl = math.exp(-lin_damp * h)
     da = math.exp(-ang_damp * h)
@@ -166,7 +165,7 @@ def _predict(x, q, v, w, inv_m, inv_i, force, torque, gravity, h, lin_damp, ang_
     return 0
 
 
-@njit(**_L)
+@njit(**LEAF)
 def _emit(ci, cf, k, a, b, pa, pb, n, x, q, v, w, scratch, e, mu, max_push):
     if k >= ci.shape[0]:
         return k + 1
@@ -204,13 +203,13 @@ def _emit(ci, cf, k, a, b, pa, pb, n, x, q, v, w, scratch, e, mu, max_push):
     return k + 1
 
 
-@njit(**_L)
+@njit(**LEAF)
 def _reach(v, w, bound, i, h):
     """How far any point of body ``i`` can move in a substep (speculative contact margin)."""
     return h * (math.sqrt(v[i, 0] ** 2 + v[i, 1] ** 2 + v[i, 2] ** 2) + bound[i] * math.sqrt(w[i, 0] ** 2 + w[i, 1] ** 2 + w[i, 2] ** 2))
 
 
-@njit(**_L)
+@njit(**LEAF)
 def _contacts(x, q, v, w, inv_m, shape, dims, bound, mat, planes, plane_mat, spheres, sphere_mat,
               boxes, box_mat, pairs, npairs, margin, max_push, h, ci, cf, scratch, buf, poly, tmp, pts, bl):
     k = 0
@@ -283,7 +282,7 @@ def _contacts(x, q, v, w, inv_m, shape, dims, bound, mat, planes, plane_mat, sph
     return k
 
 
-@njit(**_L)
+@njit(**LEAF)
 def _pos_w(inv_m, inv_i, q, i, r, n):
     """Generalised inverse mass of body ``i`` at world lever arm ``r`` along ``n`` (0 for -1)."""
     if i < 0:
@@ -292,14 +291,14 @@ def _pos_w(inv_m, inv_i, q, i, r, n):
     return inv_m[i] + dot(rn, inv_inertia_mul(_q4(q, i), _v3(inv_i, i), rn))
 
 
-@njit(**_L)
+@njit(**LEAF)
 def _ang_w(inv_i, q, i, n):
     if i < 0:
         return 0.0
     return dot(n, inv_inertia_mul(_q4(q, i), _v3(inv_i, i), n))
 
 
-@njit(**_L)
+@njit(**LEAF)
 def _apply_pos(x, q, inv_m, inv_i, i, r, p):
     """Positional impulse ``p`` at world lever arm ``r`` on body ``i``."""
     if i < 0 or inv_m[i] == 0.0:
@@ -312,7 +311,7 @@ def _apply_pos(x, q, inv_m, inv_i, i, r, p):
     _set4(q, i, qadd_rotvec(qi, inv_inertia_mul(qi, _v3(inv_i, i), cross(r, p))))
 
 
-@njit(**_L)
+@njit(**LEAF)
 def _apply_rot(q, inv_m, inv_i, i, p):
     """Angular positional impulse ``p`` on body ``i``."""
     if i < 0 or inv_m[i] == 0.0:
@@ -321,7 +320,7 @@ def _apply_rot(q, inv_m, inv_i, i, p):
     _set4(q, i, qadd_rotvec(qi, inv_inertia_mul(qi, _v3(inv_i, i), p)))
 
 
-@njit(**_L)
+@njit(**LEAF)
 def _angular_constraint(q, inv_m, inv_i, a, b, axis, angle, compliance, lam, h):
     """Reduce the rotation of ``a`` relative to ``b`` by ``angle`` about ``axis``; returns Δλ."""
     wa = _ang_w(inv_i, q, a, axis)
@@ -336,7 +335,7 @@ def _angular_constraint(q, inv_m, inv_i, a, b, axis, angle, compliance, lam, h):
     return dl
 
 
-@njit(**_L)
+@njit(**LEAF)
 def _body_pose(x, q, i, local):
     if i < 0:
         return local, (0.0, 0.0, 0.0, 1.0), (0.0, 0.0, 0.0)
@@ -345,7 +344,7 @@ def _body_pose(x, q, i, local):
     return add(_v3(x, i), r), qi, r
 
 
-@njit(**_L)
+@njit(**LEAF)
 def _solve_joints(x, q, inv_m, inv_i, ji, jf, jl, h, jdirect, jlist):
     """One Gauss-Seidel pass over the joints ``jlist``: angular parts, and the ball part of those
     not in the direct tree solve (``jdirect[j] == 0``)."""
@@ -413,7 +412,7 @@ def _solve_joints(x, q, inv_m, inv_i, ji, jf, jl, h, jdirect, jlist):
                 _apply_pos(x, q, inv_m, inv_i, b, rb, scale(p, -1.0))
 
 
-@njit(**_L)
+@njit(**LEAF)
 def _contact_points(x, q, ci, cf, k):
     a = ci[k, 0]
     b = ci[k, 1]
@@ -429,7 +428,7 @@ def _contact_points(x, q, ci, cf, k):
     return a, b, pa, ra, pb, rb
 
 
-@njit(**_L)
+@njit(**LEAF)
 def _lever_w(inv_m, inv_i, q, i, r, n):
     """``(w, I_w⁻¹ (r × n))`` of body ``i`` at world lever arm ``r`` along ``n``: its generalised
     inverse mass and the rotation a unit positional impulse gives it (zeros for -1 / static)."""
@@ -440,7 +439,7 @@ def _lever_w(inv_m, inv_i, q, i, r, n):
     return inv_m[i] + dot(rn, t), t
 
 
-@njit(**_L)
+@njit(**LEAF)
 def _push(x, q, inv_m, i, n, dl, rot):
     """Apply the positional impulse ``dl n`` to body ``i`` whose rotation per unit impulse is ``rot``
     (from :func:`_lever_w`): the same update as :func:`_apply_pos`, without recomputing ``I_w⁻¹``."""
@@ -453,7 +452,7 @@ def _push(x, q, inv_m, i, n, dl, rot):
     _set4(q, i, qadd_rotvec(_q4(q, i), scale(rot, dl)))
 
 
-@njit(**_L)
+@njit(**LEAF)
 def _solve_contacts(x, q, inv_m, inv_i, ci, cf, nc, scratch, h):
     """Non-penetration and static friction. New overlap is removed whole; overlap the two points
     already had when the substep began (bodies created inside each other) only by ``max_push``
@@ -497,12 +496,12 @@ def _solve_contacts(x, q, inv_m, inv_i, ci, cf, nc, scratch, h):
             _push(x, q, inv_m, b, t, dlt, tb)
 
 
-@njit(**_L)
+@njit(**LEAF)
 def _q4o(a, i, o):
     return (a[i, o], a[i, o + 1], a[i, o + 2], a[i, o + 3])
 
 
-@njit(**_L)
+@njit(**LEAF)
 def _update_velocities(x, q, v, w, inv_m, scratch, h, bl):
     for ii in range(bl.shape[0]):
         i = bl[ii]
@@ -517,14 +516,14 @@ def _update_velocities(x, q, v, w, inv_m, scratch, h, bl):
         w[i, 2] += r[2] / h
 
 
-@njit(**_L)
+@njit(**LEAF)
 def _vel_point(v, w, i, r):
     if i < 0:
         return (0.0, 0.0, 0.0)
     return add(_v3(v, i), cross(_v3(w, i), r))
 
 
-@njit(**_L)
+@njit(**LEAF)
 def _iw_mul(scratch, i, v):
     o = S_IW
     return (
@@ -534,7 +533,7 @@ def _iw_mul(scratch, i, v):
     )
 
 
-@njit(**_L)
+@njit(**LEAF)
 def _prepare_velocities(x, q, inv_m, inv_i, ci, cf, nc, scratch, bl):
     """World inverse inertia per body and world lever arms and normal mass per contact, for the
     velocity passes (poses no longer change in them)."""
@@ -565,7 +564,7 @@ def _prepare_velocities(x, q, inv_m, inv_i, ci, cf, nc, scratch, bl):
         cf[k, C_WN] = wn
 
 
-@njit(**_L)
+@njit(**LEAF)
 def _vel_impulse(v, w, inv_m, scratch, i, r, p):
     if i < 0:
         return
@@ -609,7 +608,7 @@ def _static_blocks(ci, cf, nc, bl, local):
     return start, lst
 
 
-@njit(**_L)
+@njit(**LEAF)
 def _block_rows(cf, scratch, bk, lst, s0, m, i, im):
     """Rows ``s0:s0+m`` of ``bk`` for body ``i``'s block: ``r × n`` (0:3), ``I_w⁻¹ (r × n)`` (3:6)
     and the block's Delassus matrix row (6:6+m). Poses do not change in the velocity passes, so
@@ -629,7 +628,7 @@ def _block_rows(cf, scratch, bk, lst, s0, m, i, im):
                 + bk[s0 + j, 0] * bk[s0 + l, 3] + bk[s0 + j, 1] * bk[s0 + l, 4] + bk[s0 + j, 2] * bk[s0 + l, 5]
 
 
-@njit(**_L)
+@njit(**LEAF)
 def _solve_blocks(v, w, inv_m, cf, scratch, bk, build, start, lst, h, v_rest, rhs, lo, p, bl):
     """Normal impulses of each body's static contacts solved together (projected Gauss-Seidel on
     the small Delassus matrix, in ``bk``: built first when ``build``, see :func:`_block_rows`,
@@ -692,7 +691,7 @@ def _solve_blocks(v, w, inv_m, cf, scratch, bk, build, start, lst, h, v_rest, rh
     return change
 
 
-@njit(**_L)
+@njit(**LEAF)
 def _solve_velocities(v, w, inv_m, ci, cf, nc, scratch, h, v_rest):
     """One Gauss-Seidel pass of restitution and dynamic friction (normal impulses of contacts in
     a block are left to :func:`_solve_blocks`); returns the largest velocity change it made (m/s)."""
@@ -749,7 +748,7 @@ def _solve_velocities(v, w, inv_m, ci, cf, nc, scratch, h, v_rest):
     return change
 
 
-@njit(**_L)
+@njit(**LEAF)
 def _normal_part(v, w, inv_m, cf, scratch, k, a, b, ra, rb, n, vrel, wn, lam, h, v_rest):
     """Restitution / non-penetration impulse of one contact (applied); returns it."""
     vn = dot(n, vrel)
@@ -769,14 +768,14 @@ def _normal_part(v, w, inv_m, cf, scratch, k, a, b, ra, rb, n, vrel, wn, lam, h,
     return jn
 
 
-@njit(**_L)
+@njit(**LEAF)
 def _trees_factor(x, q, inv_m, inv_i, jf, nodes, tree_start, tl, tw, mscale, scaled):
     """Factor the trees ``tl`` into ``tw`` (with ``scaled``: the masses scaled by ``mscale``)."""
     for t in range(tl.shape[0]):
         jointtree.factor(x, q, inv_m, inv_i, jf, nodes, tree_start[tl[t]], tree_start[tl[t] + 1], tw, mscale, scaled)
 
 
-@njit(**_L)
+@njit(**LEAF)
 def _flag_grounded(x, q, ci, cf, nc, mscale, value):
     """``mscale[body] = value`` for every body pushed by a contact with static geometry in this
     substep (resting or landing on the ground)."""
@@ -785,13 +784,13 @@ def _flag_grounded(x, q, ci, cf, nc, mscale, value):
             mscale[ci[k, 0]] = value
 
 
-@njit(**_L)
+@njit(**LEAF)
 def _trees_positions(x, q, ji, jf, nodes, tree_start, tl, tw):
     for t in range(tl.shape[0]):
         jointtree.solve_positions(x, q, ji, jf, nodes, tree_start[tl[t]], tree_start[tl[t] + 1], tw)
 
 
-@njit(**_L)
+@njit(**LEAF)
 def _trees_velocities(x, q, v, w, inv_m, ji, jf, nodes, tree_start, tl, tw):
     for t in range(tl.shape[0]):
         jointtree.solve_velocities(x, q, v, w, inv_m, ji, jf, nodes, tree_start[tl[t]], tree_start[tl[t] + 1], tw)
