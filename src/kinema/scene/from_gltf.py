@@ -148,11 +148,7 @@ def _load_gltf(path: Path) -> Scene:
             raise FormatError(f"{label} holds non-finite values", path=path, expected="finite numbers")
         return out
 
-    nn = len(g.nodes)
-    for i, n in enumerate(g.nodes):
-        for c in n.children or []:
-            if not 0 <= c < nn:
-                raise FormatError(f"node {i}: child {c} does not exist", path=path)
+    nn = len(g.nodes)  # (every index below was checked by load_document: io.gltf.validate_document)
     # depth-first order from the scene's roots
     if g.scenes:
         sc = g.scenes[g.scene if g.scene is not None and 0 <= g.scene < len(g.scenes) else 0]
@@ -166,8 +162,6 @@ def _load_gltf(path: Path) -> Scene:
     stack = [(r, -1) for r in reversed(roots)]
     while stack:
         i, p = stack.pop()
-        if not 0 <= i < nn:
-            raise FormatError(f"scene root {i} does not exist", path=path)
         if i in frame_of:
             raise FormatError(f"node {i} is reached twice (the node graph is not a tree)", path=path)
         frame_of[i] = len(order)
@@ -184,8 +178,6 @@ def _load_gltf(path: Path) -> Scene:
         node = g.nodes[i]
         if node.mesh is None:
             continue
-        if not 0 <= node.mesh < len(g.meshes):
-            raise FormatError(f"node {i}: mesh {node.mesh} does not exist", path=path)
         m = _mesh(g, acc, node, i, frame_of, names, blobs, path, warnings)
         if m is not None:
             mesh_of_node[i] = len(meshes)
@@ -310,12 +302,7 @@ def _mesh(g, acc, node, node_index: int, frame_of: dict[int, int], names: list[s
         names_t = (gm.extras or {}).get("targetNames") if isinstance(gm.extras, dict) else None
         mesh.morph_names = [str(x) for x in names_t][:nt] if isinstance(names_t, list) else [f"target{k}" for k in range(nt)]
     if node.skin is not None:
-        if not 0 <= node.skin < len(g.skins):
-            raise FormatError(f"node {node_index}: skin {node.skin} does not exist", path=path)
         sk = g.skins[node.skin]
-        for j in sk.joints:
-            if not 0 <= j < len(g.nodes):
-                raise FormatError(f"skin {node.skin}: joint {j} does not exist", path=path)
         ibm = (acc(sk.inverseBindMatrices, f"skin {node.skin} inverseBindMatrices", ("MAT4",), len(sk.joints))
                if sk.inverseBindMatrices is not None else np.broadcast_to(np.eye(4), (len(sk.joints), 4, 4)))
         offsets = cv.matrix_from_rh_columns(np.asarray(ibm, dtype=np.float64))
@@ -372,8 +359,6 @@ def _animation(g, acc, a, k: int, frame_of: dict[int, int], names: list[str], me
     for c in a.channels:
         if c.target is None or c.target.node is None or c.target.node not in frame_of:
             continue
-        if not 0 <= c.sampler < len(a.samplers):
-            raise FormatError(f"{label}: sampler {c.sampler} does not exist")
         smp = a.samplers[c.sampler]
         times = acc(smp.input, f"{label} sampler {c.sampler} input", ("SCALAR",), finite=False).astype(np.float64).reshape(-1)
         vals = acc(smp.output, f"{label} sampler {c.sampler} output", finite=False).astype(np.float64)
