@@ -15,7 +15,11 @@ from typing import TYPE_CHECKING, Any
 
 __version__ = "0.1.0"
 
-from . import conventions, errors, math, timing
+from . import _jitcache
+
+_jitcache.guard()  # before any kernel loads from numba's cache (see kinema._jitcache)
+
+from . import conventions, errors, math, timing  # noqa: E402
 from .errors import InputError, KinemaError, XFileError
 from .scene.loading import load
 
