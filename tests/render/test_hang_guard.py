@@ -111,6 +111,29 @@ def test_render_video_names_a_slow_frame_and_its_time(make_renderer, tmp_path, c
     assert "warning" not in capsys.readouterr().err  # the default threshold is 2 s
 
 
+def test_slow_frame_warning_says_how_much_was_compiling(make_renderer, tmp_path, capsys):
+    """A first run compiles numba kernels inside its first frames: the warning says so, measured
+    through numba's own compile events (here one that lasts 0.6 s, in frame 0 only)."""
+    import time
+
+    from numba.core.event import trigger_event
+
+    from kinema.render.offscreen import render_video, slow_frame_cause
+    from kinema.scene import Camera, Snapshot
+
+    assert slow_frame_cause(0.1) == "" and "3.0 s of it compiling" in slow_frame_cause(3.04)
+
+    def snapshot_at(t):
+        if t == 0.0:
+            with trigger_event("numba:compile", data={"dispatcher": None, "args": None, "return_type": None}):
+                time.sleep(0.6)
+        return Snapshot([], Camera())
+
+    render_video(make_renderer((32, 24)), snapshot_at, frame_times(2 / 30, 30.0), 30.0, tmp_path / "v.mp4", progress=False, warn_after=0.0)
+    lines = [ln for ln in capsys.readouterr().err.splitlines() if ln.startswith("warning: frame")]
+    assert len(lines) == 2 and "s of it compiling kinema's kernels" in lines[0] and "compiling" not in lines[1]
+
+
 def test_anisotropy_defaults_off_on_software_rasterisers_and_8_on_a_gpu(gl_context):
     from kinema.render.context import describe
     from kinema.render.renderer import Renderer

@@ -25,7 +25,7 @@ from .renderer import Overlays, Renderer
 from .video import VideoWriter, contact_sheet, output_kind, write_image
 
 __all__ = ["check_output", "free_name", "render_still", "render_video", "render_sheet", "sheet_times", "frame_times",
-           "SLOW_FRAME_SECONDS"]
+           "SLOW_FRAME_SECONDS", "slow_frame_cause"]
 
 #: :func:`render_video` warns (on stderr, naming the frame and its time) about a frame slower than this.
 SLOW_FRAME_SECONDS = 2.0
@@ -74,6 +74,14 @@ def render_still(renderer: Renderer, snapshot: Snapshot, path: Path, overlays: O
     return Path(path)
 
 
+def slow_frame_cause(compile_seconds: float) -> str:
+    """What to add to a slow frame's warning when compiling kernels took part of it."""
+    if compile_seconds < 0.5:
+        return ""
+    return (f", {compile_seconds:.1f} s of it compiling kinema's kernels on first use"
+            " (later runs load them from numba's cache)")
+
+
 def render_video(
     renderer: Renderer, snapshot_at: Callable[[float], Snapshot], times: Sequence[float], fps: float, path: Path,
     overlays: Overlays | None = None, *, label: str = "rendering", progress: bool = True,
@@ -87,16 +95,21 @@ def render_video(
     A frame whose snapshot and drawing take more than ``warn_after`` seconds gets a warning on
     stderr naming its index and time (a hang guard for users: llvmpipe once took 165 s on one).
     """
+    from numba.core.event import install_timer
+
     bar = Progress(len(times), label, "frames", enabled=progress)
     with atomic_output(path, force=force) as tmp, \
             VideoWriter(tmp, fps, renderer.size, audio=audio, audio_loop=audio_loop) as writer, bar:
         for i, t in enumerate(times):
+            compiling: list[float] = []
             start = time.perf_counter()
-            renderer.animated.at(float(t), sync=True)  # video textures: the frame for t, exactly
-            img = renderer.render_image(snapshot_at(float(t)), overlays)
+            with install_timer("numba:compile", compiling.append):  # a first run compiles the kernels it meets
+                renderer.animated.at(float(t), sync=True)  # video textures: the frame for t, exactly
+                img = renderer.render_image(snapshot_at(float(t)), overlays)
             took = time.perf_counter() - start
             if took > warn_after:
-                print(f"\nwarning: frame {i} (t = {float(t):.3f} s) took {took:.1f} s to render", file=sys.stderr, flush=True)
+                print(f"\nwarning: frame {i} (t = {float(t):.3f} s) took {took:.1f} s to render" + slow_frame_cause(sum(compiling)),
+                      file=sys.stderr, flush=True)
             writer.write(img)
             if on_frame is not None:
                 on_frame(i, float(t), img)
