@@ -10,7 +10,9 @@ files with those recorded beside the caches, and deletes the cached kernels of e
 that imports a changed one, directly or through others (imports inside functions count). An
 unchanged tree costs one ``stat`` per source file. Only numba's default, in-tree caches
 (``__pycache__`` beside each source file) are looked after; with ``NUMBA_CACHE_DIR`` set, that
-directory is its owner's to manage, and a read-only tree (an installed package) is left alone.
+directory is its owner's to manage, and a tree this process cannot write (a system-wide install,
+whose kernels numba caches elsewhere) is left alone. The first check of a tree clears every
+cached kernel in it once, since caches made before it may already be stale.
 """
 
 from __future__ import annotations
