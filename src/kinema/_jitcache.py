@@ -22,6 +22,8 @@ import os
 import re
 from pathlib import Path
 
+from .outputs import atomic_output
+
 __all__ = ["guard", "module_imports"]
 
 #: the stamps of the last checked tree, in the package's top ``__pycache__``
@@ -113,7 +115,10 @@ def _guard(root: Path) -> list[str]:
         old = None  # first check: any cache there may predate it
     if old == stamps:
         return []
-    changed = set(stamps) ^ set(old or {}) | {k for k, v in stamps.items() if old is None or old.get(k) != v}
+    if old is None:
+        changed = set(stamps)
+    else:  # added, removed or touched
+        changed = (set(stamps) ^ set(old)) | {k for k, v in stamps.items() if old.get(k) != v}
     names = {rel: _module_name(root, root / rel) for rel in stamps}
     known = set(names.values())
     importers: dict[str, set[str]] = {}
@@ -136,8 +141,6 @@ def _guard(root: Path) -> list[str]:
                 c.unlink(missing_ok=True)
             if hit:
                 cleared.append(name)
-    record.parent.mkdir(exist_ok=True)
-    tmp = record.with_name(f"{STAMPS}.{os.getpid()}.tmp")
-    tmp.write_text(json.dumps(stamps))
-    os.replace(tmp, record)
+    with atomic_output(record, force=True) as tmp:
+        tmp.write_text(json.dumps(stamps))
     return sorted(cleared)
